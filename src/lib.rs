@@ -1,0 +1,1 @@
+//! The rigloop orchestrator library: command implementations behind the `rigloop` binary.
