@@ -1,0 +1,80 @@
+//! Real FFTs of whole cycles, planned once per length and reused for every channel and cycle.
+
+use num_complex::Complex64;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use std::sync::Arc;
+
+/// A forward/inverse real FFT pair for one cycle length, with its scratch buffers.
+pub struct CycleFft {
+    n: usize,
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+    time: Vec<f64>,
+    freq: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+}
+
+impl CycleFft {
+    /// Plans both transforms for cycles of `n` samples.
+    pub fn new(n: usize) -> CycleFft {
+        let mut planner = RealFftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(n);
+        let inverse = planner.plan_fft_inverse(n);
+        let scratch_len = forward.get_scratch_len().max(inverse.get_scratch_len());
+        CycleFft {
+            n,
+            forward,
+            inverse,
+            time: vec![0.0; n],
+            freq: vec![Complex64::new(0.0, 0.0); n / 2 + 1],
+            scratch: vec![Complex64::new(0.0, 0.0); scratch_len],
+        }
+    }
+
+    /// Samples per cycle.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Always false: a cycle has samples.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Number of frequency lines (`n/2 + 1`, DC to Nyquist).
+    pub fn lines(&self) -> usize {
+        self.n / 2 + 1
+    }
+
+    /// Forward transform of channel `ch` of an interleaved cycle (`channels` per sample) into
+    /// `out` (unnormalised: `X_k = sum x_n e^{-2 pi i k n / N}`).
+    pub fn forward_channel(&mut self, data: &[f64], channels: usize, ch: usize, out: &mut [Complex64]) {
+        for (t, x) in self.time.iter_mut().zip(data.iter().skip(ch).step_by(channels)) {
+            *t = *x;
+        }
+        // Lengths are ours, so the transform cannot fail.
+        let _ = self.forward.process_with_scratch(&mut self.time, out, &mut self.scratch);
+    }
+
+    /// Inverse transform of `spec` into channel `ch` of an interleaved cycle, scaled by `1/N` so
+    /// that it inverts [`forward_channel`](Self::forward_channel); `add` accumulates instead of
+    /// overwriting.
+    pub fn inverse_channel(&mut self, spec: &[Complex64], data: &mut [f64], channels: usize, ch: usize, add: bool) {
+        self.freq.copy_from_slice(spec);
+        // A real signal's DC and (even length) Nyquist lines are real.
+        self.freq[0].im = 0.0;
+        if self.n % 2 == 0 {
+            let last = self.freq.len() - 1;
+            self.freq[last].im = 0.0;
+        }
+        let _ = self.inverse.process_with_scratch(&mut self.freq, &mut self.time, &mut self.scratch);
+        let scale = 1.0 / self.n as f64;
+        for (x, t) in data.iter_mut().skip(ch).step_by(channels).zip(&self.time) {
+            if add {
+                *x += t * scale;
+            } else {
+                *x = t * scale;
+            }
+        }
+    }
+}

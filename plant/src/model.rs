@@ -1,0 +1,221 @@
+//! The generic lumped-parameter model of DESIGN section 2: coordinates with diagonal masses,
+//! spring-damper elements along coupling vectors, force inputs and displacement outputs.
+
+use rigloop_shared::scenario::ModelSpec;
+
+/// A model that does not make sense: one sentence naming the scenario key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct ModelError {
+    /// The dotted scenario key at fault.
+    pub key: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl ModelError {
+    pub(crate) fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+        ModelError { key: key.into(), message: message.into() }
+    }
+}
+
+/// A spring-damper element: deflection `a . q`, force `k d + k_cubic d^3 + c (a . qdot)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Element {
+    /// Name (the preset parameter prefix).
+    pub name: String,
+    /// Coupling vector `a_e`.
+    pub coupling: Vec<f64>,
+    /// Linear stiffness.
+    pub k: f64,
+    /// Cubic stiffness coefficient.
+    pub k_cubic: f64,
+    /// Viscous damping.
+    pub c: f64,
+}
+
+/// A force input `b_j u_j`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Input {
+    /// Name.
+    pub name: String,
+    /// Input vector `b_j`.
+    pub vector: Vec<f64>,
+}
+
+/// A displacement output `y_i = s_i . q`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// Channel name.
+    pub name: String,
+    /// Selection vector `s_i`.
+    pub vector: Vec<f64>,
+    /// Physical unit.
+    pub unit: String,
+}
+
+/// Largest input or output count the per-line algebra is built for.
+pub const MAX_CHANNELS: usize = 16;
+
+/// A validated lumped-parameter model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// Names of the generalised coordinates.
+    pub dofs: Vec<String>,
+    /// Diagonal mass / inertia per coordinate.
+    pub mass: Vec<f64>,
+    /// Spring-damper elements.
+    pub elements: Vec<Element>,
+    /// Force inputs.
+    pub inputs: Vec<Input>,
+    /// Measured outputs.
+    pub outputs: Vec<Output>,
+}
+
+impl Model {
+    /// Builds a model from its scenario section: a preset (with parameter overrides) or a
+    /// custom model.
+    pub fn from_spec(spec: &ModelSpec) -> Result<Model, ModelError> {
+        let model = match &spec.preset {
+            Some(name) => {
+                let custom = spec.dofs.is_some() || spec.mass.is_some() || !spec.element.is_empty();
+                if custom || !spec.input.is_empty() || !spec.output.is_empty() {
+                    return Err(ModelError::new(
+                        "model.preset",
+                        "a preset cannot be combined with dofs, mass, element, input or output keys",
+                    ));
+                }
+                crate::presets::build(name, &spec.params)?
+            }
+            None => {
+                if !spec.params.is_empty() {
+                    return Err(ModelError::new("model.params", "applies only to a preset model"));
+                }
+                let dofs = spec
+                    .dofs
+                    .clone()
+                    .ok_or_else(|| ModelError::new("model", "needs either preset or dofs, mass, element, input and output"))?;
+                let mass = spec.mass.clone().ok_or_else(|| ModelError::new("model.mass", "is required for a custom model"))?;
+                Model {
+                    dofs,
+                    mass,
+                    elements: spec
+                        .element
+                        .iter()
+                        .map(|e| Element { name: e.name.clone(), coupling: e.coupling.clone(), k: e.k, k_cubic: e.k_cubic, c: e.c })
+                        .collect(),
+                    inputs: spec.input.iter().map(|i| Input { name: i.name.clone(), vector: i.vector.clone() }).collect(),
+                    outputs: spec
+                        .output
+                        .iter()
+                        .map(|o| Output { name: o.name.clone(), vector: o.vector.clone(), unit: o.unit.clone() })
+                        .collect(),
+                }
+            }
+        };
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// Number of generalised coordinates.
+    pub fn n_dofs(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// Number of force inputs.
+    pub fn n_inputs(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// Number of outputs.
+    pub fn n_outputs(&self) -> usize {
+        self.outputs.len()
+    }
+
+    /// True when some element has a cubic term.
+    pub fn is_nonlinear(&self) -> bool {
+        self.elements.iter().any(|e| e.k_cubic != 0.0)
+    }
+
+    /// Checks shapes and values, naming the scenario key of the first problem.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let n = self.dofs.len();
+        if n == 0 || n > 64 {
+            return Err(ModelError::new("model.dofs", format!("must name between 1 and 64 coordinates, not {n}")));
+        }
+        if self.mass.len() != n {
+            return Err(ModelError::new("model.mass", format!("has {} entries for {n} dofs", self.mass.len())));
+        }
+        if let Some((i, m)) = self.mass.iter().enumerate().find(|(_, m)| !(m.is_finite() && **m > 0.0)) {
+            return Err(ModelError::new(format!("model.mass[{i}]"), format!("must be a positive number, not {m}")));
+        }
+        let finite_vec = |key: String, v: &[f64]| -> Result<(), ModelError> {
+            if v.len() != n {
+                return Err(ModelError::new(key, format!("has {} entries for {n} dofs", v.len())));
+            }
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(ModelError::new(key, format!("holds a non-finite value {x}")));
+            }
+            Ok(())
+        };
+        for (i, e) in self.elements.iter().enumerate() {
+            finite_vec(format!("model.element[{i}].coupling"), &e.coupling)?;
+            for (what, x) in [("k", e.k), ("k_cubic", e.k_cubic), ("c", e.c)] {
+                if !x.is_finite() {
+                    return Err(ModelError::new(format!("model.element[{i}].{what}"), format!("must be finite, not {x}")));
+                }
+            }
+            if e.c < 0.0 {
+                return Err(ModelError::new(format!("model.element[{i}].c"), format!("must not be negative, not {}", e.c)));
+            }
+        }
+        if self.inputs.is_empty() || self.inputs.len() > MAX_CHANNELS {
+            return Err(ModelError::new(
+                "model.input",
+                format!("must define between 1 and {MAX_CHANNELS} inputs, not {}", self.inputs.len()),
+            ));
+        }
+        for (i, inp) in self.inputs.iter().enumerate() {
+            finite_vec(format!("model.input[{i}].vector"), &inp.vector)?;
+        }
+        if self.outputs.is_empty() || self.outputs.len() > MAX_CHANNELS {
+            return Err(ModelError::new(
+                "model.output",
+                format!("must define between 1 and {MAX_CHANNELS} outputs, not {}", self.outputs.len()),
+            ));
+        }
+        for (i, o) in self.outputs.iter().enumerate() {
+            finite_vec(format!("model.output[{i}].vector"), &o.vector)?;
+        }
+        let mut names: Vec<&str> = self.outputs.iter().map(|o| o.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(ModelError::new("model.output", format!("names '{}' twice", w[0])));
+        }
+        Ok(())
+    }
+
+    /// Linear stiffness matrix `K = sum k_e a_e a_e^T` (row-major n x n).
+    pub fn stiffness_matrix(&self) -> Vec<f64> {
+        self.outer_sum(|e| e.k)
+    }
+
+    /// Damping matrix `C = sum c_e a_e a_e^T` (row-major n x n).
+    pub fn damping_matrix(&self) -> Vec<f64> {
+        self.outer_sum(|e| e.c)
+    }
+
+    fn outer_sum(&self, f: impl Fn(&Element) -> f64) -> Vec<f64> {
+        let n = self.n_dofs();
+        let mut m = vec![0.0; n * n];
+        for e in &self.elements {
+            let w = f(e);
+            for r in 0..n {
+                for c in 0..n {
+                    m[r * n + c] += w * e.coupling[r] * e.coupling[c];
+                }
+            }
+        }
+        m
+    }
+}
