@@ -1,2 +1,9 @@
 //! What crosses a rigloop process boundary: scenario types, the block protocol, file formats and
 //! seed-derived randomness. Every process links this crate so that type identity matches.
+
+pub mod convert;
+pub mod csvfile;
+pub mod rpc3;
+pub mod timehistory;
+
+pub use timehistory::{ChannelInfo, FormatError, TimeHistory, TimeType};
