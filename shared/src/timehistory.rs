@@ -229,13 +229,9 @@ impl TimeHistory {
         time_type: TimeType,
     ) -> Self {
         let nc = channels.len();
-        let mut data: Vec<Vec<f64>> = Vec::with_capacity(nc);
-        if nc > 0 {
-            let n = values.len() / nc;
-            for c in 0..nc {
-                data.push(values.chunks_exact(nc).take(n).map(|f| f[c]).collect());
-            }
-        }
+        let data: Vec<Vec<f64>> = (0..nc)
+            .map(|c| values.chunks_exact(nc).map(|f| f[c]).collect())
+            .collect();
         TimeHistory {
             dt,
             channels,

@@ -24,7 +24,10 @@ fn with_time_column_and_units() {
     assert!((th.dt - 0.01).abs() < 1e-15, "{}", th.dt);
     assert_eq!(
         th.channels,
-        vec![ChannelInfo::new("force", "kN"), ChannelInfo::new("accel", "")]
+        vec![
+            ChannelInfo::new("force", "kN"),
+            ChannelInfo::new("accel", "")
+        ]
     );
     assert_eq!(th.data, vec![vec![1.0, 3.0, -5.0], vec![2.0, 4.5, 6000.0]]);
     assert_eq!(th.time_type, TimeType::Response);
@@ -65,10 +68,7 @@ fn missing_dt_is_an_error() {
 #[test]
 fn nan_and_inf_rejected_naming_line_and_column() {
     let e = err_text(parse_csv("time,a,b\n0,1,2\n0.1,3,NaN\n", "n.csv", None));
-    assert_eq!(
-        e,
-        "n.csv: line 3, column 3: \"NaN\" is not a finite number"
-    );
+    assert_eq!(e, "n.csv: line 3, column 3: \"NaN\" is not a finite number");
     let e = err_text(parse_csv("a,b\n1,inf\n", "n.csv", Some(1.0)));
     assert!(e.starts_with("n.csv: line 2, column 2: "), "{e}");
 }
@@ -131,7 +131,9 @@ fn sample(n: usize) -> TimeHistory {
             ChannelInfo::new("disp", "mm"),
         ],
         data: vec![
-            (0..n).map(|i| (i as f64 * 0.037).sin() * 1234.5678).collect(),
+            (0..n)
+                .map(|i| (i as f64 * 0.037).sin() * 1234.5678)
+                .collect(),
             (0..n)
                 .map(|i| (i as f64 * 0.011).cos() * 0.1 + 1e-7 * i as f64)
                 .collect(),
@@ -147,10 +149,16 @@ fn write_then_read_is_exact() {
     let th = sample(1000);
     write_csv(&p, &th).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
-    assert!(text.starts_with("time,\"Force, left [N]\",disp [mm]\n"), "{text:.60}");
+    assert!(
+        text.starts_with("time,\"Force, left [N]\",disp [mm]\n"),
+        "{text:.60}"
+    );
     let back = read_csv(&p, None).unwrap();
     assert_eq!(back.channels, th.channels);
-    assert_eq!(back.data, th.data, "{{}} formatting round-trips f64 exactly");
+    assert_eq!(
+        back.data, th.data,
+        "{{}} formatting round-trips f64 exactly"
+    );
     assert!((back.dt - th.dt).abs() <= th.dt * 1e-12);
 }
 
@@ -180,7 +188,10 @@ fn csv_to_rsp_to_csv_via_convert() {
     for (x, y) in th.data.iter().zip(&back.data) {
         let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (a, b) in x.iter().zip(y) {
-            assert!((a - b).abs() <= peak / 32752.0 / 2.0 * 1.000001, "{a} vs {b}");
+            assert!(
+                (a - b).abs() <= peak / 32752.0 / 2.0 * 1.000001,
+                "{a} vs {b}"
+            );
         }
     }
 }
@@ -195,7 +206,12 @@ fn csv_to_float_rsp_to_csv_within_f32() {
         data_type: DataType::FloatingPoint,
         ..Default::default()
     };
-    write_rpc3(&r, &parse_csv(&csv_text(&th), "x.csv", None).unwrap(), &opts).unwrap();
+    write_rpc3(
+        &r,
+        &parse_csv(&csv_text(&th), "x.csv", None).unwrap(),
+        &opts,
+    )
+    .unwrap();
     convert(&r, &b, None).unwrap();
     let back = read_csv(&b, None).unwrap();
     assert_eq!(back.samples(), 1000);

@@ -49,7 +49,10 @@ fn be32f(v: &[f32]) -> Vec<u8> {
 fn records_of(bytes: &[u8]) -> Vec<(String, String)> {
     let text = |b: &[u8]| {
         let end = b.iter().position(|&c| c == 0).unwrap_or(b.len());
-        String::from_utf8(b[..end].to_vec()).unwrap().trim().to_string()
+        String::from_utf8(b[..end].to_vec())
+            .unwrap()
+            .trim()
+            .to_string()
     };
     let nhb: usize = text(&bytes[128 + 32..256]).parse().unwrap();
     (0..nhb * 4)
@@ -62,9 +65,7 @@ fn records_of(bytes: &[u8]) -> Vec<(String, String)> {
 }
 
 fn value_of<'a>(recs: &'a [(String, String)], key: &str) -> Option<&'a str> {
-    recs.iter()
-        .find(|(k, _)| k == key)
-        .map(|(_, v)| v.as_str())
+    recs.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
 }
 
 fn err_text(r: Result<TimeHistory, FormatError>) -> String {
@@ -177,7 +178,11 @@ fn big_endian_floating_point_fixture() {
     let vals = [1.5f32, -2.25, 3.0e6, 1.0e-3];
     f.extend(be32f(&vals));
     let th = parse_rpc3(&f, "be.rsp").unwrap();
-    assert_eq!(th.time_type, TimeType::Response, "TIME_TYPE absent: RESPONSE");
+    assert_eq!(
+        th.time_type,
+        TimeType::Response,
+        "TIME_TYPE absent: RESPONSE"
+    );
     let want: Vec<f64> = vals.iter().map(|&v| f64::from(v)).collect();
     assert_eq!(th.data[0], want);
 }
@@ -273,7 +278,10 @@ fn samples_key_is_honoured() {
         assert_eq!(th.data[1], vec![-1.0, -2.0, -3.0, -4.0, -5.0]);
     }
     let e = err_text(parse_rpc3(&last_group_fixture(false, Some("7")), "s.rsp"));
-    assert!(e.starts_with("s.rsp: header key SAMPLES at byte 1280 is 7"), "{e}");
+    assert!(
+        e.starts_with("s.rsp: header key SAMPLES at byte 1280 is 7"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -357,8 +365,7 @@ fn truncated_header() {
     // NUM_HEADER_BLOCKS says 3 (1536 bytes) but only 1100 bytes are there.
     let e = err_text(parse_rpc3(&f[..1100], "t.rsp"));
     assert!(
-        e.starts_with("t.rsp: header key NUM_HEADER_BLOCKS at byte 128 is 3")
-            && e.contains("1100"),
+        e.starts_with("t.rsp: header key NUM_HEADER_BLOCKS at byte 128 is 3") && e.contains("1100"),
         "{e}"
     );
 }
@@ -389,7 +396,10 @@ fn huge_header_numbers_in_a_tiny_file_fail_cleanly() {
     let data = le16(&[1, 2, 3, 4]);
     let cases: [(&[(&str, &str)], &str); 6] = [
         (&[("CHANNELS", "1000000000000")], "CHANNELS at byte 640"),
-        (&[("CHANNELS", "18446744073709551615")], "CHANNELS at byte 640"),
+        (
+            &[("CHANNELS", "18446744073709551615")],
+            "CHANNELS at byte 640",
+        ),
         (&[("FRAMES", "1000000000000")], "1536"),
         (&[("FRAMES", "18446744073709551615")], "FRAMES at byte 1024"),
         (
@@ -442,7 +452,13 @@ fn first_record_must_be_format() {
 
 #[test]
 fn missing_required_key() {
-    for key in ["DELTA_T", "CHANNELS", "PTS_PER_FRAME", "FRAMES", "FILE_TYPE"] {
+    for key in [
+        "DELTA_T",
+        "CHANNELS",
+        "PTS_PER_FRAME",
+        "FRAMES",
+        "FILE_TYPE",
+    ] {
         let keys: Vec<(&str, &str)> = [
             ("FILE_TYPE", "TIME_HISTORY"),
             ("DELTA_T", "0.1"),
@@ -465,10 +481,7 @@ fn missing_required_key() {
 
 #[test]
 fn non_power_of_two_pts_per_frame() {
-    let f = minimal(
-        &[("PTS_PER_FRAME", "1000"), ("PTS_PER_GROUP", "1000")],
-        &[],
-    );
+    let f = minimal(&[("PTS_PER_FRAME", "1000"), ("PTS_PER_GROUP", "1000")], &[]);
     // PTS_PER_FRAME is record 7 (0-based 6): byte 768.
     assert_eq!(
         err_text(parse_rpc3(&f, "road.rsp")),
@@ -493,7 +506,10 @@ fn other_bad_values() {
     ];
     for (over, want) in cases {
         let e = err_text(parse_rpc3(&minimal(over, &data), "b.rsp"));
-        assert!(e.starts_with("b.rsp: header key ") && e.contains(want), "{over:?}: {e}");
+        assert!(
+            e.starts_with("b.rsp: header key ") && e.contains(want),
+            "{over:?}: {e}"
+        );
     }
 }
 
@@ -502,7 +518,10 @@ fn read_rpc3_missing_file_is_an_io_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("nope.rsp");
     let e = err_text(read_rpc3(&p));
-    assert!(e.starts_with(&format!("{}: cannot read", p.display())), "{e}");
+    assert!(
+        e.starts_with(&format!("{}: cannot read", p.display())),
+        "{e}"
+    );
 }
 
 // ---------------------------------------------------------------- round trips via the writer
@@ -597,8 +616,15 @@ fn round_trip_several_groups_with_padded_last_group() {
             assert_eq!(value_of(&recs, "PTS_PER_GROUP"), Some("768"));
             assert_eq!(value_of(&recs, "FRAMES"), Some("8"));
             assert_eq!(value_of(&recs, "SAMPLES"), Some("2000"));
-            let nhb: usize = value_of(&recs, "NUM_HEADER_BLOCKS").unwrap().parse().unwrap();
-            let bps = if data_type == DataType::ShortInteger { 2 } else { 4 };
+            let nhb: usize = value_of(&recs, "NUM_HEADER_BLOCKS")
+                .unwrap()
+                .parse()
+                .unwrap();
+            let bps = if data_type == DataType::ShortInteger {
+                2
+            } else {
+                4
+            };
             assert_eq!(
                 bytes.len(),
                 nhb * 512 + 3 * 768 * 2 * bps,
