@@ -786,3 +786,44 @@ proptest! {
         let _ = parse_rpc3(&bytes, "fuzz.rsp");
     }
 }
+
+#[test]
+fn lenient_number_forms_and_key_case() {
+    // "1024.0"-style integers, Fortran "D" exponents and lower-case keys/values are accepted.
+    let mut f = header(
+        "binary_ieee_little_end",
+        3,
+        &[
+            ("file_type", "time_history"),
+            ("DELTA_T", "2.5D-01"),
+            ("CHANNELS", "1.0"),
+            ("PTS_PER_FRAME", "2"),
+            ("PTS_PER_GROUP", "2.0"),
+            ("FRAMES", "1"),
+            ("data_type", "short_integer"),
+            ("scale.chan_1", "1.5E+00"),
+        ],
+    );
+    f.extend(le16(&[2, -4]));
+    let th = parse_rpc3(&f, "l.rsp").unwrap();
+    assert_eq!(th.dt, 0.25);
+    assert_eq!(th.data[0], vec![3.0, -6.0]);
+}
+
+#[test]
+fn writer_rejects_names_an_rpc3_header_cannot_hold() {
+    let mut th = signal(1, 10);
+    th.channels[0].unit = "m/s\u{b2}".into();
+    let e = encode_rpc3(&th, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("UNITS.CHAN_1") && e.contains("ASCII"), "{e}");
+    let mut th = signal(1, 10);
+    th.channels[0].name = "x".repeat(96);
+    let e = encode_rpc3(&th, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("DESC.CHAN_1"), "{e}");
+    th.channels[0].name = "x".repeat(95);
+    assert!(encode_rpc3(&th, &Default::default()).is_ok());
+}
