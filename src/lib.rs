@@ -1,1 +1,3 @@
 //! The rigloop orchestrator library: command implementations behind the `rigloop` binary.
+
+pub mod plots;
