@@ -309,7 +309,10 @@ pub fn plot_latency(
         .map(|(i, (name, pts))| {
             let mut pts: Vec<(f64, f64)> = pts.iter().map(|&(p, ns)| (p, ns / 1000.0)).collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], pts)
+            Line {
+                width: 2,
+                ..Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], pts)
+            }
         })
         .collect();
     let panel = Panel {
@@ -783,7 +786,7 @@ fn axis_for(kind: AxisKind, lo: f64, hi: f64, min_step: f64) -> Axis {
             (10f64.powf(d0), 10f64.powf(d1))
         }
         AxisKind::Percentile => {
-            let level = nines(hi).ceil().clamp(1.0, MAX_NINES);
+            let level = (nines(hi) - 1e-6).ceil().clamp(1.0, MAX_NINES);
             (0.0, 100.0 - 100.0 * 10f64.powf(-level))
         }
     };
@@ -877,8 +880,17 @@ impl Panel {
             .collect()
     }
 
+    /// Data bounds in x. On a percentile axis the 100th percentile (infinitely far
+    /// on that scale) does not widen the axis; it is drawn at the right edge.
     fn x_bounds(&self) -> Option<(f64, f64)> {
-        bounds(self.segments().iter().flatten().flatten().map(|p| p.0))
+        let segments = self.segments();
+        let xs = || segments.iter().flatten().flatten().map(|p| p.0);
+        if self.x_kind == AxisKind::Percentile {
+            if let Some(b) = bounds(xs().filter(|&x| x < 100.0)) {
+                return Some(b);
+            }
+        }
+        bounds(xs())
     }
 }
 
@@ -987,16 +999,13 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
             if k == 0 {
                 if let Some(label) = &line.label {
                     let dashed = line.dashed;
+                    // Legend sample: a solid or dashed stroke (element coordinates
+                    // are relative to the anchor).
+                    let (gap0, gap1) = if line.dashed { (9, 15) } else { (12, 12) };
                     anno.label(label.as_str()).legend(move |(x, y)| {
-                        if dashed {
-                            EmptyElement::at((x, y))
-                                + PathElement::new(vec![(x, y), (x + 9, y)], style)
-                                + PathElement::new(vec![(x + 15, y), (x + 24, y)], style)
-                        } else {
-                            EmptyElement::at((x, y))
-                                + PathElement::new(vec![(x, y), (x + 24, y)], style)
-                                + PathElement::new(vec![(x, y), (x, y)], style)
-                        }
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (gap0, 0)], style)
+                            + PathElement::new(vec![(gap1, 0), (24, 0)], style)
                     });
                     any_label = true;
                 }
@@ -1141,4 +1150,346 @@ fn render(
         path: path.to_path_buf(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read_svg(path: &Path) -> String {
+        let s = std::fs::read_to_string(path).expect("svg written");
+        let t = s.trim();
+        assert!(t.starts_with("<svg"), "does not start with <svg: {}", &t[..t.len().min(80)]);
+        assert!(t.ends_with("</svg>"), "does not end with </svg>");
+        assert_eq!(s.matches("<text").count(), s.matches("</text>").count());
+        assert!(!s.contains("NaN"), "NaN leaked into the SVG");
+        s
+    }
+
+    fn has_line(s: &str) -> bool {
+        s.contains("<polyline") || s.contains("<path")
+    }
+
+    /// Keeps example SVGs for looking at when PLOTS_EXAMPLE_DIR is set.
+    fn out_dir() -> (tempfile::TempDir, PathBuf) {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = std::env::var_os("PLOTS_EXAMPLE_DIR")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| tmp.path().to_path_buf());
+        std::fs::create_dir_all(&dir).unwrap();
+        (tmp, dir)
+    }
+
+    fn channels() -> Vec<String> {
+        vec!["fz_front_left".into(), "fx_rear".into(), "my_pitch".into()]
+    }
+
+    #[test]
+    fn convergence_has_labels_lines_and_tolerance() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("convergence.svg");
+        let history: Vec<(u32, Vec<f64>)> = (0..12)
+            .map(|i| {
+                let k = f64::from(i);
+                (i, vec![80.0 * 0.6f64.powf(k), 50.0 * 0.7f64.powf(k), 30.0 * 0.8f64.powf(k) + 1.0])
+            })
+            .collect();
+        let united: Vec<(u32, f64)> = history
+            .iter()
+            .map(|(i, v)| (*i, (v.iter().map(|e| e * e).sum::<f64>() / 3.0).sqrt()))
+            .collect();
+        plot_convergence(&path, "Convergence — thesis-4dof-nl", &channels(), &history, &united, 5.0)
+            .unwrap();
+        let s = read_svg(&path);
+        for label in channels().iter().map(String::as_str).chain([
+            "iteration",
+            "error %",
+            "united",
+            "tolerance 5%",
+            "Convergence — thesis-4dof-nl",
+        ]) {
+            assert!(s.contains(label), "missing label {label}");
+        }
+        assert!(has_line(&s));
+    }
+
+    #[test]
+    fn convergence_empty_nan_and_nonpositive_give_valid_svg() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("convergence_empty.svg");
+        plot_convergence(&path, "empty", &[], &[], &[], 5.0).unwrap();
+        assert!(read_svg(&path).contains("no data"));
+
+        let path = dir.join("convergence_bad.svg");
+        let history = vec![(0, vec![f64::NAN, 0.0]), (1, vec![-3.0, f64::INFINITY])];
+        plot_convergence(&path, "bad", &channels(), &history, &[(0, f64::NAN)], f64::NAN).unwrap();
+        assert!(read_svg(&path).contains("no data"));
+
+        // A single plottable point still draws (marker), with partial NaNs around it.
+        let path = dir.join("convergence_one.svg");
+        let history = vec![(3, vec![f64::NAN, 12.0])];
+        plot_convergence(&path, "one", &channels(), &history, &[], 0.0).unwrap();
+        let s = read_svg(&path);
+        assert!(!s.contains("no data"));
+        assert!(s.contains("<circle"));
+    }
+
+    fn long_signal(n: usize) -> (Vec<f64>, Vec<f64>) {
+        let target: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / 512.0;
+                (t * 3.1).sin() * 2.0 + (t * 17.0).sin() * 0.5
+            })
+            .collect();
+        let response: Vec<f64> = target
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * 0.97 + 0.02 * ((i as f64) * 0.01).cos())
+            .collect();
+        (target, response)
+    }
+
+    #[test]
+    fn overlay_long_signal_is_small_and_labelled() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("overlay.svg");
+        let (mut target, response) = long_signal(65_536);
+        target[40_000] = 9.0; // a single-sample peak must survive decimation
+        plot_overlay(&path, "Overlay — fz_front_left", "fz_front_left", "kN", 1.0 / 512.0, &target, &response)
+            .unwrap();
+        let s = read_svg(&path);
+        assert!(s.len() < 1_000_000, "svg is {} bytes", s.len());
+        for label in ["fz_front_left", "kN", "time (s)", "target", "response", "difference"] {
+            assert!(s.contains(label), "missing label {label}");
+        }
+        assert!(has_line(&s));
+    }
+
+    #[test]
+    fn overlay_empty_nan_and_mismatched_lengths() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("overlay_empty.svg");
+        plot_overlay(&path, "empty", "ch", "kN", 0.001, &[], &[]).unwrap();
+        assert_eq!(read_svg(&path).matches("no data").count(), 2);
+
+        let path = dir.join("overlay_nan.svg");
+        let target = [1.0, f64::NAN, 3.0, 4.0, f64::INFINITY, 2.0];
+        let response = [1.0, 2.0, f64::NAN];
+        plot_overlay(&path, "nan", "ch", "", f64::NAN, &target, &response).unwrap();
+        let s = read_svg(&path);
+        assert!(s.contains("sample"));
+        assert!(has_line(&s));
+    }
+
+    #[test]
+    fn decimation_keeps_global_extremes_and_bounds_size() {
+        let (mut signal, _) = long_signal(65_536);
+        signal[12_345] = 50.0;
+        signal[54_321] = -40.0;
+        signal[100] = f64::NAN;
+        let d = decimate_min_max(&signal, 1000);
+        assert!(d.len() <= 2000, "{} points", d.len());
+        let max = d.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+        let min = d.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        assert_eq!(max, 50.0);
+        assert_eq!(min, -40.0);
+        assert!(d.contains(&(12_345, 50.0)) && d.contains(&(54_321, -40.0)));
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "indices in order");
+        // Short signals pass through unchanged; all-NaN buckets become one gap point.
+        assert_eq!(decimate_min_max(&[1.0, 2.0], 1000), vec![(0, 1.0), (1, 2.0)]);
+        let nan = vec![f64::NAN; 10];
+        let d = decimate_min_max(&nan, 2);
+        assert_eq!(d.len(), 2);
+        assert!(d.iter().all(|p| p.1.is_nan()));
+        assert!(decimate_min_max(&[], 0).is_empty());
+    }
+
+    fn example_frf() -> FrfSeries {
+        let freq_hz: Vec<f64> = (0..400).map(|i| 0.25 * f64::from(i)).collect();
+        let (f0, zeta) = (12.0, 0.08);
+        let mut magnitude = Vec::new();
+        let mut phase_deg = Vec::new();
+        let mut coherence = Vec::new();
+        for &f in &freq_hz {
+            let r = f / f0;
+            let re = 1.0 - r * r;
+            let im = 2.0 * zeta * r;
+            magnitude.push(2.5 / (re * re + im * im).sqrt());
+            phase_deg.push(-im.atan2(re).to_degrees());
+            coherence.push(if f < 2.0 { 0.5 + 0.2 * f } else { 0.98 - 0.003 * (f - 40.0).max(0.0) });
+        }
+        FrfSeries {
+            output: "fz_front_left".into(),
+            input: "act_1".into(),
+            freq_hz,
+            magnitude,
+            phase_deg,
+            coherence,
+        }
+    }
+
+    #[test]
+    fn frf_has_three_panels_and_labels() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("frf.svg");
+        let mut f = example_frf();
+        f.magnitude[0] = 0.0; // skipped on the log axis
+        f.magnitude[5] = -1.0;
+        f.phase_deg[7] = f64::NAN;
+        plot_frf(&path, "FRF — fz_front_left / act_1", &f.output, &f.input, &f.freq_hz, &f.magnitude, &f.phase_deg, &f.coherence)
+            .unwrap();
+        let s = read_svg(&path);
+        for label in ["frequency (Hz)", "magnitude", "phase (deg)", "coherence", "fz_front_left", "act_1"] {
+            assert!(s.contains(label), "missing label {label}");
+        }
+        assert!(s.matches("<polyline").count() >= 3);
+    }
+
+    #[test]
+    fn frf_empty_gives_no_data_panels() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("frf_empty.svg");
+        plot_frf(&path, "FRF", "y", "u", &[], &[], &[], &[]).unwrap();
+        assert_eq!(read_svg(&path).matches("no data").count(), 3);
+        let path = dir.join("frf_bad.svg");
+        plot_frf(&path, "FRF", "y", "u", &[1.0, 2.0], &[0.0, -1.0], &[f64::NAN], &[0.5, 0.6]).unwrap();
+        let s = read_svg(&path);
+        assert_eq!(s.matches("no data").count(), 2, "only coherence is plottable");
+    }
+
+    #[test]
+    fn drive_vs_force_has_labels() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("drive_vs_force.svg");
+        let (force, drive) = long_signal(20_000);
+        plot_drive_vs_force(&path, "Drive vs force — act_1", "act_1", "kN", 1.0 / 512.0, &drive, &force).unwrap();
+        let s = read_svg(&path);
+        for label in ["act_1", "drive", "true force", "force − drive", "time (s)", "kN"] {
+            assert!(s.contains(label), "missing label {label}");
+        }
+        assert!(has_line(&s));
+        let path = dir.join("drive_empty.svg");
+        plot_drive_vs_force(&path, "", "act_1", "kN", 0.0, &[], &[f64::NAN]).unwrap();
+        assert!(read_svg(&path).contains("no data"));
+    }
+
+    fn latency_series() -> Vec<(String, Vec<(f64, f64)>)> {
+        let dist = |scale: f64| -> Vec<(f64, f64)> {
+            let mut v: Vec<(f64, f64)> = (0..=60)
+                .map(|k| {
+                    let p = 100.0 * (1.0 - 10f64.powf(-f64::from(k) / 12.0));
+                    (p, scale * (1.0 + 0.3 * f64::from(k)).powf(1.6))
+                })
+                .collect();
+            v.push((100.0, scale * 400.0));
+            v
+        };
+        vec![
+            ("loop_step".to_string(), dist(8_000.0)),
+            ("ipc_roundtrip".to_string(), dist(1_500.0)),
+        ]
+    }
+
+    #[test]
+    fn latency_has_percentile_ticks_and_legend() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("latency.svg");
+        plot_latency(&path, "Latency — loop", &latency_series()).unwrap();
+        let s = read_svg(&path);
+        for label in ["percentile", "latency (µs)", "50%", "90%", "99%", "99.9%", "99.99%", "loop_step", "ipc_roundtrip"] {
+            assert!(s.contains(&format!(">{label}<")) || s.contains(label), "missing label {label}");
+        }
+        assert!(s.contains("\n99.999%\n"), "five nines in data");
+        assert!(!s.contains("\n99.9999%\n"), "axis ends at the data's nines");
+        assert!(has_line(&s));
+    }
+
+    #[test]
+    fn latency_empty_and_bad_values() {
+        let (_tmp, dir) = out_dir();
+        let path = dir.join("latency_empty.svg");
+        plot_latency(&path, "Latency", &[]).unwrap();
+        assert!(read_svg(&path).contains("no data"));
+        let path = dir.join("latency_bad.svg");
+        let bad = vec![(
+            "h".to_string(),
+            vec![(f64::NAN, 1.0), (50.0, 0.0), (150.0, 10.0), (-1.0, 5.0), (90.0, -4.0)],
+        )];
+        plot_latency(&path, "Latency", &bad).unwrap();
+        assert!(read_svg(&path).contains("no data"));
+    }
+
+    #[test]
+    fn write_error_names_the_file() {
+        let path = Path::new("/nonexistent-dir-for-rigloop-plots/x.svg");
+        let err = plot_latency(path, "t", &latency_series()).unwrap_err();
+        assert!(matches!(err, PlotError::Io { .. }));
+        assert!(err.to_string().contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
+    }
+
+    const CONV_CSV: &str = "iteration,channel,error_pct\n\
+        0,fz,80.5\n0,fx,40\n1,fz,20.25\n1,fx,10\n2,fz,5\n2,fx,2.5e-1\n";
+
+    #[test]
+    fn convergence_csv_round_trips() {
+        let (channels, history) = parse_convergence_csv(CONV_CSV).unwrap();
+        assert_eq!(channels, vec!["fz".to_string(), "fx".to_string()]);
+        assert_eq!(
+            history,
+            vec![(0, vec![80.5, 40.0]), (1, vec![20.25, 10.0]), (2, vec![5.0, 0.25])]
+        );
+        let text = format_convergence_csv(&channels, &history);
+        assert_eq!(parse_convergence_csv(&text).unwrap(), (channels, history));
+        // Missing rows become NaN; CRLF, blank lines and spaces are tolerated.
+        let (ch, h) =
+            parse_convergence_csv("iteration, channel, error_pct\r\n\r\n0,a,1\r\n1,b,2\r\n").unwrap();
+        assert_eq!(ch, vec!["a", "b"]);
+        assert_eq!(h[0].1[0], 1.0);
+        assert!(h[0].1[1].is_nan() && h[1].1[0].is_nan());
+    }
+
+    #[test]
+    fn convergence_csv_rejects_bad_lines() {
+        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n1,fz,abc\n").unwrap_err();
+        assert!(matches!(err, PlotError::Parse { line: 3, .. }), "{err}");
+        assert!(err.to_string().starts_with("line 3:"), "{err}");
+        let err = parse_convergence_csv("iteration,channel,error_pct\n-1,fz,1\n").unwrap_err();
+        assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
+        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz\n").unwrap_err();
+        assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
+        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n0,fz,2\n").unwrap_err();
+        assert!(matches!(err, PlotError::Parse { line: 3, .. }), "{err}");
+        let err = parse_convergence_csv("it,ch,err\n").unwrap_err();
+        assert!(matches!(err, PlotError::Parse { line: 1, .. }), "{err}");
+        assert!(parse_convergence_csv("").is_err());
+    }
+
+    #[test]
+    fn frf_csv_round_trips_and_groups() {
+        let text = "frequency_hz,output,input,magnitude,phase_deg,coherence\n\
+            1,fz,act_1,2.5,-10,0.9\n1,fz,act_2,0.5,170,0.4\n2,fz,act_1,3,-20.5,0.95\n2,fz,act_2,0.25,160,0.5\n";
+        let series = parse_frf_csv(text).unwrap();
+        assert_eq!(series.len(), 2);
+        assert_eq!(series[0].input, "act_1");
+        assert_eq!(series[0].freq_hz, vec![1.0, 2.0]);
+        assert_eq!(series[0].magnitude, vec![2.5, 3.0]);
+        assert_eq!(series[0].phase_deg, vec![-10.0, -20.5]);
+        assert_eq!(series[1].coherence, vec![0.4, 0.5]);
+        let again = parse_frf_csv(&format_frf_csv(&series)).unwrap();
+        assert_eq!(again, series);
+        assert!(parse_frf_csv(FRF_CSV_HEADER).unwrap().is_empty());
+    }
+
+    #[test]
+    fn frf_csv_rejects_bad_lines() {
+        let text = "frequency_hz,output,input,magnitude,phase_deg,coherence\n\
+            1,fz,act_1,2.5,-10,0.9\n2,fz,act_1,x,-20,0.9\n";
+        let err = parse_frf_csv(text).unwrap_err();
+        assert!(err.to_string().starts_with("line 3:"), "{err}");
+        assert!(err.to_string().contains("magnitude"), "{err}");
+        let err = parse_frf_csv("frequency_hz,output,input,magnitude,phase_deg,coherence\n1,fz,act_1,2.5\n")
+            .unwrap_err();
+        assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
+        assert!(parse_frf_csv("frequency_hz,output\n").is_err());
+    }
 }
