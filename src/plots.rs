@@ -209,6 +209,8 @@ pub fn plot_overlay(
 ///
 /// The three value slices are paired with `freq_hz` index by index; extra values in
 /// any of them are ignored. Non-positive magnitudes are skipped on the log axis.
+// Plain slices (as stored in an `FrfSeries`) keep the call free of wrapper types.
+#[allow(clippy::too_many_arguments)]
 pub fn plot_frf(
     path: &Path,
     title: &str,
@@ -373,6 +375,10 @@ pub fn decimate_min_max(samples: &[f64], buckets: usize) -> Vec<(usize, f64)> {
 // CSV parsers and writers
 // ---------------------------------------------------------------------------------
 
+/// Per-iteration errors: `(iteration, error_pct per channel)`, as read by
+/// [`parse_convergence_csv`] and drawn by [`plot_convergence`].
+pub type ConvergenceHistory = Vec<(u32, Vec<f64>)>;
+
 /// Header expected by [`parse_convergence_csv`].
 pub const CONVERGENCE_CSV_HEADER: &str = "iteration,channel,error_pct";
 /// Header expected by [`parse_frf_csv`].
@@ -384,10 +390,10 @@ pub const FRF_CSV_HEADER: &str = "frequency_hz,output,input,magnitude,phase_deg,
 /// Channels are returned in first-seen order, iterations in first-seen order; an
 /// iteration lacking a channel gets NaN there. Fields are not quoted (names must not
 /// contain commas); blank lines are ignored. Errors name the offending line.
-pub fn parse_convergence_csv(text: &str) -> Result<(Vec<String>, Vec<(u32, Vec<f64>)>), PlotError> {
+pub fn parse_convergence_csv(text: &str) -> Result<(Vec<String>, ConvergenceHistory), PlotError> {
     let mut lines = data_lines(text, CONVERGENCE_CSV_HEADER)?;
     let mut channels: Vec<String> = Vec::new();
-    let mut history: Vec<(u32, Vec<f64>)> = Vec::new();
+    let mut history: ConvergenceHistory = Vec::new();
     for (line, fields) in lines.by_ref() {
         let [it, ch, err] = fields_exact::<3>(line, &fields)?;
         let iteration: u32 = it.parse().map_err(|_| PlotError::Parse {
@@ -553,7 +559,10 @@ fn fields_exact<'a, const N: usize>(
 ) -> Result<[&'a str; N], PlotError> {
     <[&str; N]>::try_from(fields).map_err(|_| PlotError::Parse {
         line,
-        message: format!("expected {N} comma-separated fields, found {}", fields.len()),
+        message: format!(
+            "expected {N} comma-separated fields, found {}",
+            fields.len()
+        ),
     })
 }
 
@@ -664,12 +673,18 @@ impl Axis {
             if in_range(base) {
                 out.push(base);
             }
-            if light && stride == 1 {
-                for m in 2..10 {
-                    let v = base * f64::from(m);
-                    if in_range(v) {
-                        out.push(v);
-                    }
+            // Label 2x and 5x too when the axis spans a single decade.
+            let multiples: &[u32] = if light && stride == 1 {
+                &[2, 3, 4, 5, 6, 7, 8, 9]
+            } else if d1 - d0 <= 1 {
+                &[2, 5]
+            } else {
+                &[]
+            };
+            for &m in multiples {
+                let v = base * f64::from(m);
+                if in_range(v) {
+                    out.push(v);
                 }
             }
         }
@@ -976,10 +991,7 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
             stroke_width: 2,
         };
         chart
-            .draw_series(LineSeries::new(
-                [(x_axis.lo, h.y), (x_axis.hi, h.y)],
-                style,
-            ))?
+            .draw_series(LineSeries::new([(x_axis.lo, h.y), (x_axis.hi, h.y)], style))?
             .label(h.label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         any_label = true;
@@ -998,7 +1010,6 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
             };
             if k == 0 {
                 if let Some(label) = &line.label {
-                    let dashed = line.dashed;
                     // Legend sample: a solid or dashed stroke (element coordinates
                     // are relative to the anchor).
                     let (gap0, gap1) = if line.dashed { (9, 15) } else { (12, 12) };
@@ -1010,11 +1021,9 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
                     any_label = true;
                 }
             }
-            if line.markers {
-                chart.draw_series(
-                    seg.iter()
-                        .map(|&p| Circle::new(p, 3, style.filled())),
-                )?;
+            if line.markers || seg.len() == 1 {
+                // Markers on request; an isolated sample would otherwise be invisible.
+                chart.draw_series(seg.iter().map(|&p| Circle::new(p, 3, style.filled())))?;
             }
         }
     }
@@ -1082,12 +1091,11 @@ fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
             .map(|(i, v)| (i as f64 * dt, v))
             .collect()
     };
-    let diff: Vec<f64> = s
-        .a
-        .iter()
-        .zip(s.b)
-        .map(|(a, b)| if s.diff_a_minus_b { a - b } else { b - a })
-        .collect();
+    let diff: Vec<f64> =
+        s.a.iter()
+            .zip(s.b)
+            .map(|(a, b)| if s.diff_a_minus_b { a - b } else { b - a })
+            .collect();
     let top = Panel {
         caption: format!("{}: {} and {}", s.name, s.a_label, s.b_label),
         x_desc: x_desc.into(),
@@ -1109,7 +1117,11 @@ fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
         } else {
             format!("difference ({})", s.unit)
         },
-        lines: vec![Line::new(Some(s.diff_label.to_string()), RED, to_points(&diff))],
+        lines: vec![Line::new(
+            Some(s.diff_label.to_string()),
+            RED,
+            to_points(&diff),
+        )],
         ..top.clone()
     };
     let x_range = shared_x_range(&[&top, &bottom]);
@@ -1159,7 +1171,11 @@ mod tests {
     fn read_svg(path: &Path) -> String {
         let s = std::fs::read_to_string(path).expect("svg written");
         let t = s.trim();
-        assert!(t.starts_with("<svg"), "does not start with <svg: {}", &t[..t.len().min(80)]);
+        assert!(
+            t.starts_with("<svg"),
+            "does not start with <svg: {}",
+            &t[..t.len().min(80)]
+        );
         assert!(t.ends_with("</svg>"), "does not end with </svg>");
         assert_eq!(s.matches("<text").count(), s.matches("</text>").count());
         assert!(!s.contains("NaN"), "NaN leaked into the SVG");
@@ -1191,15 +1207,29 @@ mod tests {
         let history: Vec<(u32, Vec<f64>)> = (0..12)
             .map(|i| {
                 let k = f64::from(i);
-                (i, vec![80.0 * 0.6f64.powf(k), 50.0 * 0.7f64.powf(k), 30.0 * 0.8f64.powf(k) + 1.0])
+                (
+                    i,
+                    vec![
+                        80.0 * 0.6f64.powf(k),
+                        50.0 * 0.7f64.powf(k),
+                        30.0 * 0.8f64.powf(k) + 1.0,
+                    ],
+                )
             })
             .collect();
         let united: Vec<(u32, f64)> = history
             .iter()
             .map(|(i, v)| (*i, (v.iter().map(|e| e * e).sum::<f64>() / 3.0).sqrt()))
             .collect();
-        plot_convergence(&path, "Convergence — thesis-4dof-nl", &channels(), &history, &united, 5.0)
-            .unwrap();
+        plot_convergence(
+            &path,
+            "Convergence — thesis-4dof-nl",
+            &channels(),
+            &history,
+            &united,
+            5.0,
+        )
+        .unwrap();
         let s = read_svg(&path);
         for label in channels().iter().map(String::as_str).chain([
             "iteration",
@@ -1222,7 +1252,15 @@ mod tests {
 
         let path = dir.join("convergence_bad.svg");
         let history = vec![(0, vec![f64::NAN, 0.0]), (1, vec![-3.0, f64::INFINITY])];
-        plot_convergence(&path, "bad", &channels(), &history, &[(0, f64::NAN)], f64::NAN).unwrap();
+        plot_convergence(
+            &path,
+            "bad",
+            &channels(),
+            &history,
+            &[(0, f64::NAN)],
+            f64::NAN,
+        )
+        .unwrap();
         assert!(read_svg(&path).contains("no data"));
 
         // A single plottable point still draws (marker), with partial NaNs around it.
@@ -1255,11 +1293,26 @@ mod tests {
         let path = dir.join("overlay.svg");
         let (mut target, response) = long_signal(65_536);
         target[40_000] = 9.0; // a single-sample peak must survive decimation
-        plot_overlay(&path, "Overlay — fz_front_left", "fz_front_left", "kN", 1.0 / 512.0, &target, &response)
-            .unwrap();
+        plot_overlay(
+            &path,
+            "Overlay — fz_front_left",
+            "fz_front_left",
+            "kN",
+            1.0 / 512.0,
+            &target,
+            &response,
+        )
+        .unwrap();
         let s = read_svg(&path);
         assert!(s.len() < 1_000_000, "svg is {} bytes", s.len());
-        for label in ["fz_front_left", "kN", "time (s)", "target", "response", "difference"] {
+        for label in [
+            "fz_front_left",
+            "kN",
+            "time (s)",
+            "target",
+            "response",
+            "difference",
+        ] {
             assert!(s.contains(label), "missing label {label}");
         }
         assert!(has_line(&s));
@@ -1279,6 +1332,7 @@ mod tests {
         let s = read_svg(&path);
         assert!(s.contains("sample"));
         assert!(has_line(&s));
+        assert!(s.contains("<circle"), "isolated samples are drawn as dots");
     }
 
     #[test]
@@ -1296,7 +1350,10 @@ mod tests {
         assert!(d.contains(&(12_345, 50.0)) && d.contains(&(54_321, -40.0)));
         assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "indices in order");
         // Short signals pass through unchanged; all-NaN buckets become one gap point.
-        assert_eq!(decimate_min_max(&[1.0, 2.0], 1000), vec![(0, 1.0), (1, 2.0)]);
+        assert_eq!(
+            decimate_min_max(&[1.0, 2.0], 1000),
+            vec![(0, 1.0), (1, 2.0)]
+        );
         let nan = vec![f64::NAN; 10];
         let d = decimate_min_max(&nan, 2);
         assert_eq!(d.len(), 2);
@@ -1316,7 +1373,11 @@ mod tests {
             let im = 2.0 * zeta * r;
             magnitude.push(2.5 / (re * re + im * im).sqrt());
             phase_deg.push(-im.atan2(re).to_degrees());
-            coherence.push(if f < 2.0 { 0.5 + 0.2 * f } else { 0.98 - 0.003 * (f - 40.0).max(0.0) });
+            coherence.push(if f < 2.0 {
+                0.5 + 0.2 * f
+            } else {
+                0.98 - 0.003 * (f - 40.0).max(0.0)
+            });
         }
         FrfSeries {
             output: "fz_front_left".into(),
@@ -1336,10 +1397,26 @@ mod tests {
         f.magnitude[0] = 0.0; // skipped on the log axis
         f.magnitude[5] = -1.0;
         f.phase_deg[7] = f64::NAN;
-        plot_frf(&path, "FRF — fz_front_left / act_1", &f.output, &f.input, &f.freq_hz, &f.magnitude, &f.phase_deg, &f.coherence)
-            .unwrap();
+        plot_frf(
+            &path,
+            "FRF — fz_front_left / act_1",
+            &f.output,
+            &f.input,
+            &f.freq_hz,
+            &f.magnitude,
+            &f.phase_deg,
+            &f.coherence,
+        )
+        .unwrap();
         let s = read_svg(&path);
-        for label in ["frequency (Hz)", "magnitude", "phase (deg)", "coherence", "fz_front_left", "act_1"] {
+        for label in [
+            "frequency (Hz)",
+            "magnitude",
+            "phase (deg)",
+            "coherence",
+            "fz_front_left",
+            "act_1",
+        ] {
             assert!(s.contains(label), "missing label {label}");
         }
         assert!(s.matches("<polyline").count() >= 3);
@@ -1352,9 +1429,23 @@ mod tests {
         plot_frf(&path, "FRF", "y", "u", &[], &[], &[], &[]).unwrap();
         assert_eq!(read_svg(&path).matches("no data").count(), 3);
         let path = dir.join("frf_bad.svg");
-        plot_frf(&path, "FRF", "y", "u", &[1.0, 2.0], &[0.0, -1.0], &[f64::NAN], &[0.5, 0.6]).unwrap();
+        plot_frf(
+            &path,
+            "FRF",
+            "y",
+            "u",
+            &[1.0, 2.0],
+            &[0.0, -1.0],
+            &[f64::NAN],
+            &[0.5, 0.6],
+        )
+        .unwrap();
         let s = read_svg(&path);
-        assert_eq!(s.matches("no data").count(), 2, "only coherence is plottable");
+        assert_eq!(
+            s.matches("no data").count(),
+            2,
+            "only coherence is plottable"
+        );
     }
 
     #[test]
@@ -1362,9 +1453,25 @@ mod tests {
         let (_tmp, dir) = out_dir();
         let path = dir.join("drive_vs_force.svg");
         let (force, drive) = long_signal(20_000);
-        plot_drive_vs_force(&path, "Drive vs force — act_1", "act_1", "kN", 1.0 / 512.0, &drive, &force).unwrap();
+        plot_drive_vs_force(
+            &path,
+            "Drive vs force — act_1",
+            "act_1",
+            "kN",
+            1.0 / 512.0,
+            &drive,
+            &force,
+        )
+        .unwrap();
         let s = read_svg(&path);
-        for label in ["act_1", "drive", "true force", "force − drive", "time (s)", "kN"] {
+        for label in [
+            "act_1",
+            "drive",
+            "true force",
+            "force − drive",
+            "time (s)",
+            "kN",
+        ] {
             assert!(s.contains(label), "missing label {label}");
         }
         assert!(has_line(&s));
@@ -1396,8 +1503,21 @@ mod tests {
         let path = dir.join("latency.svg");
         plot_latency(&path, "Latency — loop", &latency_series()).unwrap();
         let s = read_svg(&path);
-        for label in ["percentile", "latency (µs)", "50%", "90%", "99%", "99.9%", "99.99%", "loop_step", "ipc_roundtrip"] {
-            assert!(s.contains(&format!(">{label}<")) || s.contains(label), "missing label {label}");
+        for label in [
+            "percentile",
+            "latency (µs)",
+            "50%",
+            "90%",
+            "99%",
+            "99.9%",
+            "99.99%",
+            "loop_step",
+            "ipc_roundtrip",
+        ] {
+            assert!(
+                s.contains(&format!(">{label}<")) || s.contains(label),
+                "missing label {label}"
+            );
         }
         assert!(s.contains("\n99.999%\n"), "five nines in data");
         assert!(!s.contains("\n99.9999%\n"), "axis ends at the data's nines");
@@ -1413,7 +1533,13 @@ mod tests {
         let path = dir.join("latency_bad.svg");
         let bad = vec![(
             "h".to_string(),
-            vec![(f64::NAN, 1.0), (50.0, 0.0), (150.0, 10.0), (-1.0, 5.0), (90.0, -4.0)],
+            vec![
+                (f64::NAN, 1.0),
+                (50.0, 0.0),
+                (150.0, 10.0),
+                (-1.0, 5.0),
+                (90.0, -4.0),
+            ],
         )];
         plot_latency(&path, "Latency", &bad).unwrap();
         assert!(read_svg(&path).contains("no data"));
@@ -1424,7 +1550,9 @@ mod tests {
         let path = Path::new("/nonexistent-dir-for-rigloop-plots/x.svg");
         let err = plot_latency(path, "t", &latency_series()).unwrap_err();
         assert!(matches!(err, PlotError::Io { .. }));
-        assert!(err.to_string().contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
+        assert!(err
+            .to_string()
+            .contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
     }
 
     const CONV_CSV: &str = "iteration,channel,error_pct\n\
@@ -1436,13 +1564,18 @@ mod tests {
         assert_eq!(channels, vec!["fz".to_string(), "fx".to_string()]);
         assert_eq!(
             history,
-            vec![(0, vec![80.5, 40.0]), (1, vec![20.25, 10.0]), (2, vec![5.0, 0.25])]
+            vec![
+                (0, vec![80.5, 40.0]),
+                (1, vec![20.25, 10.0]),
+                (2, vec![5.0, 0.25])
+            ]
         );
         let text = format_convergence_csv(&channels, &history);
         assert_eq!(parse_convergence_csv(&text).unwrap(), (channels, history));
         // Missing rows become NaN; CRLF, blank lines and spaces are tolerated.
         let (ch, h) =
-            parse_convergence_csv("iteration, channel, error_pct\r\n\r\n0,a,1\r\n1,b,2\r\n").unwrap();
+            parse_convergence_csv("iteration, channel, error_pct\r\n\r\n0,a,1\r\n1,b,2\r\n")
+                .unwrap();
         assert_eq!(ch, vec!["a", "b"]);
         assert_eq!(h[0].1[0], 1.0);
         assert!(h[0].1[1].is_nan() && h[1].1[0].is_nan());
@@ -1450,14 +1583,16 @@ mod tests {
 
     #[test]
     fn convergence_csv_rejects_bad_lines() {
-        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n1,fz,abc\n").unwrap_err();
+        let err =
+            parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n1,fz,abc\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 3, .. }), "{err}");
         assert!(err.to_string().starts_with("line 3:"), "{err}");
         let err = parse_convergence_csv("iteration,channel,error_pct\n-1,fz,1\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
         let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
-        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n0,fz,2\n").unwrap_err();
+        let err =
+            parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n0,fz,2\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 3, .. }), "{err}");
         let err = parse_convergence_csv("it,ch,err\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 1, .. }), "{err}");
@@ -1487,8 +1622,10 @@ mod tests {
         let err = parse_frf_csv(text).unwrap_err();
         assert!(err.to_string().starts_with("line 3:"), "{err}");
         assert!(err.to_string().contains("magnitude"), "{err}");
-        let err = parse_frf_csv("frequency_hz,output,input,magnitude,phase_deg,coherence\n1,fz,act_1,2.5\n")
-            .unwrap_err();
+        let err = parse_frf_csv(
+            "frequency_hz,output,input,magnitude,phase_deg,coherence\n1,fz,act_1,2.5\n",
+        )
+        .unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
         assert!(parse_frf_csv("frequency_hz,output\n").is_err());
     }
