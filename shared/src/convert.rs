@@ -76,3 +76,12 @@ pub fn convert(
         dt: th.dt,
     })
 }
+
+/// Reads a time history from an RPC-III or CSV file, chosen by extension (`dt` for a CSV without
+/// a time column).
+pub fn read_time_history(path: &Path, dt: Option<f64>) -> Result<crate::TimeHistory, FormatError> {
+    match kind_of(path)? {
+        Kind::Rpc3(_) => read_rpc3(path),
+        Kind::Csv => read_csv(path, dt),
+    }
+}
