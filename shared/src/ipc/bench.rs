@@ -1,0 +1,1 @@
+//! Latency benchmark (DESIGN 4/8).
