@@ -434,7 +434,7 @@ impl BlockSubscriber {
                         return Ok(Some(block));
                     }
                     polls = polls.wrapping_add(1);
-                    if polls % 64 == 0 && Instant::now() >= deadline {
+                    if polls & 63 == 0 && Instant::now() >= deadline {
                         return Ok(None);
                     }
                     std::hint::spin_loop();

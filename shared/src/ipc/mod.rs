@@ -22,7 +22,7 @@ mod run;
 pub use block::{Block, BlockPublisher, BlockSubscriber, WaitMode};
 pub use run::{
     base_root_dir, cleanup, cleanup_stale_runs, monotonic_ns, prefix_for, root_dir_for, Channel,
-    CleanupReport, PeerInfo, RunIpc, ServiceSpec,
+    CleanupReport, PeerInfo, RunIpc, ServiceSpec, ROOT_ENV,
 };
 
 use iceoryx2::prelude::*;
