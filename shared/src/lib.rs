@@ -4,6 +4,7 @@
 pub mod builtin;
 pub mod convert;
 pub mod csvfile;
+pub mod ipc;
 pub mod play;
 pub mod rng;
 pub mod rpc3;
