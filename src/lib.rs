@@ -1,3 +1,41 @@
-//! The rigloop orchestrator library: command implementations behind the `rigloop` binary.
+//! The rigloop orchestrator library: the command implementations behind the `rigloop` binary
+//! (scenario loading, solo campaigns, the thesis table, run directories, reports, benchmarks,
+//! and the supervisor of the process pipeline).
 
+pub mod bench;
+pub mod error;
+pub mod load;
 pub mod plots;
+pub mod progress;
+pub mod report;
+pub mod rundir;
+pub mod run;
+pub mod solo;
+pub mod summary;
+pub mod thesis;
+
+/// A short human-readable summary (what `run`/`solo` print without `--json`).
+pub fn summary_text(s: &summary::Summary) -> String {
+    let errs: Vec<String> = s.error_pct.iter().map(|e| format!("{e:.4}")).collect();
+    let mut out = format!(
+        "{}: {} after {} iterations (best {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
+        s.scenario,
+        s.status,
+        s.iterations,
+        s.best_iteration,
+        errs.join(", "),
+        s.united_error_pct,
+        s.tolerance_pct,
+        s.criterion
+    );
+    if let Some(c) = &s.clean_error_pct {
+        let v: Vec<String> = c.iter().map(|e| format!("{e:.4}")).collect();
+        out += &format!("  against the clean target: [{}] %\n", v.join(", "));
+    }
+    if let Some(f) = &s.force_error_pct {
+        let v: Vec<String> = f.iter().map(|e| format!("{e:.4}")).collect();
+        out += &format!("  drive against the true force: [{}] %\n", v.join(", "));
+    }
+    out += &format!("  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n", s.drive_digest, s.run_dir, s.wall_s, s.processes);
+    out
+}

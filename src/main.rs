@@ -1,1 +1,197 @@
-fn main() {}
+//! `rigloop`: time waveform replication for servo-hydraulic test rigs. The orchestrator CLI.
+
+use clap::{Parser, Subcommand};
+use rigloop::error::CliError;
+use rigloop::load::ScenarioArgs;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Find the drive signals that make a test rig reproduce measured road responses: identify the
+/// rig's FRF, invert it, iterate drive += gain * H+ * error until the responses match.
+///
+/// Exit codes: 0 converged (thesis: all ran), 1 finished without converging, 2 bad input or
+/// configuration, 3 runtime failure.
+#[derive(Parser)]
+#[command(name = "rigloop", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a campaign as three processes (plant, estimator, recorder) over iceoryx2.
+    Run {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        #[command(flatten)]
+        pipeline: rigloop::run::PipelineArgs,
+    },
+    /// Run a campaign in this one process (same numerics, same drive digest as `run`).
+    Solo {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+    },
+    /// List the built-in scenarios, or print one as TOML.
+    Scenarios {
+        /// Print scenario NAME as TOML (a starting point for your own file).
+        #[arg(long, value_name = "NAME")]
+        show: Option<String>,
+    },
+    /// Check a scenario file without running it.
+    Validate {
+        /// The scenario file.
+        file: PathBuf,
+    },
+    /// Run every thesis-* scenario and print the thesis' figures beside ours.
+    Thesis {
+        /// Print one JSON object {"rows": [..]} on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Also write a run directory per scenario below DIR.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Convert between RPC-III (.rsp/.drv/.tim) and CSV (.csv), chosen by extension.
+    Convert {
+        /// Input file.
+        input: PathBuf,
+        /// Output file.
+        output: PathBuf,
+        /// Sample interval in seconds for a CSV without a time column.
+        #[arg(long, value_name = "SECONDS")]
+        dt: Option<f64>,
+    },
+    /// Regenerate a run directory's plots (plots/*.svg).
+    Report {
+        /// The run directory.
+        run_dir: PathBuf,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        which: BenchCommand,
+    },
+    /// The far side of `bench latency` (started by it; not for direct use).
+    #[command(hide = true, name = "bench-pong")]
+    BenchPong {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// One-way latency of rigloop's block type over iceoryx2 beside a Unix-socket baseline
+    /// (half the round trip of a two-process ping-pong).
+    Latency {
+        /// Payload sizes, e.g. 1KiB,64KiB,1MiB.
+        #[arg(long, default_value = "1KiB,64KiB,1MiB")]
+        sizes: String,
+        /// Round trips per size and transport.
+        #[arg(long, default_value_t = 10_000)]
+        iterations: u64,
+        /// full: write and read every payload byte; none: only the header.
+        #[arg(long, default_value = "full")]
+        touch: String,
+        /// Print one JSON object {"results": [..]} on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("rigloop: {e}");
+            ExitCode::from(e.code)
+        }
+    }
+}
+
+fn print_summary(summary: &rigloop::summary::Summary, json: bool) {
+    if json {
+        println!("{}", serde_json::to_string(summary).unwrap_or_else(|_| "{}".into()));
+    } else {
+        print!("{}", rigloop::summary_text(summary));
+    }
+}
+
+fn dispatch(command: Command) -> Result<u8, CliError> {
+    match command {
+        Command::Solo { scenario } => {
+            let summary = rigloop::solo::solo(&scenario)?;
+            print_summary(&summary, scenario.json);
+            Ok(summary.exit_code())
+        }
+        Command::Run { scenario, pipeline } => {
+            let summary = rigloop::run::run(&scenario, &pipeline)?;
+            print_summary(&summary, scenario.json);
+            Ok(summary.exit_code())
+        }
+        Command::Scenarios { show } => {
+            match show {
+                Some(name) => {
+                    let b = rigloop_shared::builtin::builtin(&name)
+                        .ok_or_else(|| CliError::input(format!("no built-in scenario named '{name}' (rigloop scenarios lists them)")))?;
+                    print!("{}", b.toml);
+                }
+                None => {
+                    for b in rigloop_shared::builtin::builtins() {
+                        println!("{:<32}  {}", b.name, b.description);
+                    }
+                }
+            }
+            Ok(0)
+        }
+        Command::Validate { file } => {
+            let scenario = rigloop_shared::scenario::Scenario::from_file(&file, &[]).map_err(CliError::input)?;
+            let args = ScenarioArgs { config: Some(file.clone()), quiet: true, ..Default::default() };
+            let loaded = rigloop::load::load(&args)?;
+            rigloop_estimator::CampaignSetup::new(&loaded.scenario, loaded.measured)?;
+            eprintln!("{}: scenario '{}' is valid", file.display(), scenario.name);
+            Ok(0)
+        }
+        Command::Thesis { json, out, quiet } => {
+            let rows = rigloop::thesis::run_all(quiet, out.as_deref())?;
+            if json {
+                println!("{}", serde_json::json!({ "rows": rows }));
+            } else {
+                print!("{}", rigloop::thesis::table(&rows));
+            }
+            Ok(0)
+        }
+        Command::Convert { input, output, dt } => {
+            let s = rigloop_shared::convert::convert(&input, &output, dt).map_err(CliError::input)?;
+            eprintln!(
+                "{} -> {}: {} channels, {} samples, dt = {} s",
+                input.display(),
+                output.display(),
+                s.channels,
+                s.samples,
+                s.dt
+            );
+            Ok(0)
+        }
+        Command::Report { run_dir } => {
+            let files = rigloop::report::render(&run_dir)?;
+            for f in files {
+                println!("{}", f.display());
+            }
+            Ok(0)
+        }
+        Command::Bench { which: BenchCommand::Latency { sizes, iterations, touch, json } } => {
+            rigloop::bench::latency(&sizes, iterations, &touch, json)?;
+            Ok(0)
+        }
+        Command::BenchPong { args } => {
+            rigloop::bench::pong(&args)?;
+            Ok(0)
+        }
+    }
+}

@@ -51,7 +51,8 @@ impl std::str::FromStr for Touch {
 }
 
 impl Touch {
-    fn as_str(self) -> &'static str {
+    /// The command-line spelling: `full` or `none`.
+    pub fn as_str(self) -> &'static str {
         match self {
             Touch::Full => "full",
             Touch::None => "none",

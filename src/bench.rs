@@ -1,0 +1,41 @@
+//! `rigloop bench latency`: two-process ping-pong of rigloop's block type over iceoryx2 beside
+//! a Unix-socket baseline; this binary re-executes itself as the pong side.
+
+use crate::error::CliError;
+use rigloop_shared::ipc::bench::{self, BenchOptions, PongArgs};
+use std::process::Command;
+
+/// Runs the benchmark and prints a table or the JSON object of DESIGN section 4.
+pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<(), CliError> {
+    let mut opts = BenchOptions { sizes: bench::parse_sizes(sizes).map_err(CliError::input)?, ..BenchOptions::default() };
+    if iterations == 0 {
+        return Err(CliError::input("--iterations: must be at least 1"));
+    }
+    opts.iterations = iterations as _;
+    opts.touch = touch.parse().map_err(CliError::input)?;
+    let exe = std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
+    let results = bench::latency(&opts, &|| {
+        let mut c = Command::new(&exe);
+        c.arg("bench-pong");
+        c
+    })
+    .map_err(CliError::runtime)?;
+    if json {
+        println!("{}", serde_json::json!({ "results": results }));
+    } else {
+        println!("transport touch     size_bytes     p50_ns     p99_ns    p999_ns     max_ns    count");
+        for r in results {
+            println!(
+                "{:<9} {:<5} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
+                r.transport, r.touch.as_str(), r.size_bytes, r.p50_ns, r.p99_ns, r.p999_ns, r.max_ns, r.count
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The pong side.
+pub fn pong(args: &[String]) -> Result<(), CliError> {
+    let a = PongArgs::from_args(args).map_err(CliError::input)?;
+    bench::run_pong(&a).map_err(CliError::runtime)
+}

@@ -1,0 +1,155 @@
+//! `rigloop report RUN_DIR`: (re)draws a run directory's plots from its files alone.
+
+use crate::error::CliError;
+use crate::plots;
+use crate::summary::Summary;
+use rigloop_shared::rpc3::read_rpc3;
+use rigloop_shared::TimeHistory;
+use std::path::{Path, PathBuf};
+
+fn read(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path).map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))
+}
+
+fn plot_err(e: plots::PlotError) -> CliError {
+    CliError::runtime(e)
+}
+
+/// File-name-safe form of a channel name.
+fn safe(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
+/// Draws every plot the run directory's files allow; returns the files written.
+pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
+    if !dir.is_dir() {
+        return Err(CliError::input(format!("{}: not a run directory", dir.display())));
+    }
+    let summary: Option<Summary> = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .map(|t| serde_json::from_str(&t))
+        .transpose()
+        .map_err(|e| CliError::input(format!("{}: {e}", dir.join("summary.json").display())))?;
+    let name = summary.as_ref().map(|s| s.scenario.clone()).unwrap_or_else(|| dir.display().to_string());
+    let plots_dir = dir.join("plots");
+    std::fs::create_dir_all(&plots_dir)
+        .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", plots_dir.display())))?;
+    let mut written = Vec::new();
+
+    let conv = dir.join("convergence.csv");
+    if conv.exists() {
+        let (channels, history) = plots::parse_convergence_csv(&read(&conv)?)
+            .map_err(|e| CliError::input(format!("{}: {e}", conv.display())))?;
+        let united: Vec<(u32, f64)> =
+            summary.as_ref().map(|s| s.history.iter().map(|h| (h.iteration, h.united_error_pct)).collect()).unwrap_or_default();
+        let tol = summary.as_ref().map(|s| s.tolerance_pct).unwrap_or(f64::NAN);
+        let p = plots_dir.join("convergence.svg");
+        plots::plot_convergence(&p, &format!("Convergence — {name}"), &channels, &history, &united, tol).map_err(plot_err)?;
+        written.push(p);
+    }
+
+    let load = |f: &str| -> Result<Option<TimeHistory>, CliError> {
+        let p = dir.join(f);
+        if p.exists() {
+            read_rpc3(&p).map(Some).map_err(CliError::input)
+        } else {
+            Ok(None)
+        }
+    };
+    if let (Some(t), Some(r)) = (load("target.rsp")?, load("response.rsp")?) {
+        for (c, ch) in t.channels.iter().enumerate() {
+            if c >= r.data.len() {
+                break;
+            }
+            let p = plots_dir.join(format!("overlay_{}.svg", safe(&ch.name)));
+            plots::plot_overlay(&p, &format!("Target and final response — {name}"), &ch.name, &ch.unit, t.dt, &t.data[c], &r.data[c])
+                .map_err(plot_err)?;
+            written.push(p);
+        }
+    }
+    if let (Some(d), Some(f)) = (load("drive.drv")?, load("force.drv")?) {
+        for (c, ch) in d.channels.iter().enumerate() {
+            if c >= f.data.len() {
+                break;
+            }
+            let p = plots_dir.join(format!("drive_vs_force_{}.svg", safe(&ch.name)));
+            plots::plot_drive_vs_force(&p, &format!("Final drive and true force — {name}"), &ch.name, &ch.unit, d.dt, &d.data[c], &f.data[c])
+                .map_err(plot_err)?;
+            written.push(p);
+        }
+    }
+
+    let frf = dir.join("frf.csv");
+    if frf.exists() {
+        let series = plots::parse_frf_csv(&read(&frf)?).map_err(|e| CliError::input(format!("{}: {e}", frf.display())))?;
+        for s in series {
+            let p = plots_dir.join(format!("frf_{}_{}.svg", safe(&s.output), safe(&s.input)));
+            plots::plot_frf(
+                &p,
+                &format!("FRF {} / {} — {name}", s.output, s.input),
+                &s.output,
+                &s.input,
+                &s.freq_hz,
+                &s.magnitude,
+                &s.phase_deg,
+                &s.coherence,
+            )
+            .map_err(plot_err)?;
+            written.push(p);
+        }
+    }
+
+    let latency = latency_series(dir, summary.as_ref());
+    if !latency.is_empty() {
+        let p = plots_dir.join("latency.svg");
+        plots::plot_latency(&p, &format!("Latency percentiles — {name}"), &latency).map_err(plot_err)?;
+        written.push(p);
+    }
+    Ok(written)
+}
+
+/// Percentile distributions: from the recorder's `*.hgrm` percentile files when present, else
+/// the summary's p50/p99/p99.9/max.
+fn latency_series(dir: &Path, summary: Option<&Summary>) -> Vec<(String, Vec<(f64, f64)>)> {
+    let mut out = Vec::new();
+    let hist_dir = dir.join("histograms");
+    if let Ok(entries) = std::fs::read_dir(&hist_dir) {
+        let mut files: Vec<PathBuf> =
+            entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "hgrm")).collect();
+        files.sort();
+        for f in files {
+            if let Ok(text) = std::fs::read_to_string(&f) {
+                let pts = parse_hgrm(&text);
+                if !pts.is_empty() {
+                    out.push((f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(), pts));
+                }
+            }
+        }
+    }
+    if out.is_empty() {
+        if let Some(t) = summary.and_then(|s| s.timing.as_ref()) {
+            for (name, st) in t {
+                if st.count > 0 {
+                    out.push((
+                        name.clone(),
+                        vec![(50.0, st.p50_ns as f64), (99.0, st.p99_ns as f64), (99.9, st.p999_ns as f64), (100.0, st.max_ns as f64)],
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Reads HdrHistogram's percentile-distribution text (`Value Percentile TotalCount 1/(1-P)`),
+/// values in ns.
+pub fn parse_hgrm(text: &str) -> Vec<(f64, f64)> {
+    text.lines()
+        .filter_map(|l| {
+            let mut it = l.split_whitespace();
+            let v: f64 = it.next()?.parse().ok()?;
+            let p: f64 = it.next()?.parse().ok()?;
+            (p.is_finite() && (0.0..=1.0).contains(&p)).then_some((p * 100.0, v))
+        })
+        .collect()
+}

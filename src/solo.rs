@@ -1,0 +1,51 @@
+//! `rigloop solo`: the whole campaign in this process, on the simulated rig, with the same
+//! library code the processes use, then the run directory and the summary.
+
+use crate::error::CliError;
+use crate::load::{load, ScenarioArgs};
+use crate::progress::Progress;
+use crate::rundir;
+use crate::summary::Summary;
+use rigloop_estimator::{run_campaign, CampaignResult, CampaignSetup, Observer};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// A finished in-process campaign.
+pub struct SoloOutcome {
+    /// The setup it ran.
+    pub setup: CampaignSetup,
+    /// Its result.
+    pub result: CampaignResult,
+}
+
+/// Runs a set-up campaign on a simulated rig.
+pub fn run_setup(setup: CampaignSetup, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
+    let mut rig = setup.rig();
+    let result = run_campaign(&setup, &mut rig, observer).map_err(CliError::runtime)?;
+    Ok(SoloOutcome { setup, result })
+}
+
+/// Writes the run directory (results, plots, summary last).
+pub fn write_run_dir(dir: &std::path::Path, outcome: &SoloOutcome, summary: &Summary) -> Result<(), CliError> {
+    rundir::create(dir)?;
+    rundir::write_results(dir, &outcome.setup, &outcome.result)?;
+    rundir::write_summary(dir, summary)?;
+    if let Err(e) = crate::report::render(dir) {
+        eprintln!("warning: plots not drawn: {e}");
+    }
+    Ok(())
+}
+
+/// The `solo` command: returns the summary (already written to the run directory).
+pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
+    let t0 = Instant::now();
+    let loaded = load(args)?;
+    let setup = CampaignSetup::new(&loaded.scenario, loaded.measured)?;
+    let mut progress = Progress::new(&setup.scenario.name, setup.scenario.iteration.tolerance_pct, args.quiet);
+    let outcome = run_setup(setup, &mut progress)?;
+    let dir: PathBuf = args.out.clone().unwrap_or_else(|| rundir::default_run_dir(&outcome.setup.scenario.name));
+    let mut summary = Summary::new(&outcome.setup.scenario, &outcome.result, 0.0, 1, &dir.display().to_string());
+    summary.wall_s = t0.elapsed().as_secs_f64();
+    write_run_dir(&dir, &outcome, &summary)?;
+    Ok(summary)
+}
