@@ -16,84 +16,197 @@ pub struct Diverged {
 /// A state magnitude past which the plant is taken to have diverged.
 const BLOW_UP: f64 = 1.0e100;
 
-/// A compiled model ready to integrate: sparse couplings, preallocated stage buffers.
+/// One spring-damper element in kernel form: dense coupling over the (padded) coordinates.
 #[derive(Debug, Clone)]
-pub struct Simulator {
+struct El<const N: usize> {
+    a: [f64; N],
+    k: f64,
+    k3: f64,
+    c: f64,
+}
+
+/// The integrator for models of at most `N` coordinates; unused coordinates are padded with unit
+/// mass and no coupling, so they stay exactly zero. Fixed-size arrays keep the per-sample path
+/// free of bounds checks and allocation.
+#[derive(Debug, Clone)]
+struct Kernel<const N: usize> {
     n: usize,
-    n_in: usize,
-    n_out: usize,
     dt: f64,
-    inv_mass: Vec<f64>,
-    // Elements in compressed form: entries el_start[e]..el_start[e+1] of (el_idx, el_coef).
-    el_start: Vec<usize>,
-    el_idx: Vec<usize>,
-    el_coef: Vec<f64>,
-    k: Vec<f64>,
-    k3: Vec<f64>,
-    c: Vec<f64>,
-    // Dense input matrix, row per input (n_in x n), and output matrix (n_out x n).
-    b: Vec<f64>,
-    s: Vec<f64>,
-    // State and scratch.
-    q: Vec<f64>,
-    v: Vec<f64>,
-    g0: Vec<f64>,
-    g1: Vec<f64>,
-    gm: Vec<f64>,
-    qs: Vec<f64>,
-    vs: Vec<f64>,
-    kv: Vec<f64>,
-    aq: Vec<f64>,
-    av: Vec<f64>,
+    inv_mass: [f64; N],
+    elements: Vec<El<N>>,
+    b: Vec<[f64; N]>,
+    s: Vec<[f64; N]>,
+    q: [f64; N],
+    v: [f64; N],
+    g0: [f64; N],
     has_prev: bool,
     samples: u64,
 }
 
-impl Simulator {
-    /// Compiles `model` for step `dt` (the step check is [`crate::stability::check_step`]).
-    pub fn new(model: &Model, dt: f64) -> Simulator {
+impl<const N: usize> Kernel<N> {
+    fn new(model: &Model, dt: f64) -> Self {
         let n = model.n_dofs();
-        let mut el_start = vec![0];
-        let mut el_idx = Vec::new();
-        let mut el_coef = Vec::new();
-        for e in &model.elements {
-            for (i, a) in e.coupling.iter().enumerate() {
-                if *a != 0.0 {
-                    el_idx.push(i);
-                    el_coef.push(*a);
-                }
-            }
-            el_start.push(el_idx.len());
+        let pad = |v: &[f64]| {
+            let mut a = [0.0; N];
+            a[..n].copy_from_slice(v);
+            a
+        };
+        let mut inv_mass = [1.0; N];
+        for (im, m) in inv_mass.iter_mut().zip(&model.mass) {
+            *im = 1.0 / m;
         }
-        let b = model.inputs.iter().flat_map(|i| i.vector.iter().copied()).collect();
-        let s = model.outputs.iter().flat_map(|o| o.vector.iter().copied()).collect();
-        Simulator {
+        Kernel {
             n,
-            n_in: model.n_inputs(),
-            n_out: model.n_outputs(),
             dt,
-            inv_mass: model.mass.iter().map(|m| 1.0 / m).collect(),
-            el_start,
-            el_idx,
-            el_coef,
-            k: model.elements.iter().map(|e| e.k).collect(),
-            k3: model.elements.iter().map(|e| e.k_cubic).collect(),
-            c: model.elements.iter().map(|e| e.c).collect(),
-            b,
-            s,
-            q: vec![0.0; n],
-            v: vec![0.0; n],
-            g0: vec![0.0; n],
-            g1: vec![0.0; n],
-            gm: vec![0.0; n],
-            qs: vec![0.0; n],
-            vs: vec![0.0; n],
-            kv: vec![0.0; n],
-            aq: vec![0.0; n],
-            av: vec![0.0; n],
+            inv_mass,
+            elements: model.elements.iter().map(|e| El { a: pad(&e.coupling), k: e.k, k3: e.k_cubic, c: e.c }).collect(),
+            b: model.inputs.iter().map(|i| pad(&i.vector)).collect(),
+            s: model.outputs.iter().map(|o| pad(&o.vector)).collect(),
+            q: [0.0; N],
+            v: [0.0; N],
+            g0: [0.0; N],
             has_prev: false,
             samples: 0,
         }
+    }
+
+    /// Generalised accelerations at (q, v) under input forces g.
+    #[inline(always)]
+    fn accel(&self, q: &[f64; N], v: &[f64; N], g: &[f64; N]) -> [f64; N] {
+        let mut f = *g;
+        for e in &self.elements {
+            let mut d = 0.0;
+            let mut dv = 0.0;
+            for i in 0..N {
+                d += e.a[i] * q[i];
+                dv += e.a[i] * v[i];
+            }
+            let fe = e.k * d + e.k3 * d * d * d + e.c * dv;
+            for i in 0..N {
+                f[i] -= e.a[i] * fe;
+            }
+        }
+        for i in 0..N {
+            f[i] *= self.inv_mass[i];
+        }
+        f
+    }
+
+    /// One RK4 step from forces g0 (previous sample) to g1 (this sample), midpoint in between.
+    #[inline(always)]
+    fn step(&mut self, g1: &[f64; N]) {
+        let h = self.dt;
+        let (q, v) = (self.q, self.v);
+        let mut gm = [0.0; N];
+        for i in 0..N {
+            gm[i] = 0.5 * (self.g0[i] + g1[i]);
+        }
+        let k1v = self.accel(&q, &v, &self.g0);
+        let k1q = v;
+        let (mut q2, mut v2) = ([0.0; N], [0.0; N]);
+        for i in 0..N {
+            q2[i] = q[i] + 0.5 * h * k1q[i];
+            v2[i] = v[i] + 0.5 * h * k1v[i];
+        }
+        let k2v = self.accel(&q2, &v2, &gm);
+        let k2q = v2;
+        let (mut q3, mut v3) = ([0.0; N], [0.0; N]);
+        for i in 0..N {
+            q3[i] = q[i] + 0.5 * h * k2q[i];
+            v3[i] = v[i] + 0.5 * h * k2v[i];
+        }
+        let k3v = self.accel(&q3, &v3, &gm);
+        let k3q = v3;
+        let (mut q4, mut v4) = ([0.0; N], [0.0; N]);
+        for i in 0..N {
+            q4[i] = q[i] + h * k3q[i];
+            v4[i] = v[i] + h * k3v[i];
+        }
+        let k4v = self.accel(&q4, &v4, g1);
+        let k4q = v4;
+        let h6 = h / 6.0;
+        for i in 0..N {
+            self.q[i] = q[i] + h6 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+            self.v[i] = v[i] + h6 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+        }
+    }
+
+    fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
+        let (n_in, n_out) = (self.b.len(), self.s.len());
+        for (u, y) in drive.chunks_exact(n_in).zip(response.chunks_exact_mut(n_out)) {
+            let mut g1 = [0.0; N];
+            for (bj, uj) in self.b.iter().zip(u) {
+                for i in 0..N {
+                    g1[i] += bj[i] * uj;
+                }
+            }
+            if self.has_prev {
+                self.step(&g1);
+            }
+            self.g0 = g1;
+            self.has_prev = true;
+            self.samples += 1;
+            for (yi, si) in y.iter_mut().zip(&self.s) {
+                let mut acc = 0.0;
+                for i in 0..N {
+                    acc += si[i] * self.q[i];
+                }
+                *yi = acc;
+            }
+        }
+        if self.q.iter().chain(&self.v).any(|x| !(x.abs() < BLOW_UP)) {
+            return Err(Diverged { sample: self.samples });
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.q = [0.0; N];
+        self.v = [0.0; N];
+        self.g0 = [0.0; N];
+        self.has_prev = false;
+        self.samples = 0;
+    }
+}
+
+macro_rules! engines {
+    ($($variant:ident = $n:literal),*) => {
+        /// The kernel sized for the model (smallest supported size that holds its coordinates).
+        #[derive(Debug, Clone)]
+        enum Engine { $($variant(Box<Kernel<$n>>)),* }
+
+        impl Engine {
+            fn new(model: &Model, dt: f64) -> Engine {
+                let n = model.n_dofs();
+                $(if n <= $n { return Engine::$variant(Box::new(Kernel::<$n>::new(model, dt))); })*
+                panic!("models are validated to at most 64 coordinates, this one has {n}")
+            }
+        }
+
+        macro_rules! with_kernel {
+            ($e:expr, $k:ident => $body:expr) => {
+                match $e { $(Engine::$variant($k) => $body),* }
+            };
+        }
+    };
+}
+
+engines!(D1 = 1, D2 = 2, D3 = 3, D4 = 4, D5 = 5, D6 = 6, D7 = 7, D8 = 8, D16 = 16, D32 = 32, D64 = 64);
+
+/// A compiled model ready to integrate: a fixed-size kernel chosen by the model's size.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    engine: Engine,
+    n_in: usize,
+    n_out: usize,
+    dt: f64,
+}
+
+impl Simulator {
+    /// Compiles `model` (validated, at most 64 coordinates) for step `dt`; the step check is
+    /// [`crate::stability::check_step`].
+    pub fn new(model: &Model, dt: f64) -> Simulator {
+        Simulator { engine: Engine::new(model, dt), n_in: model.n_inputs(), n_out: model.n_outputs(), dt }
     }
 
     /// Number of drive channels per sample.
@@ -113,145 +226,33 @@ impl Simulator {
 
     /// Back to rest: zero state, no previous input sample.
     pub fn reset(&mut self) {
-        self.q.iter_mut().for_each(|x| *x = 0.0);
-        self.v.iter_mut().for_each(|x| *x = 0.0);
-        self.has_prev = false;
-        self.samples = 0;
+        with_kernel!(&mut self.engine, k => k.reset())
     }
 
     /// Generalised positions (for tests and diagnostics).
     pub fn positions(&self) -> &[f64] {
-        &self.q
+        with_kernel!(&self.engine, k => &k.q[..k.n])
     }
 
     /// Generalised velocities.
     pub fn velocities(&self) -> &[f64] {
-        &self.v
+        with_kernel!(&self.engine, k => &k.v[..k.n])
     }
 
     /// Sets the state (free-response tests start from a displaced state).
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) {
-        self.q.copy_from_slice(q);
-        self.v.copy_from_slice(v);
+        with_kernel!(&mut self.engine, k => {
+            let n = k.n;
+            k.q[..n].copy_from_slice(q);
+            k.v[..n].copy_from_slice(v);
+        })
     }
 
     /// Integrates one block: `drive` holds samples with `n_inputs` channels interleaved,
     /// `response` receives as many samples with `n_outputs` channels interleaved. Blocks of a play
     /// are fed back to back; the first sample after [`reset`](Self::reset) is the rest state.
     pub fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
-        let n_in = self.n_in;
-        let n_out = self.n_out;
-        debug_assert_eq!(drive.len() / n_in, response.len() / n_out);
-        for (u, y) in drive.chunks_exact(n_in).zip(response.chunks_exact_mut(n_out)) {
-            self.input_forces(u);
-            if self.has_prev {
-                self.step();
-            }
-            std::mem::swap(&mut self.g0, &mut self.g1);
-            self.has_prev = true;
-            self.samples += 1;
-            for (i, yi) in y.iter_mut().enumerate() {
-                let s = &self.s[i * self.n..(i + 1) * self.n];
-                *yi = s.iter().zip(&self.q).map(|(a, b)| a * b).sum();
-            }
-        }
-        let bad = self.q.iter().chain(&self.v).any(|x| !(x.abs() < BLOW_UP));
-        if bad {
-            return Err(Diverged { sample: self.samples });
-        }
-        Ok(())
-    }
-
-    /// Writes `B u` into `g1` (the forces at the end of the coming step).
-    #[inline]
-    fn input_forces(&mut self, u: &[f64]) {
-        let n = self.n;
-        self.g1.iter_mut().for_each(|x| *x = 0.0);
-        for (j, uj) in u.iter().enumerate() {
-            let b = &self.b[j * n..(j + 1) * n];
-            for (g, bj) in self.g1.iter_mut().zip(b) {
-                *g += bj * uj;
-            }
-        }
-    }
-
-    /// One RK4 step from the previous sample (forces `g0`) to the current one (forces `g1`).
-    #[inline]
-    fn step(&mut self) {
-        let h = self.dt;
-        for i in 0..self.n {
-            self.gm[i] = 0.5 * (self.g0[i] + self.g1[i]);
-        }
-        // Stage 1 at (q, v) with g0.
-        accel(self, Stage::Start);
-        for i in 0..self.n {
-            self.aq[i] = self.v[i];
-            self.av[i] = self.kv[i];
-            self.qs[i] = self.q[i] + 0.5 * h * self.v[i];
-            self.vs[i] = self.v[i] + 0.5 * h * self.kv[i];
-        }
-        // Stage 2 at the midpoint with gm.
-        accel(self, Stage::Mid);
-        for i in 0..self.n {
-            let k2q = self.vs[i];
-            self.aq[i] += 2.0 * k2q;
-            self.av[i] += 2.0 * self.kv[i];
-            self.qs[i] = self.q[i] + 0.5 * h * k2q;
-            self.vs[i] = self.v[i] + 0.5 * h * self.kv[i];
-        }
-        // Stage 3 at the midpoint with gm.
-        accel(self, Stage::Mid);
-        for i in 0..self.n {
-            let k3q = self.vs[i];
-            self.aq[i] += 2.0 * k3q;
-            self.av[i] += 2.0 * self.kv[i];
-            self.qs[i] = self.q[i] + h * k3q;
-            self.vs[i] = self.v[i] + h * self.kv[i];
-        }
-        // Stage 4 at the end with g1.
-        accel(self, Stage::End);
-        let h6 = h / 6.0;
-        for i in 0..self.n {
-            self.aq[i] += self.vs[i];
-            self.av[i] += self.kv[i];
-            self.q[i] += h6 * self.aq[i];
-            self.v[i] += h6 * self.av[i];
-        }
-    }
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum Stage {
-    Start,
-    Mid,
-    End,
-}
-
-/// Accelerations into `kv`: at (q, v) for `Start`, at (qs, vs) otherwise.
-#[inline(always)]
-fn accel(s: &mut Simulator, stage: Stage) {
-    let (q, v, g) = match stage {
-        Stage::Start => (&s.q, &s.v, &s.g0),
-        Stage::Mid => (&s.qs, &s.vs, &s.gm),
-        Stage::End => (&s.qs, &s.vs, &s.g1),
-    };
-    s.kv.copy_from_slice(g);
-    for e in 0..s.k.len() {
-        let (a, b) = (s.el_start[e], s.el_start[e + 1]);
-        let idx = &s.el_idx[a..b];
-        let coef = &s.el_coef[a..b];
-        let mut d = 0.0;
-        let mut dv = 0.0;
-        for (&i, &c) in idx.iter().zip(coef) {
-            d += c * q[i];
-            dv += c * v[i];
-        }
-        let f = s.k[e] * d + s.k3[e] * d * d * d + s.c[e] * dv;
-        for (&i, &c) in idx.iter().zip(coef) {
-            s.kv[i] -= c * f;
-        }
-    }
-    for (a, im) in s.kv.iter_mut().zip(&s.inv_mass) {
-        *a *= im;
+        debug_assert_eq!(drive.len() / self.n_in, response.len() / self.n_out);
+        with_kernel!(&mut self.engine, k => k.run_block(drive, response))
     }
 }

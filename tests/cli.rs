@@ -1,0 +1,200 @@
+//! The command line end to end: scenarios, validate, solo's JSON and run directory, bad input
+//! (exit 2, one sentence naming the key), determinism, measured targets, convert and report.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rigloop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rigloop")).args(args).output().expect("rigloop runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rigloop-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("stdout is not one JSON object ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn solo(args: &[&str], dir: &Path) -> (Output, serde_json::Value) {
+    let mut a = vec!["solo", "--json", "--quiet", "--out", dir.to_str().unwrap()];
+    a.extend_from_slice(args);
+    let out = rigloop(&a);
+    assert!(out.status.code().is_some_and(|c| c == 0 || c == 1), "exit {:?}: {}", out.status.code(), stderr(&out));
+    let j = json(&out);
+    (out, j)
+}
+
+#[test]
+fn scenarios_lists_every_thesis_case_and_show_round_trips() {
+    let out = rigloop(&["scenarios"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let names: Vec<&str> = text.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    for n in ["thesis-1dof-lin-random", "thesis-2dof-nl-snr12-smallgain", "thesis-4dof-nl", "full-car-nl"] {
+        assert!(names.contains(&n), "{n} missing");
+    }
+    assert_eq!(names.iter().filter(|n| n.starts_with("thesis-")).count(), 14);
+    let d = tmp("show");
+    for n in names {
+        let out = rigloop(&["scenarios", "--show", n]);
+        assert!(out.status.success());
+        let f = d.join(format!("{n}.toml"));
+        std::fs::write(&f, &out.stdout).unwrap();
+        let v = rigloop(&["validate", f.to_str().unwrap()]);
+        assert!(v.status.success(), "{n}: {}", stderr(&v));
+    }
+}
+
+#[test]
+fn solo_writes_the_contract_json_and_run_directory() {
+    let d = tmp("solo");
+    let (out, j) = solo(&["--scenario", "thesis-2dof-lin"], &d);
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(j["scenario"], "thesis-2dof-lin");
+    assert_eq!(j["status"], "converged");
+    assert_eq!(j["processes"], 1);
+    assert_eq!(j["criterion"], "united");
+    assert_eq!(j["drive_digest"].as_str().unwrap().len(), 64);
+    assert_eq!(j["error_pct"].as_array().unwrap().len(), 2);
+    assert_eq!(j["history"].as_array().unwrap().len() as u64, j["iterations"].as_u64().unwrap());
+    for f in ["summary.json", "scenario.toml", "convergence.csv", "frf.csv", "target.rsp", "drive.drv", "response.rsp", "plots/convergence.svg"] {
+        assert!(d.join(f).exists(), "{f} missing");
+    }
+    let conv = std::fs::read_to_string(d.join("convergence.csv")).unwrap();
+    assert!(conv.starts_with("iteration,channel,error_pct\n1,z,"));
+    let frf = std::fs::read_to_string(d.join("frf.csv")).unwrap();
+    assert!(frf.starts_with("frequency_hz,output,input,magnitude,phase_deg,coherence\n0,z,f,"));
+    // The resolved scenario reruns to the same drive.
+    let d2 = tmp("solo-again");
+    let (_, j2) = solo(&["--config", d.join("scenario.toml").to_str().unwrap()], &d2);
+    assert_eq!(j["drive_digest"], j2["drive_digest"]);
+}
+
+#[test]
+fn same_scenario_same_digest_and_overrides_change_it() {
+    let (_, a) = solo(&["--scenario", "thesis-4dof-nl"], &tmp("d1"));
+    let (_, b) = solo(&["--scenario", "thesis-4dof-nl"], &tmp("d2"));
+    assert_eq!(a["drive_digest"], b["drive_digest"]);
+    let (_, c) = solo(&["--scenario", "thesis-4dof-nl", "--set", "iteration.gain=0.8", "--unset", "iteration.first_gain"], &tmp("d3"));
+    assert_ne!(a["drive_digest"], c["drive_digest"]);
+}
+
+fn expect_bad(args: &[&str], names: &str) {
+    let out = rigloop(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(err.contains(names), "{args:?}: stderr does not name {names:?}: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "{args:?}: more than one line: {err}");
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_key() {
+    let d = tmp("bad");
+    let write = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let base = "name=\"b\"\ndt=0.01\nsamples=1000\nblock=100\nseed=1\n[model]\npreset=\"quarter-car\"\n";
+    let unknown = write("unknown.toml", &format!("{base}[iteration]\ngane=0.5\n"));
+    expect_bad(&["validate", &unknown], "gane");
+    expect_bad(&["solo", "--config", &unknown, "--json"], "gane");
+    let gain = write("gain.toml", &format!("{base}[iteration]\ngain=-1.0\n"));
+    expect_bad(&["validate", &gain], "iteration.gain");
+    let typ = write("type.toml", &format!("{base}[iteration]\ngain=\"fast\"\n"));
+    expect_bad(&["validate", &typ], "iteration.gain");
+    let syntax = write("syntax.toml", "name = \n");
+    expect_bad(&["validate", &syntax], "line 1");
+    let dt = write("dt.toml", &base.replace("dt=0.01", "dt=0.05"));
+    expect_bad(&["validate", &dt], "dt");
+    let param = write("param.toml", &format!("{base}params = {{ kz = 1.0 }}\n"));
+    expect_bad(&["validate", &param], "model.params.kz");
+    let shape = write(
+        "shape.toml",
+        "dt=0.01\nsamples=256\n[model]\ndofs=[\"a\",\"b\"]\nmass=[1.0,1.0]\n[[model.element]]\nname=\"s\"\ncoupling=[1.0]\nk=100.0\n[[model.input]]\nname=\"f\"\nvector=[1.0,0.0]\n[[model.output]]\nname=\"a\"\nvector=[1.0,0.0]\n",
+    );
+    expect_bad(&["validate", &shape], "model.element[0].coupling");
+    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.drive_limit=[1.0, 2.0]"], "iteration.drive_limit");
+    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "target.force=[]"], "target.force");
+    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.tolerance_pct=nan"], "iteration.tolerance_pct");
+    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "noequals"], "--set");
+    expect_bad(&["solo", "--scenario", "no-such-case"], "no-such-case");
+    expect_bad(&["validate", d.join("missing.toml").to_str().unwrap()], "missing.toml");
+    expect_bad(&["solo", "--target", d.join("missing.rsp").to_str().unwrap()], "missing.rsp");
+    let garbage = write("garbage.rsp", "not an rpc file at all");
+    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--target", &garbage], "garbage.rsp");
+}
+
+#[test]
+fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
+    // A simulated campaign's target written as RPC-III becomes the measured target of another.
+    let first = tmp("measured-src");
+    let (_, a) = solo(&["--scenario", "thesis-2dof-nl"], &first);
+    assert_eq!(a["status"], "converged");
+    let target = first.join("target.rsp");
+    let second = tmp("measured");
+    let (out, b) = solo(&["--scenario", "thesis-2dof-nl", "--target", target.to_str().unwrap()], &second);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(b["status"], "converged");
+    assert!(b["clean_error_pct"].is_null() && b["force_error_pct"].is_null());
+    // drive.drv reads back through convert, with the expected sample count.
+    let csv = second.join("drive.csv");
+    let conv = rigloop(&["convert", second.join("drive.drv").to_str().unwrap(), csv.to_str().unwrap()]);
+    assert!(conv.status.success(), "{}", stderr(&conv));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1001);
+    assert!(text.lines().next().unwrap().contains('f'));
+    // A CSV target with named columns in another order is matched by name.
+    let tcsv = second.join("target.csv");
+    assert!(rigloop(&["convert", target.to_str().unwrap(), tcsv.to_str().unwrap()]).status.success());
+    let t = std::fs::read_to_string(&tcsv).unwrap();
+    let swapped: String = t
+        .lines()
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            format!("{},{},{}\n", c[0], c[2], c[1])
+        })
+        .collect();
+    let sw = second.join("swapped.csv");
+    std::fs::write(&sw, swapped).unwrap();
+    let third = tmp("measured-csv");
+    let (out, c) = solo(&["--scenario", "thesis-2dof-nl", "--target", sw.to_str().unwrap()], &third);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(c["status"], "converged");
+}
+
+#[test]
+fn report_regenerates_plots() {
+    let d = tmp("report");
+    solo(&["--scenario", "thesis-4dof-lin"], &d);
+    std::fs::remove_dir_all(d.join("plots")).unwrap();
+    let out = rigloop(&["report", d.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    for f in ["convergence.svg", "overlay_z1.svg", "overlay_z4.svg", "frf_z1_fa.svg", "frf_z3_fb.svg", "drive_vs_force_fa.svg"] {
+        let text = std::fs::read_to_string(d.join("plots").join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(text.trim_start().starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{f} is not SVG");
+    }
+    let bad = rigloop(&["report", d.join("nope").to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn convert_needs_a_sample_interval_for_csv_without_time() {
+    let d = tmp("convert");
+    let csv = d.join("a.csv");
+    std::fs::write(&csv, "front,rear\n1.0,2.0\n3.0,4.0\n").unwrap();
+    let rsp = d.join("a.rsp");
+    expect_bad(&["convert", csv.to_str().unwrap(), rsp.to_str().unwrap()], "a.csv");
+    let out = rigloop(&["convert", csv.to_str().unwrap(), rsp.to_str().unwrap(), "--dt", "0.01"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    expect_bad(&["convert", csv.to_str().unwrap(), d.join("a.xyz").to_str().unwrap(), "--dt", "0.01"], "xyz");
+}
