@@ -86,7 +86,13 @@ pub fn frf_csv(setup: &CampaignSetup, result: &CampaignResult) -> String {
     s
 }
 
-fn write_history(path: &Path, dt: f64, channels: Vec<ChannelInfo>, values: &[f64], tt: TimeType) -> Result<(), CliError> {
+fn write_history(
+    path: &Path,
+    dt: f64,
+    channels: Vec<ChannelInfo>,
+    values: &[f64],
+    tt: TimeType,
+) -> Result<(), CliError> {
     let th = TimeHistory::from_interleaved(dt, channels, values, tt);
     let opts = Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Rpc3WriteOptions::default() };
     write_rpc3(path, &th, &opts).map_err(CliError::runtime)

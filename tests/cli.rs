@@ -16,7 +16,8 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn json(out: &Output) -> serde_json::Value {
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("stdout is not one JSON object ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("stdout is not one JSON object ({e}): {}", String::from_utf8_lossy(&out.stdout)))
 }
 
 fn stderr(out: &Output) -> String {
@@ -65,7 +66,16 @@ fn solo_writes_the_contract_json_and_run_directory() {
     assert_eq!(j["drive_digest"].as_str().unwrap().len(), 64);
     assert_eq!(j["error_pct"].as_array().unwrap().len(), 2);
     assert_eq!(j["history"].as_array().unwrap().len() as u64, j["iterations"].as_u64().unwrap());
-    for f in ["summary.json", "scenario.toml", "convergence.csv", "frf.csv", "target.rsp", "drive.drv", "response.rsp", "plots/convergence.svg"] {
+    for f in [
+        "summary.json",
+        "scenario.toml",
+        "convergence.csv",
+        "frf.csv",
+        "target.rsp",
+        "drive.drv",
+        "response.rsp",
+        "plots/convergence.svg",
+    ] {
         assert!(d.join(f).exists(), "{f} missing");
     }
     let conv = std::fs::read_to_string(d.join("convergence.csv")).unwrap();
@@ -83,7 +93,10 @@ fn same_scenario_same_digest_and_overrides_change_it() {
     let (_, a) = solo(&["--scenario", "thesis-4dof-nl"], &tmp("d1"));
     let (_, b) = solo(&["--scenario", "thesis-4dof-nl"], &tmp("d2"));
     assert_eq!(a["drive_digest"], b["drive_digest"]);
-    let (_, c) = solo(&["--scenario", "thesis-4dof-nl", "--set", "iteration.gain=0.8", "--unset", "iteration.first_gain"], &tmp("d3"));
+    let (_, c) = solo(
+        &["--scenario", "thesis-4dof-nl", "--set", "iteration.gain=0.8", "--unset", "iteration.first_gain"],
+        &tmp("d3"),
+    );
     assert_ne!(a["drive_digest"], c["drive_digest"]);
 }
 
@@ -123,9 +136,15 @@ fn bad_input_exits_2_naming_the_key() {
         "dt=0.01\nsamples=256\n[model]\ndofs=[\"a\",\"b\"]\nmass=[1.0,1.0]\n[[model.element]]\nname=\"s\"\ncoupling=[1.0]\nk=100.0\n[[model.input]]\nname=\"f\"\nvector=[1.0,0.0]\n[[model.output]]\nname=\"a\"\nvector=[1.0,0.0]\n",
     );
     expect_bad(&["validate", &shape], "model.element[0].coupling");
-    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.drive_limit=[1.0, 2.0]"], "iteration.drive_limit");
+    expect_bad(
+        &["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.drive_limit=[1.0, 2.0]"],
+        "iteration.drive_limit",
+    );
     expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "target.force=[]"], "target.force");
-    expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.tolerance_pct=nan"], "iteration.tolerance_pct");
+    expect_bad(
+        &["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.tolerance_pct=nan"],
+        "iteration.tolerance_pct",
+    );
     expect_bad(&["solo", "--scenario", "thesis-2dof-lin", "--set", "noequals"], "--set");
     expect_bad(&["solo", "--scenario", "no-such-case"], "no-such-case");
     expect_bad(&["validate", d.join("missing.toml").to_str().unwrap()], "missing.toml");
@@ -179,7 +198,14 @@ fn report_regenerates_plots() {
     std::fs::remove_dir_all(d.join("plots")).unwrap();
     let out = rigloop(&["report", d.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
-    for f in ["convergence.svg", "overlay_z1.svg", "overlay_z4.svg", "frf_z1_fa.svg", "frf_z3_fb.svg", "drive_vs_force_fa.svg"] {
+    for f in [
+        "convergence.svg",
+        "overlay_z1.svg",
+        "overlay_z4.svg",
+        "frf_z1_fa.svg",
+        "frf_z3_fb.svg",
+        "drive_vs_force_fa.svg",
+    ] {
         let text = std::fs::read_to_string(d.join("plots").join(f)).unwrap_or_else(|_| panic!("{f} missing"));
         assert!(text.trim_start().starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{f} is not SVG");
     }

@@ -11,7 +11,9 @@ pub mod setup;
 pub mod signals;
 pub mod spectrum;
 
-pub use campaign::{run_campaign, CampaignResult, CorrectionLaw, FixedFrfLaw, IterationRecord, Observer, Rig, RigError, Status};
+pub use campaign::{
+    run_campaign, CampaignResult, CorrectionLaw, FixedFrfLaw, IterationRecord, Observer, Rig, RigError, Status,
+};
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;
 pub use setup::{CampaignSetup, SetupError, Target};

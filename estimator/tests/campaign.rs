@@ -92,11 +92,7 @@ fn same_scenario_gives_bit_identical_drives_and_seed_changes_them() {
 #[test]
 fn final_drive_is_the_best_played_one() {
     let r = run(&builtin("thesis-2dof-nl-snr12", &[]));
-    let best = r
-        .history
-        .iter()
-        .min_by(|a, b| a.united_error_pct.partial_cmp(&b.united_error_pct).unwrap())
-        .unwrap();
+    let best = r.history.iter().min_by(|a, b| a.united_error_pct.partial_cmp(&b.united_error_pct).unwrap()).unwrap();
     assert_eq!(r.best_iteration, best.iteration);
     assert!((r.united_error_pct - best.united_error_pct).abs() < 1e-12);
 }
@@ -126,7 +122,11 @@ fn strongly_nonlinear_sdof_diverges_and_is_reported() {
 fn mimo_identification_converges_like_simo_on_the_half_car() {
     let s = builtin(
         "thesis-4dof-lin",
-        &[set("identification.mode", "\"mimo\""), set("identification.signal", "\"multisine\""), set("identification.realisations", "2")],
+        &[
+            set("identification.mode", "\"mimo\""),
+            set("identification.signal", "\"multisine\""),
+            set("identification.realisations", "2"),
+        ],
     );
     let r = run(&s);
     assert_eq!(r.status, Status::Converged);

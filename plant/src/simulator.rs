@@ -3,6 +3,9 @@
 //! Sample `n` of the drive acts at `t = n dt`; response sample `n` is the state at `t = n dt`.
 //! The per-sample path allocates nothing, and a block split never changes a result.
 
+// Index loops over the fixed-size kernel arrays read like the equations and vectorise well.
+#![allow(clippy::needless_range_loop)]
+
 use crate::model::Model;
 
 /// The state grew without bound (or became non-finite) while integrating.
@@ -59,7 +62,11 @@ impl<const N: usize> Kernel<N> {
             n,
             dt,
             inv_mass,
-            elements: model.elements.iter().map(|e| El { a: pad(&e.coupling), k: e.k, k3: e.k_cubic, c: e.c }).collect(),
+            elements: model
+                .elements
+                .iter()
+                .map(|e| El { a: pad(&e.coupling), k: e.k, k3: e.k_cubic, c: e.c })
+                .collect(),
             b: model.inputs.iter().map(|i| pad(&i.vector)).collect(),
             s: model.outputs.iter().map(|o| pad(&o.vector)).collect(),
             q: [0.0; N],
@@ -154,7 +161,7 @@ impl<const N: usize> Kernel<N> {
                 *yi = acc;
             }
         }
-        if self.q.iter().chain(&self.v).any(|x| !(x.abs() < BLOW_UP)) {
+        if self.q.iter().chain(&self.v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP) {
             return Err(Diverged { sample: self.samples });
         }
         Ok(())

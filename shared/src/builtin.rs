@@ -131,7 +131,7 @@ max_iterations = 30
 
 fn full_car() -> String {
     r#"name = "full-car-nl"
-description = "Four-poster full vehicle (7 DOF, 4 wheel forces, 8 outputs) with cubic suspension and tyres"
+description = "Four-poster full vehicle (7 DOF, 4 wheel forces, 8 outputs); cubic springs reach about 60 % of the linear force at peak deflection"
 dt = 0.01
 samples = 8192
 block = 256
@@ -141,7 +141,7 @@ settle_cycles = 1
 
 [model]
 preset = "full-car"
-params = { ksf = 8000.0, ksf_3 = 40000.0, ksr = 9000.0, ksr_3 = 45000.0, kt = 110000.0, kt_3 = 330000.0 }
+params = { ksf = 8000.0, ksf_3 = 2.4e6, ksr = 9000.0, ksr_3 = 2.6e6, kt = 110000.0, kt_3 = 3.2e7 }
 
 [target]
 source = "simulated"
@@ -172,20 +172,160 @@ const COSINE_45K: &str = r#"{ kind = "cosine", amplitude = 45000.0, frequency = 
 pub fn builtins() -> Vec<Builtin> {
     let b = |name: &'static str, description: &'static str, toml: String| Builtin { name, description, toml };
     vec![
-        b("thesis-1dof-lin-random", "Thesis 6.1: linear 1-DOF, random force 45 kN, periodic", dof1("thesis-1dof-lin-random", "Thesis 6.1: linear 1-DOF, random force 45 kN, periodic", false, RANDOM_45K, 1.0)),
-        b("thesis-1dof-nl-random", "Thesis 6.1: cubic 1-DOF, random force 45 kN, periodic", dof1("thesis-1dof-nl-random", "Thesis 6.1: cubic 1-DOF, random force 45 kN, periodic", true, RANDOM_45K, 1.0)),
-        b("thesis-1dof-lin-chirp", "Thesis 6.1: linear 1-DOF, chirp 22 kN 0.1-10 Hz, periodic", dof1("thesis-1dof-lin-chirp", "Thesis 6.1: linear 1-DOF, chirp 22 kN 0.1-10 Hz, periodic", false, CHIRP_22K, 1.0)),
-        b("thesis-1dof-nl-chirp", "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6", dof1("thesis-1dof-nl-chirp", "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6", true, CHIRP_22K, 0.6)),
-        b("thesis-1dof-lin-cosine", "Thesis 6.1: linear 1-DOF, cosine 45 kN at 1 Hz, periodic", dof1("thesis-1dof-lin-cosine", "Thesis 6.1: linear 1-DOF, cosine 45 kN at 1 Hz, periodic", false, COSINE_45K, 1.0)),
-        b("thesis-1dof-nl-cosine", "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, periodic", dof1("thesis-1dof-nl-cosine", "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, periodic", true, COSINE_45K, 1.0)),
-        b("thesis-2dof-lin", "Thesis 6.2: linear quarter car, random 12 kN, gain 0.5", dof2("thesis-2dof-lin", "Thesis 6.2: linear quarter car, random 12 kN, gain 0.5", false, 12000.0, None, 0.5, 50)),
-        b("thesis-2dof-nl", "Thesis 6.2: cubic quarter car, random 12 kN, gain 0.5", dof2("thesis-2dof-nl", "Thesis 6.2: cubic quarter car, random 12 kN, gain 0.5", true, 12000.0, None, 0.5, 50)),
-        b("thesis-2dof-nl-snr12", "Thesis 6.2: cubic quarter car, 12 dB target noise", dof2("thesis-2dof-nl-snr12", "Thesis 6.2: cubic quarter car, 12 dB target noise", true, 12000.0, Some(12.0), 0.5, 50)),
-        b("thesis-2dof-nl-snr12-smallgain", "Thesis 6.2: cubic quarter car, 12 dB noise, gain 0.01, 500 cycles", dof2("thesis-2dof-nl-snr12-smallgain", "Thesis 6.2: cubic quarter car, 12 dB noise, gain 0.01, 500 cycles", true, 12000.0, Some(12.0), 0.01, 500)),
-        b("thesis-2dof-nl-6kn-snr12", "Thesis 6.2: cubic quarter car, random 6 kN, 12 dB noise", dof2("thesis-2dof-nl-6kn-snr12", "Thesis 6.2: cubic quarter car, random 6 kN, 12 dB noise", true, 6000.0, Some(12.0), 0.5, 50)),
-        b("thesis-2dof-nl-snr30", "Thesis 6.2: cubic quarter car, 30 dB target noise", dof2("thesis-2dof-nl-snr30", "Thesis 6.2: cubic quarter car, 30 dB target noise", true, 12000.0, Some(30.0), 0.5, 50)),
-        b("thesis-4dof-lin", "Thesis 6.3: linear half car, two random wheel forces 10 kN", dof4("thesis-4dof-lin", "Thesis 6.3: linear half car, two random wheel forces 10 kN", false)),
-        b("thesis-4dof-nl", "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)", dof4("thesis-4dof-nl", "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)", true)),
+        b(
+            "thesis-1dof-lin-random",
+            "Thesis 6.1: linear 1-DOF, random force 45 kN, periodic",
+            dof1(
+                "thesis-1dof-lin-random",
+                "Thesis 6.1: linear 1-DOF, random force 45 kN, periodic",
+                false,
+                RANDOM_45K,
+                1.0,
+            ),
+        ),
+        b(
+            "thesis-1dof-nl-random",
+            "Thesis 6.1: cubic 1-DOF, random force 45 kN, periodic",
+            dof1(
+                "thesis-1dof-nl-random",
+                "Thesis 6.1: cubic 1-DOF, random force 45 kN, periodic",
+                true,
+                RANDOM_45K,
+                1.0,
+            ),
+        ),
+        b(
+            "thesis-1dof-lin-chirp",
+            "Thesis 6.1: linear 1-DOF, chirp 22 kN 0.1-10 Hz, periodic",
+            dof1(
+                "thesis-1dof-lin-chirp",
+                "Thesis 6.1: linear 1-DOF, chirp 22 kN 0.1-10 Hz, periodic",
+                false,
+                CHIRP_22K,
+                1.0,
+            ),
+        ),
+        b(
+            "thesis-1dof-nl-chirp",
+            "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6",
+            dof1(
+                "thesis-1dof-nl-chirp",
+                "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6",
+                true,
+                CHIRP_22K,
+                0.6,
+            ),
+        ),
+        b(
+            "thesis-1dof-lin-cosine",
+            "Thesis 6.1: linear 1-DOF, cosine 45 kN at 1 Hz, periodic",
+            dof1(
+                "thesis-1dof-lin-cosine",
+                "Thesis 6.1: linear 1-DOF, cosine 45 kN at 1 Hz, periodic",
+                false,
+                COSINE_45K,
+                1.0,
+            ),
+        ),
+        b(
+            "thesis-1dof-nl-cosine",
+            "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, periodic",
+            dof1(
+                "thesis-1dof-nl-cosine",
+                "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, periodic",
+                true,
+                COSINE_45K,
+                1.0,
+            ),
+        ),
+        b(
+            "thesis-2dof-lin",
+            "Thesis 6.2: linear quarter car, random 12 kN, gain 0.5",
+            dof2(
+                "thesis-2dof-lin",
+                "Thesis 6.2: linear quarter car, random 12 kN, gain 0.5",
+                false,
+                12000.0,
+                None,
+                0.5,
+                50,
+            ),
+        ),
+        b(
+            "thesis-2dof-nl",
+            "Thesis 6.2: cubic quarter car, random 12 kN, gain 0.5",
+            dof2(
+                "thesis-2dof-nl",
+                "Thesis 6.2: cubic quarter car, random 12 kN, gain 0.5",
+                true,
+                12000.0,
+                None,
+                0.5,
+                50,
+            ),
+        ),
+        b(
+            "thesis-2dof-nl-snr12",
+            "Thesis 6.2: cubic quarter car, 12 dB target noise",
+            dof2(
+                "thesis-2dof-nl-snr12",
+                "Thesis 6.2: cubic quarter car, 12 dB target noise",
+                true,
+                12000.0,
+                Some(12.0),
+                0.5,
+                50,
+            ),
+        ),
+        b(
+            "thesis-2dof-nl-snr12-smallgain",
+            "Thesis 6.2: cubic quarter car, 12 dB noise, gain 0.01, 500 cycles",
+            dof2(
+                "thesis-2dof-nl-snr12-smallgain",
+                "Thesis 6.2: cubic quarter car, 12 dB noise, gain 0.01, 500 cycles",
+                true,
+                12000.0,
+                Some(12.0),
+                0.01,
+                500,
+            ),
+        ),
+        b(
+            "thesis-2dof-nl-6kn-snr12",
+            "Thesis 6.2: cubic quarter car, random 6 kN, 12 dB noise",
+            dof2(
+                "thesis-2dof-nl-6kn-snr12",
+                "Thesis 6.2: cubic quarter car, random 6 kN, 12 dB noise",
+                true,
+                6000.0,
+                Some(12.0),
+                0.5,
+                50,
+            ),
+        ),
+        b(
+            "thesis-2dof-nl-snr30",
+            "Thesis 6.2: cubic quarter car, 30 dB target noise",
+            dof2(
+                "thesis-2dof-nl-snr30",
+                "Thesis 6.2: cubic quarter car, 30 dB target noise",
+                true,
+                12000.0,
+                Some(30.0),
+                0.5,
+                50,
+            ),
+        ),
+        b(
+            "thesis-4dof-lin",
+            "Thesis 6.3: linear half car, two random wheel forces 10 kN",
+            dof4("thesis-4dof-lin", "Thesis 6.3: linear half car, two random wheel forces 10 kN", false),
+        ),
+        b(
+            "thesis-4dof-nl",
+            "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)",
+            dof4("thesis-4dof-nl", "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)", true),
+        ),
         b("full-car-nl", "Four-poster full vehicle, cubic suspension and tyres, MIMO identification", full_car()),
     ]
 }
