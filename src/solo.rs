@@ -43,6 +43,7 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let setup = CampaignSetup::new(&loaded.scenario, loaded.measured)?;
     let mut progress = Progress::new(&setup.scenario.name, setup.scenario.iteration.tolerance_pct, args.quiet);
     let outcome = run_setup(setup, &mut progress)?;
+    progress.finish();
     let dir: PathBuf = args.out.clone().unwrap_or_else(|| rundir::default_run_dir(&outcome.setup.scenario.name));
     let mut summary = Summary::new(&outcome.setup.scenario, &outcome.result, 0.0, 1, &dir.display().to_string());
     summary.wall_s = t0.elapsed().as_secs_f64();

@@ -224,3 +224,21 @@ fn convert_needs_a_sample_interval_for_csv_without_time() {
     assert!(out.status.success(), "{}", stderr(&out));
     expect_bad(&["convert", csv.to_str().unwrap(), d.join("a.xyz").to_str().unwrap(), "--dt", "0.01"], "xyz");
 }
+
+#[test]
+fn scenario_file_target_is_relative_to_the_scenario_and_checks_dt() {
+    let src = tmp("file-target-src");
+    solo(&["--scenario", "thesis-2dof-lin"], &src);
+    let d = tmp("file-target");
+    std::fs::copy(src.join("target.rsp"), d.join("road.rsp")).unwrap();
+    let show = rigloop(&["scenarios", "--show", "thesis-2dof-lin"]);
+    let base = String::from_utf8_lossy(&show.stdout).replace("source = \"simulated\"", "source = \"file\"\nfile = \"road.rsp\"");
+    let good = d.join("good.toml");
+    std::fs::write(&good, &base).unwrap();
+    let (out, j) = solo(&["--config", good.to_str().unwrap()], &d.join("run"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(j["status"], "converged");
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, base.replace("dt = 0.01", "dt = 0.005")).unwrap();
+    expect_bad(&["solo", "--config", bad.to_str().unwrap()], "DELTA_T");
+}

@@ -132,3 +132,11 @@ fn mimo_identification_converges_like_simo_on_the_half_car() {
     assert_eq!(r.status, Status::Converged);
     assert!(r.iterations <= 13);
 }
+
+#[test]
+fn full_car_nl_converges_with_mimo_identification() {
+    let r = run(&builtin("full-car-nl", &[]));
+    assert_eq!(r.status, Status::Converged);
+    assert_eq!(r.error_pct.len(), 8);
+    assert!(r.error_pct.iter().all(|e| *e <= 1.5));
+}
