@@ -12,25 +12,9 @@ use std::path::{Path, PathBuf};
 
 /// The default run directory: `runs/<scenario>-<UTC timestamp>-<pid>/`.
 pub fn default_run_dir(scenario: &str) -> PathBuf {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    PathBuf::from("runs").join(format!("{scenario}-{}-{}", utc_stamp(secs), std::process::id()))
-}
-
-/// `YYYYMMDDTHHMMSSZ` for seconds since the epoch.
-pub fn utc_stamp(secs: u64) -> String {
-    let days = (secs / 86_400) as i64;
-    let rem = secs % 86_400;
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
-    format!("{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    let t = rigloop_shared::clock::UtcTime::now();
+    let stamp = format!("{:04}{:02}{:02}T{:02}{:02}{:02}Z", t.year, t.month, t.day, t.hour, t.minute, t.second);
+    PathBuf::from("runs").join(format!("{scenario}-{stamp}-{}", std::process::id()))
 }
 
 /// Creates the run directory (and `plots/`).

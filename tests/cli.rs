@@ -232,7 +232,8 @@ fn scenario_file_target_is_relative_to_the_scenario_and_checks_dt() {
     let d = tmp("file-target");
     std::fs::copy(src.join("target.rsp"), d.join("road.rsp")).unwrap();
     let show = rigloop(&["scenarios", "--show", "thesis-2dof-lin"]);
-    let base = String::from_utf8_lossy(&show.stdout).replace("source = \"simulated\"", "source = \"file\"\nfile = \"road.rsp\"");
+    let base = String::from_utf8_lossy(&show.stdout)
+        .replace("source = \"simulated\"", "source = \"file\"\nfile = \"road.rsp\"");
     let good = d.join("good.toml");
     std::fs::write(&good, &base).unwrap();
     let (out, j) = solo(&["--config", good.to_str().unwrap()], &d.join("run"));

@@ -2,6 +2,7 @@
 //! seed-derived randomness. Every process links this crate so that type identity matches.
 
 pub mod builtin;
+pub mod clock;
 pub mod convert;
 pub mod csvfile;
 pub mod ipc;

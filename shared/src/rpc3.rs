@@ -579,20 +579,8 @@ fn encode_rpc3_named(th: &TimeHistory, options: &Rpc3WriteOptions, file: &str) -
 
 /// The current UTC time as `DD-Mon-YYYY HH:MM:SS`, for the `DATE` key.
 fn date_now() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    let days = (secs / 86_400) as i64;
-    let rem = secs % 86_400;
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
+    let t = crate::clock::UtcTime::now();
     const MONTHS: [&str; 12] = ["Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"];
-    let mon = MONTHS.get((month - 1) as usize).copied().unwrap_or("Jan");
-    format!("{day:02}-{mon}-{year} {:02}:{:02}:{:02}", rem / 3600, (rem / 60) % 60, rem % 60)
+    let mon = MONTHS.get((t.month as usize).wrapping_sub(1)).copied().unwrap_or("Jan");
+    format!("{:02}-{mon}-{} {:02}:{:02}:{:02}", t.day, t.year, t.hour, t.minute, t.second)
 }
