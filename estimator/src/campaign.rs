@@ -231,7 +231,11 @@ pub fn run_campaign(
     let mut step = vec![0.0; n * n_in];
     let mut candidate = vec![0.0; n * n_in];
     let mut response = vec![0.0; n * n_out];
-    let mut best: Option<(f64, u32, Vec<f64>, Vec<f64>)> = None;
+    // The best played drive so far and its response, in buffers allocated once.
+    let mut best_crit = f64::INFINITY;
+    let mut best_iteration = 0u32;
+    let mut best_drive = vec![0.0; n * n_in];
+    let mut best_response = vec![0.0; n * n_out];
     let mut history: Vec<IterationRecord> = Vec::new();
     let mut growth_streak = 0;
     let mut last_crit = f64::NAN;
@@ -276,14 +280,17 @@ pub fn run_campaign(
         if !finite {
             break Status::Diverged;
         }
-        let best_crit = best.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY);
+        let previous_best = best_crit;
         if crit < best_crit {
-            best = Some((crit, k, drive.clone(), response.clone()));
+            best_crit = crit;
+            best_iteration = k;
+            best_drive.copy_from_slice(&drive);
+            best_response.copy_from_slice(&response);
         }
         if crit <= it.tolerance_pct {
             break Status::Converged;
         }
-        if crit > 2.0 * best_crit.min(crit) {
+        if crit > 2.0 * previous_best {
             break Status::Diverged;
         }
         if last_crit.is_finite() && crit > 1.05 * last_crit {
@@ -303,10 +310,7 @@ pub fn run_campaign(
         correction_ns = t0.elapsed().as_nanos() as u64;
         gain = it.gain;
     };
-    let (best_iteration, final_drive, final_response) = match best {
-        Some((_, i, d, r)) => (i, d, r),
-        None => (0, drive, response),
-    };
+    let (final_drive, final_response) = if best_iteration > 0 { (best_drive, best_response) } else { (drive, response) };
     Ok(finish(setup, status, k, best_iteration, history, final_drive, final_response, frf, inverse))
 }
 
