@@ -310,7 +310,8 @@ pub fn run_campaign(
         correction_ns = t0.elapsed().as_nanos() as u64;
         gain = it.gain;
     };
-    let (final_drive, final_response) = if best_iteration > 0 { (best_drive, best_response) } else { (drive, response) };
+    let (final_drive, final_response) =
+        if best_iteration > 0 { (best_drive, best_response) } else { (drive, response) };
     Ok(finish(setup, status, k, best_iteration, history, final_drive, final_response, frf, inverse))
 }
 

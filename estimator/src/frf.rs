@@ -25,8 +25,9 @@ pub struct FrfMatrix {
     pub dt: f64,
     /// `H` per line, row-major (output, input): index `(k * n_out + i) * n_in + j`.
     pub h: Vec<Complex64>,
-    /// Coherence per line and (output, input), same indexing (MIMO: multiple coherence of the
-    /// output, repeated across inputs).
+    /// Coherence per line and (output, input), same indexing: SIMO the ordinary coherence of
+    /// each pair over its play's periods, MIMO the multiple coherence of the output (repeated
+    /// across inputs).
     pub coherence: Vec<f64>,
     /// Lines that were excited, in band and coherent enough to invert.
     pub active: Vec<bool>,
@@ -174,6 +175,8 @@ pub fn estimate_h1(plan: &IdentificationPlan, responses: &[Vec<f64>], n_out: usi
     let mut suu = vec![ZERO; lines * n_in * n_in];
     let mut syu = vec![ZERO; lines * n_out * n_in];
     let mut syy = vec![0.0; lines * n_out];
+    // SIMO: output power per (line, output, excited input) for the ordinary coherence per pair.
+    let mut syy_pair = vec![0.0; lines * m];
     let mut uspec = vec![vec![ZERO; lines]; n_in];
     let mut yspec = vec![vec![ZERO; lines]; n_out];
     for ((req, drive), resp) in plan.plays.iter().zip(responses) {
@@ -194,6 +197,9 @@ pub fn estimate_h1(plan: &IdentificationPlan, responses: &[Vec<f64>], n_out: usi
                 for i in 0..n_out {
                     let y = yspec[i][k];
                     syy[k * n_out + i] += y.norm_sqr();
+                    if plan.mode == IdentMode::Simo && (req.cycle as usize) < n_in {
+                        syy_pair[(k * n_out + i) * n_in + req.cycle as usize] += y.norm_sqr();
+                    }
                     for j in 0..n_in {
                         syu[(k * n_out + i) * n_in + j] += y * uspec[j][k].conj();
                     }

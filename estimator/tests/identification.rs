@@ -193,3 +193,32 @@ fn schroeder_has_flat_spectrum_and_requested_peak() {
     let rms = (x.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
     assert!(peak / rms < 2.0, "crest factor {}", peak / rms);
 }
+
+#[test]
+fn coherence_is_one_without_noise_and_drops_with_sensor_noise() {
+    let model = presets::build("quarter-car", &BTreeMap::new()).unwrap();
+    let (n, dt) = (1000, 0.01);
+    let s = spec(SignalKind::Schroeder, IdentMode::Simo, [0.0, 50.0]);
+    let clean = identify(&model, &s, n, dt, 2);
+    for k in 1..clean.lines() - 1 {
+        assert!(clean.coherence_at(k).iter().all(|c| (c - 1.0).abs() < 1e-9), "line {k}");
+    }
+    // Sensor noise (as with noise.on = "all") lowers the coherence where the response is weak.
+    let plan = plan_identification(&s, n, dt, 1, 2, 7);
+    let sensor = rigloop_plant::SensorNoise { seed: 3, sigma: vec![1e-4, 1e-4] };
+    let mut rig = SimulatedRig::new(Simulator::new(&model, dt), Some(sensor));
+    let responses: Vec<Vec<f64>> = plan
+        .plays
+        .iter()
+        .map(|(req, drive)| {
+            let mut r = vec![0.0; req.measured as usize * n * 2];
+            rig.play(req, drive, &mut r).unwrap();
+            r
+        })
+        .collect();
+    let noisy = estimate_h1(&plan, &responses, 2);
+    let low = noisy.coherence_at(5)[0];
+    let high = noisy.coherence_at(450)[0];
+    assert!(low > 0.99, "coherence at 0.5 Hz {low}");
+    assert!(high < 0.9, "coherence at 45 Hz {high}");
+}
