@@ -1,118 +1,25 @@
-//! The run directory of DESIGN section 6: resolved scenario, summary, convergence and FRF tables,
-//! RPC-III target/drive/response files and plots. The summary is written last, so a directory
-//! with a `summary.json` is complete.
+//! The run directory of DESIGN section 6; the writers live in the estimator crate (the estimator
+//! process writes its results itself), wrapped here with the orchestrator's error type.
 
 use crate::error::CliError;
 use crate::summary::Summary;
+use rigloop_estimator::rundir as lib;
 use rigloop_estimator::{CampaignResult, CampaignSetup};
-use rigloop_shared::rpc3::{write_rpc3, DataType, Rpc3WriteOptions};
-use rigloop_shared::{ChannelInfo, TimeHistory, TimeType};
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// The default run directory: `runs/<scenario>-<UTC timestamp>-<pid>/`.
-pub fn default_run_dir(scenario: &str) -> PathBuf {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    PathBuf::from("runs").join(format!("{scenario}-{}-{}", utc_stamp(secs), std::process::id()))
-}
-
-/// `YYYYMMDDTHHMMSSZ` for seconds since the epoch.
-pub fn utc_stamp(secs: u64) -> String {
-    let days = (secs / 86_400) as i64;
-    let rem = secs % 86_400;
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
-    format!("{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
-}
+pub use lib::{convergence_csv, default_run_dir, frf_csv, utc_stamp};
 
 /// Creates the run directory (and `plots/`).
 pub fn create(dir: &Path) -> Result<(), CliError> {
-    std::fs::create_dir_all(dir.join("plots"))
-        .map_err(|e| CliError::runtime(format!("{}: cannot create the run directory: {e}", dir.display())))
-}
-
-fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| CliError::runtime(format!("{}: cannot write: {e}", path.display())))
-}
-
-/// `convergence.csv`: `iteration,channel,error_pct`, channel by output name.
-pub fn convergence_csv(setup: &CampaignSetup, result: &CampaignResult) -> String {
-    let mut s = String::from("iteration,channel,error_pct\n");
-    for h in &result.history {
-        for (o, e) in setup.model.outputs.iter().zip(&h.error_pct) {
-            let _ = writeln!(s, "{},{},{}", h.iteration, o.name, e);
-        }
-    }
-    s
-}
-
-/// `frf.csv`: `frequency_hz,output,input,magnitude,phase_deg,coherence` on every identified line.
-pub fn frf_csv(setup: &CampaignSetup, result: &CampaignResult) -> String {
-    let frf = &result.frf;
-    let mut s = String::from("frequency_hz,output,input,magnitude,phase_deg,coherence\n");
-    for k in 0..frf.lines() {
-        if !frf.active[k] {
-            continue;
-        }
-        let h = frf.at(k);
-        let c = frf.coherence_at(k);
-        for (i, o) in setup.model.outputs.iter().enumerate() {
-            for (j, inp) in setup.model.inputs.iter().enumerate() {
-                let v = h[i * frf.n_in + j];
-                let _ = writeln!(
-                    s,
-                    "{},{},{},{},{},{}",
-                    frf.frequency(k),
-                    o.name,
-                    inp.name,
-                    v.norm(),
-                    v.arg().to_degrees(),
-                    c[i * frf.n_in + j]
-                );
-            }
-        }
-    }
-    s
-}
-
-fn write_history(path: &Path, dt: f64, channels: Vec<ChannelInfo>, values: &[f64], tt: TimeType) -> Result<(), CliError> {
-    let th = TimeHistory::from_interleaved(dt, channels, values, tt);
-    let opts = Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Rpc3WriteOptions::default() };
-    write_rpc3(path, &th, &opts).map_err(CliError::runtime)
+    lib::create(dir).map_err(CliError::runtime)
 }
 
 /// Writes everything but the plots and the summary.
 pub fn write_results(dir: &Path, setup: &CampaignSetup, result: &CampaignResult) -> Result<(), CliError> {
-    write_file(&dir.join("scenario.toml"), &setup.scenario.to_toml())?;
-    write_file(&dir.join("convergence.csv"), &convergence_csv(setup, result))?;
-    write_file(&dir.join("frf.csv"), &frf_csv(setup, result))?;
-    let outs: Vec<ChannelInfo> = setup.model.outputs.iter().map(|o| ChannelInfo::new(&o.name, &o.unit)).collect();
-    let ins: Vec<ChannelInfo> = setup.model.inputs.iter().map(|i| ChannelInfo::new(&i.name, "N")).collect();
-    let dt = setup.dt;
-    write_history(&dir.join("target.rsp"), dt, outs.clone(), &setup.target.values, TimeType::Response)?;
-    write_history(&dir.join("response.rsp"), dt, outs.clone(), &result.final_response, TimeType::Response)?;
-    write_history(&dir.join("drive.drv"), dt, ins.clone(), &result.final_drive, TimeType::Drive)?;
-    if let Some(f) = &setup.target.force {
-        write_history(&dir.join("force.drv"), dt, ins, f, TimeType::Drive)?;
-    }
-    if let Some(c) = &setup.target.clean {
-        write_history(&dir.join("clean_target.rsp"), dt, outs, c, TimeType::Response)?;
-    }
-    Ok(())
+    lib::write_results(dir, setup, result).map_err(CliError::runtime)
 }
 
 /// Writes `summary.json` (last: its presence marks a complete run directory).
 pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), CliError> {
-    write_file(&dir.join("summary.json"), &(summary.to_json() + "\n"))
+    lib::write_summary(dir, summary).map_err(CliError::runtime)
 }

@@ -5,6 +5,7 @@ pub mod builtin;
 pub mod convert;
 pub mod csvfile;
 pub mod ipc;
+pub mod pipeline;
 pub mod play;
 pub mod rng;
 pub mod rpc3;

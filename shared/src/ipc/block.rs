@@ -458,6 +458,12 @@ impl BlockSubscriber {
         }
     }
 
+    /// The event listener of this subscriber, created on first use (for [`wait_any`]).
+    fn listener(&mut self) -> Result<&Listener<ipc::Service>> {
+        self.ensure_listener()?;
+        Ok(&self.listener.as_ref().expect("listener was just created").0)
+    }
+
     /// Sleeps until the listener is notified or `timeout` passes, then drains the listener.
     fn wait_event(&self, timeout: Duration) -> Result<()> {
         let Some((listener, waitset)) = &self.listener else {
@@ -484,5 +490,49 @@ impl BlockSubscriber {
                 Ok(())
             }
         }
+    }
+}
+
+/// Blocks (never spins) until any of `subscribers` is notified of a new block or `timeout`
+/// passes; then drains their listeners. The caller then calls
+/// [`BlockSubscriber::try_receive`] on each. Used by the recorder, which waits on several
+/// services at once; allocates a little per call, so it is not meant for a per-block hot path.
+///
+/// Errors with [`IpcError::Interrupted`] when iceoryx2 signal handling is enabled and a
+/// termination signal arrives.
+pub fn wait_any(subscribers: &mut [&mut BlockSubscriber], timeout: Duration) -> Result<()> {
+    let mut signal_mode = SignalHandlingMode::Disabled;
+    for s in subscribers.iter_mut() {
+        s.listener()?;
+        signal_mode = s.signal_mode;
+    }
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(signal_mode)
+        .create::<ipc::Service>()
+        .map_err(ice("WaitSetBuilder::create"))?;
+    let listeners: Vec<&Listener<ipc::Service>> = subscribers
+        .iter()
+        .filter_map(|s| s.listener.as_ref().map(|l| &l.0))
+        .collect();
+    let mut guards = Vec::with_capacity(listeners.len());
+    for l in &listeners {
+        guards.push(
+            waitset
+                .attach_notification(*l)
+                .map_err(ice("WaitSet::attach_notification"))?,
+        );
+    }
+    let result = waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout)
+        .map_err(ice("WaitSet::wait_and_process_once_with_timeout"))?;
+    drop(guards);
+    for l in &listeners {
+        l.try_wait(|_| {}).map_err(ice("Listener::try_wait"))?;
+    }
+    match result {
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => Err(IpcError::Interrupted {
+            service: subscribers.first().map(|s| s.name.clone()).unwrap_or_default(),
+        }),
+        _ => Ok(()),
     }
 }

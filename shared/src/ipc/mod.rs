@@ -18,8 +18,9 @@
 pub mod bench;
 mod block;
 mod run;
+pub mod stats;
 
-pub use block::{Block, BlockPublisher, BlockSubscriber, WaitMode};
+pub use block::{wait_any, Block, BlockPublisher, BlockSubscriber, WaitMode};
 pub use run::{
     base_root_dir, cleanup, cleanup_stale_runs, monotonic_ns, prefix_for, root_dir_for, Channel,
     CleanupReport, PeerInfo, RunIpc, ServiceSpec, ROOT_ENV,
@@ -56,6 +57,11 @@ pub struct BlockHeader {
     pub valid_samples: u32,
     /// Number of interleaved channels per sample row; set by the publisher.
     pub channels: u32,
+    /// Unmeasured lead-in repetitions of the play this block belongs to (so the plant can start
+    /// the play, [`crate::play::PlayRequest`], from the first block alone).
+    pub lead_in: u32,
+    /// Measured repetitions of the play this block belongs to.
+    pub measured: u32,
     /// Explicit padding so the layout has no implicit holes; always 0.
     pub reserved: u32,
     /// Per-service sequence number assigned by the publisher, starting at 0, without gaps.
@@ -82,6 +88,8 @@ impl BlockHeader {
     pub const FLAG_LAST_BLOCK_OF_CYCLE: u32 = 1 << 0;
     /// Flag: the publisher sends nothing more in this run.
     pub const FLAG_END_OF_RUN: u32 = 1 << 1;
+    /// Flag (response blocks): the plant state diverged during this play; the payload is zero.
+    pub const FLAG_DIVERGED: u32 = 1 << 2;
 
     /// True when `flag` (one of the `FLAG_*` constants) is set.
     pub fn has_flag(&self, flag: u32) -> bool {
@@ -162,6 +170,22 @@ pub enum IpcError {
         /// The OS error.
         #[source]
         source: std::io::Error,
+    },
+    /// A peer process of the run died (detected after a receive deadline passed).
+    #[error("the {who} process of the run died while {doing}")]
+    PeerDied {
+        /// Which peer(s): node names, comma separated.
+        who: String,
+        /// What this process was doing.
+        doing: String,
+    },
+    /// A block arrived that does not fit the protocol at this point (wrong play, block or shape).
+    #[error("protocol error on service {service}: {reason}")]
+    Protocol {
+        /// The service on which the block arrived.
+        service: String,
+        /// What was expected and what came.
+        reason: String,
     },
     /// The latency benchmark could not run (bad option, pong process failure, protocol error).
     #[error("latency benchmark failed: {0}")]

@@ -1,0 +1,141 @@
+//! The result object of DESIGN section 4 (contract): printed by `--json`, written as
+//! `summary.json`, identical in shape for `solo` and `run`. It lives here, beside the campaign,
+//! so that both the `rigloop` orchestrator and the estimator process can build it.
+
+use crate::CampaignResult;
+use rigloop_shared::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+
+/// One history entry.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct HistoryEntry {
+    /// Drive cycle number.
+    pub iteration: u32,
+    /// Error per channel, percent.
+    pub error_pct: Vec<f64>,
+    /// United error, percent.
+    pub united_error_pct: f64,
+}
+
+/// Percentiles of one timing histogram, nanoseconds.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct TimingStats {
+    /// Recorded values.
+    pub count: u64,
+    /// Median.
+    pub p50_ns: u64,
+    /// 99th percentile.
+    pub p99_ns: u64,
+    /// 99.9th percentile.
+    pub p999_ns: u64,
+    /// Largest value.
+    pub max_ns: u64,
+}
+
+/// The summary of one campaign.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// rigloop's version.
+    pub rigloop_version: String,
+    /// Schema version of this object.
+    pub schema: u32,
+    /// converged | max-iterations | diverged | aborted.
+    pub status: String,
+    /// True when status is converged.
+    pub converged: bool,
+    /// Drive cycles played after identification.
+    pub iterations: u32,
+    /// Tolerance, percent.
+    pub tolerance_pct: f64,
+    /// per-channel | united.
+    pub criterion: String,
+    /// Iteration of the final drive.
+    pub best_iteration: u32,
+    /// Final drive's error per output channel, percent.
+    pub error_pct: Vec<f64>,
+    /// Final drive's united error, percent.
+    pub united_error_pct: f64,
+    /// Against the noise-free target (simulated targets only).
+    pub clean_error_pct: Option<Vec<f64>>,
+    /// Final drive against the true force (simulated targets only).
+    pub force_error_pct: Option<Vec<f64>>,
+    /// Per-iteration errors.
+    pub history: Vec<HistoryEntry>,
+    /// SHA-256 of the final drive (time order, channels interleaved, f64 little-endian).
+    pub drive_digest: String,
+    /// Wall time of the command, seconds.
+    pub wall_s: f64,
+    /// Processes that ran the campaign (1 for solo, 3 for run).
+    pub processes: u32,
+    /// The run directory.
+    pub run_dir: String,
+    /// Timing histograms (run only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<BTreeMap<String, TimingStats>>,
+    /// Drive blocks late for the rig (run, paced mode only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deadline_misses: Option<u64>,
+}
+
+/// Hex SHA-256 of a drive: samples in time order, channels interleaved, f64 little-endian.
+pub fn drive_digest(drive: &[f64]) -> String {
+    let mut h = Sha256::new();
+    for x in drive {
+        h.update(x.to_le_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl Summary {
+    /// The summary of `result` for `scenario`.
+    pub fn new(scenario: &Scenario, result: &CampaignResult, wall_s: f64, processes: u32, run_dir: &str) -> Summary {
+        Summary {
+            scenario: scenario.name.clone(),
+            rigloop_version: env!("CARGO_PKG_VERSION").to_string(),
+            schema: 1,
+            status: result.status.as_str().to_string(),
+            converged: result.status == crate::Status::Converged,
+            iterations: result.iterations,
+            tolerance_pct: scenario.iteration.tolerance_pct,
+            criterion: scenario.iteration.criterion.as_str().to_string(),
+            best_iteration: result.best_iteration,
+            error_pct: result.error_pct.clone(),
+            united_error_pct: result.united_error_pct,
+            clean_error_pct: result.clean_error_pct.clone(),
+            force_error_pct: result.force_error_pct.clone(),
+            history: result
+                .history
+                .iter()
+                .map(|h| HistoryEntry {
+                    iteration: h.iteration,
+                    error_pct: h.error_pct.clone(),
+                    united_error_pct: h.united_error_pct,
+                })
+                .collect(),
+            drive_digest: drive_digest(&result.final_drive),
+            wall_s,
+            processes,
+            run_dir: run_dir.to_string(),
+            timing: None,
+            deadline_misses: None,
+        }
+    }
+
+    /// Exit code of DESIGN section 4: 0 converged, 1 finished without converging.
+    pub fn exit_code(&self) -> u8 {
+        if self.converged {
+            0
+        } else {
+            1
+        }
+    }
+
+    /// The summary as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".into())
+    }
+}
