@@ -7,7 +7,8 @@ use std::process::Command;
 
 /// Runs the benchmark and prints a table or the JSON object of DESIGN section 4.
 pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<(), CliError> {
-    let mut opts = BenchOptions { sizes: bench::parse_sizes(sizes).map_err(CliError::input)?, ..BenchOptions::default() };
+    let mut opts =
+        BenchOptions { sizes: bench::parse_sizes(sizes).map_err(CliError::input)?, ..BenchOptions::default() };
     if iterations == 0 {
         return Err(CliError::input("--iterations: must be at least 1"));
     }
@@ -27,7 +28,14 @@ pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<
         for r in results {
             println!(
                 "{:<9} {:<5} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
-                r.transport, r.touch.as_str(), r.size_bytes, r.p50_ns, r.p99_ns, r.p999_ns, r.max_ns, r.count
+                r.transport,
+                r.touch.as_str(),
+                r.size_bytes,
+                r.p50_ns,
+                r.p99_ns,
+                r.p999_ns,
+                r.max_ns,
+                r.count
             );
         }
     }

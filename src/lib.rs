@@ -8,8 +8,8 @@ pub mod load;
 pub mod plots;
 pub mod progress;
 pub mod report;
-pub mod rundir;
 pub mod run;
+pub mod rundir;
 pub mod solo;
 pub mod summary;
 pub mod thesis;
@@ -36,6 +36,9 @@ pub fn summary_text(s: &summary::Summary) -> String {
         let v: Vec<String> = f.iter().map(|e| format!("{e:.4}")).collect();
         out += &format!("  drive against the true force: [{}] %\n", v.join(", "));
     }
-    out += &format!("  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n", s.drive_digest, s.run_dir, s.wall_s, s.processes);
+    out += &format!(
+        "  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n",
+        s.drive_digest, s.run_dir, s.wall_s, s.processes
+    );
     out
 }

@@ -120,21 +120,24 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
 
 /// The file's channels in the model's output order: by name when the file names every output,
 /// else by order when the counts agree.
-fn match_channels(model: &Model, th: &rigloop_shared::TimeHistory, file: &str, samples: usize) -> Result<Vec<f64>, CliError> {
+fn match_channels(
+    model: &Model,
+    th: &rigloop_shared::TimeHistory,
+    file: &str,
+    samples: usize,
+) -> Result<Vec<f64>, CliError> {
     let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
     let by_name: Option<Vec<usize>> =
         names.iter().map(|n| th.channels.iter().position(|c| c.name.trim().eq_ignore_ascii_case(n))).collect();
     let order: Vec<usize> = match by_name {
         Some(idx) => idx,
         None if th.n_channels() == names.len() => (0..names.len()).collect(),
-        None => {
-            return Err(CliError::input(format!(
-                "{file}: holds {} channels but the model has {} outputs ({}), and its channel names do not name them all",
-                th.n_channels(),
-                names.len(),
-                names.join(", ")
-            )))
-        }
+        None => return Err(CliError::input(format!(
+            "{file}: holds {} channels but the model has {} outputs ({}), and its channel names do not name them all",
+            th.n_channels(),
+            names.len(),
+            names.join(", ")
+        ))),
     };
     let mut out = Vec::with_capacity(samples * names.len());
     for i in 0..samples {

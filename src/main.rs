@@ -137,8 +137,9 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
         Command::Scenarios { show } => {
             match show {
                 Some(name) => {
-                    let b = rigloop_shared::builtin::builtin(&name)
-                        .ok_or_else(|| CliError::input(format!("no built-in scenario named '{name}' (rigloop scenarios lists them)")))?;
+                    let b = rigloop_shared::builtin::builtin(&name).ok_or_else(|| {
+                        CliError::input(format!("no built-in scenario named '{name}' (rigloop scenarios lists them)"))
+                    })?;
                     print!("{}", b.toml);
                 }
                 None => {

@@ -13,9 +13,7 @@ use std::error::Error;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use plotters::coord::ranged1d::{
-    KeyPointHint, KeyPointWeight, NoDefaultFormatting, Ranged, ValueFormatter,
-};
+use plotters::coord::ranged1d::{KeyPointHint, KeyPointWeight, NoDefaultFormatting, Ranged, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -115,24 +113,13 @@ pub fn plot_convergence(
     united: &[(u32, f64)],
     tolerance_pct: f64,
 ) -> Result<(), PlotError> {
-    let n_channels = history
-        .iter()
-        .map(|(_, v)| v.len())
-        .max()
-        .unwrap_or(0)
-        .max(channels.len());
+    let n_channels = history.iter().map(|(_, v)| v.len()).max().unwrap_or(0).max(channels.len());
     let mut sorted: Vec<&(u32, Vec<f64>)> = history.iter().collect();
     sorted.sort_by_key(|(it, _)| *it);
     let mut lines = Vec::with_capacity(n_channels + 1);
     for j in 0..n_channels {
-        let name = channels
-            .get(j)
-            .cloned()
-            .unwrap_or_else(|| format!("channel {j}"));
-        let points = sorted
-            .iter()
-            .map(|(it, v)| (f64::from(*it), v.get(j).copied().unwrap_or(f64::NAN)))
-            .collect();
+        let name = channels.get(j).cloned().unwrap_or_else(|| format!("channel {j}"));
+        let points = sorted.iter().map(|(it, v)| (f64::from(*it), v.get(j).copied().unwrap_or(f64::NAN))).collect();
         lines.push(Line::new(Some(name), PALETTE[j % PALETTE.len()], points).with_markers());
     }
     let mut united_sorted: Vec<(u32, f64)> = united.to_vec();
@@ -143,19 +130,12 @@ pub fn plot_convergence(
         ..Line::new(
             Some("united".to_string()),
             BLACK,
-            united_sorted
-                .iter()
-                .map(|(it, e)| (f64::from(*it), *e))
-                .collect(),
+            united_sorted.iter().map(|(it, e)| (f64::from(*it), *e)).collect(),
         )
         .with_markers()
     });
     let hlines = if tolerance_pct.is_finite() && tolerance_pct > 0.0 {
-        vec![HLine {
-            y: tolerance_pct,
-            label: format!("tolerance {}%", fmt_tick(tolerance_pct)),
-            color: DARK_RED,
-        }]
+        vec![HLine { y: tolerance_pct, label: format!("tolerance {}%", fmt_tick(tolerance_pct)), color: DARK_RED }]
     } else {
         Vec::new()
     };
@@ -221,9 +201,7 @@ pub fn plot_frf(
     phase_deg: &[f64],
     coherence: &[f64],
 ) -> Result<(), PlotError> {
-    let pts = |ys: &[f64]| -> Vec<(f64, f64)> {
-        freq_hz.iter().copied().zip(ys.iter().copied()).collect()
-    };
+    let pts = |ys: &[f64]| -> Vec<(f64, f64)> { freq_hz.iter().copied().zip(ys.iter().copied()).collect() };
     let name = format!("{output} / {input}");
     let mag = Panel {
         caption: format!("magnitude |H| ({name})"),
@@ -300,21 +278,14 @@ pub fn plot_drive_vs_force(
 /// Each series is `(name, [(percentile 0..=100, value_ns)])`. Points outside 0..=100,
 /// non-finite or non-positive latencies are skipped; the 100th percentile (infinite
 /// on this scale) is drawn at the right edge of the axis.
-pub fn plot_latency(
-    path: &Path,
-    title: &str,
-    series: &[(String, Vec<(f64, f64)>)],
-) -> Result<(), PlotError> {
+pub fn plot_latency(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)]) -> Result<(), PlotError> {
     let lines = series
         .iter()
         .enumerate()
         .map(|(i, (name, pts))| {
             let mut pts: Vec<(f64, f64)> = pts.iter().map(|&(p, ns)| (p, ns / 1000.0)).collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            Line {
-                width: 2,
-                ..Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], pts)
-            }
+            Line { width: 2, ..Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], pts) }
         })
         .collect();
     let panel = Panel {
@@ -401,10 +372,7 @@ pub fn parse_convergence_csv(text: &str) -> Result<(Vec<String>, ConvergenceHist
             message: format!("iteration '{it}' is not a non-negative integer"),
         })?;
         if ch.is_empty() {
-            return Err(PlotError::Parse {
-                line,
-                message: "empty channel name".into(),
-            });
+            return Err(PlotError::Parse { line, message: "empty channel name".into() });
         }
         let error_pct = parse_f64(line, "error_pct", err)?;
         let j = match channels.iter().position(|c| c == ch) {
@@ -462,19 +430,13 @@ pub fn parse_frf_csv(text: &str) -> Result<Vec<FrfSeries>, PlotError> {
     for (line, fields) in lines {
         let [f, output, input, mag, phase, coh] = fields_exact::<6>(line, &fields)?;
         if output.is_empty() || input.is_empty() {
-            return Err(PlotError::Parse {
-                line,
-                message: "empty output or input name".into(),
-            });
+            return Err(PlotError::Parse { line, message: "empty output or input name".into() });
         }
         let f = parse_f64(line, "frequency_hz", f)?;
         let mag = parse_f64(line, "magnitude", mag)?;
         let phase = parse_f64(line, "phase_deg", phase)?;
         let coh = parse_f64(line, "coherence", coh)?;
-        let idx = match out
-            .iter()
-            .position(|s| s.output == output && s.input == input)
-        {
+        let idx = match out.iter().position(|s| s.output == output && s.input == input) {
             Some(i) => i,
             None => {
                 out.push(FrfSeries {
@@ -520,57 +482,33 @@ pub fn format_frf_csv(series: &[FrfSeries]) -> String {
 
 /// Checks the header and yields `(1-based line number, trimmed fields)` per non-blank
 /// data line.
-fn data_lines<'a>(
-    text: &'a str,
-    header: &str,
-) -> Result<impl Iterator<Item = (usize, Vec<&'a str>)> + 'a, PlotError> {
+fn data_lines<'a>(text: &'a str, header: &str) -> Result<impl Iterator<Item = (usize, Vec<&'a str>)> + 'a, PlotError> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
-    let found = lines
-        .by_ref()
-        .find(|(_, l)| !l.trim().is_empty())
-        .map(|(n, l)| (n, l.trim().trim_start_matches('\u{feff}')));
+    let found =
+        lines.by_ref().find(|(_, l)| !l.trim().is_empty()).map(|(n, l)| (n, l.trim().trim_start_matches('\u{feff}')));
     match found {
         Some((_, l)) if normalise_header(l) == header => {}
         Some((n, l)) => {
-            return Err(PlotError::Parse {
-                line: n,
-                message: format!("expected header '{header}', found '{l}'"),
-            })
+            return Err(PlotError::Parse { line: n, message: format!("expected header '{header}', found '{l}'") })
         }
-        None => {
-            return Err(PlotError::Parse {
-                line: 1,
-                message: format!("missing header '{header}'"),
-            })
-        }
+        None => return Err(PlotError::Parse { line: 1, message: format!("missing header '{header}'") }),
     }
-    Ok(lines
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(n, l)| (n, l.split(',').map(str::trim).collect())))
+    Ok(lines.filter(|(_, l)| !l.trim().is_empty()).map(|(n, l)| (n, l.split(',').map(str::trim).collect())))
 }
 
 fn normalise_header(l: &str) -> String {
     l.split(',').map(str::trim).collect::<Vec<_>>().join(",")
 }
 
-fn fields_exact<'a, const N: usize>(
-    line: usize,
-    fields: &[&'a str],
-) -> Result<[&'a str; N], PlotError> {
+fn fields_exact<'a, const N: usize>(line: usize, fields: &[&'a str]) -> Result<[&'a str; N], PlotError> {
     <[&str; N]>::try_from(fields).map_err(|_| PlotError::Parse {
         line,
-        message: format!(
-            "expected {N} comma-separated fields, found {}",
-            fields.len()
-        ),
+        message: format!("expected {N} comma-separated fields, found {}", fields.len()),
     })
 }
 
 fn parse_f64(line: usize, what: &str, s: &str) -> Result<f64, PlotError> {
-    s.parse().map_err(|_| PlotError::Parse {
-        line,
-        message: format!("{what} '{s}' is not a number"),
-    })
+    s.parse().map_err(|_| PlotError::Parse { line, message: format!("{what} '{s}' is not a number") })
 }
 
 // ---------------------------------------------------------------------------------
@@ -718,8 +656,7 @@ impl Ranged for Axis {
     }
 
     fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
-        let light = matches!(hint.weight(), KeyPointWeight::Any)
-            && hint.max_num_points() > hint.bold_points();
+        let light = matches!(hint.weight(), KeyPointWeight::Any) && hint.max_num_points() > hint.bold_points();
         let bold_max = hint.bold_points();
         match self.kind {
             AxisKind::Linear => self.linear_ticks(bold_max, light),
@@ -805,12 +742,7 @@ fn axis_for(kind: AxisKind, lo: f64, hi: f64, min_step: f64) -> Axis {
             (0.0, 100.0 - 100.0 * 10f64.powf(-level))
         }
     };
-    Axis {
-        kind,
-        lo,
-        hi,
-        min_step,
-    }
+    Axis { kind, lo, hi, min_step }
 }
 
 // ---------------------------------------------------------------------------------
@@ -833,22 +765,11 @@ struct Line {
 
 impl Line {
     fn new(label: Option<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
-        Line {
-            label,
-            color,
-            dashed: false,
-            markers: false,
-            width: 1,
-            points,
-        }
+        Line { label, color, dashed: false, markers: false, width: 1, points }
     }
 
     fn with_markers(self) -> Self {
-        Line {
-            markers: true,
-            width: 2,
-            ..self
-        }
+        Line { markers: true, width: 2, ..self }
     }
 }
 
@@ -917,10 +838,7 @@ fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 fn shared_x_range(panels: &[&Panel]) -> Option<(f64, f64)> {
-    panels
-        .iter()
-        .filter_map(|p| p.x_bounds())
-        .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+    panels.iter().filter_map(|p| p.x_bounds()).reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
 }
 
 fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
@@ -931,27 +849,14 @@ fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
 fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> DrawResult {
     let segments = panel.segments();
     let y_values = segments.iter().flatten().flatten().map(|p| p.1);
-    let y_data = bounds(
-        y_values.chain(
-            panel
-                .hlines
-                .iter()
-                .map(|h| h.y)
-                .filter(|&y| panel.y_kind.accepts(y)),
-        ),
-    );
+    let y_data = bounds(y_values.chain(panel.hlines.iter().map(|h| h.y).filter(|&y| panel.y_kind.accepts(y))));
     let has_data = segments.iter().flatten().next().is_some();
     let (Some((x0, x1)), Some((y0, y1)), true) = (x_data, y_data, has_data) else {
         return draw_no_data(area, &panel.caption);
     };
     let x_axis = axis_for(panel.x_kind, x0, x1, panel.x_min_step);
     let y_axis = match panel.y_fixed {
-        Some((lo, hi)) => Axis {
-            kind: panel.y_kind,
-            lo: lo.min(y0),
-            hi: hi.max(y1),
-            min_step: 0.0,
-        },
+        Some((lo, hi)) => Axis { kind: panel.y_kind, lo: lo.min(y0), hi: hi.max(y1), min_step: 0.0 },
         None => axis_for(panel.y_kind, y0, y1, 0.0),
     };
 
@@ -985,11 +890,7 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
         if !panel.y_kind.accepts(h.y) {
             continue;
         }
-        let style = ShapeStyle {
-            color: h.color.to_rgba(),
-            filled: false,
-            stroke_width: 2,
-        };
+        let style = ShapeStyle { color: h.color.to_rgba(), filled: false, stroke_width: 2 };
         chart
             .draw_series(LineSeries::new([(x_axis.lo, h.y), (x_axis.hi, h.y)], style))?
             .label(h.label.as_str())
@@ -997,11 +898,7 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
         any_label = true;
     }
     for (line, segs) in panel.lines.iter().zip(&segments) {
-        let style = ShapeStyle {
-            color: line.color.to_rgba(),
-            filled: false,
-            stroke_width: line.width,
-        };
+        let style = ShapeStyle { color: line.color.to_rgba(), filled: false, stroke_width: line.width };
         for (k, seg) in segs.iter().enumerate() {
             let anno = if line.dashed {
                 chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 8, 5, style))?
@@ -1043,14 +940,9 @@ fn draw_panel_with_x(area: &Area, panel: &Panel, x_data: Option<(f64, f64)>) -> 
 fn draw_no_data(area: &Area, caption: &str) -> DrawResult {
     let (w, h) = area.dim_in_pixel();
     let (w, h) = (w as i32, h as i32);
-    area.draw(&Rectangle::new(
-        [(12, 12), (w - 12, h - 12)],
-        RGBColor(200, 200, 200),
-    ))?;
+    area.draw(&Rectangle::new([(12, 12), (w - 12, h - 12)], RGBColor(200, 200, 200)))?;
     if !caption.is_empty() {
-        let style = TextStyle::from((FONT, 18).into_font())
-            .color(&BLACK)
-            .pos(Pos::new(HPos::Center, VPos::Top));
+        let style = TextStyle::from((FONT, 18).into_font()).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
         area.draw(&Text::new(caption.to_string(), (w / 2, 20), style))?;
     }
     let style = TextStyle::from((FONT, 24).into_font())
@@ -1075,27 +967,12 @@ struct SignalPair<'a> {
 }
 
 fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
-    let (dt, x_desc) = if s.dt.is_finite() && s.dt > 0.0 {
-        (s.dt, "time (s)")
-    } else {
-        (1.0, "sample")
-    };
-    let y_desc = if s.unit.is_empty() {
-        s.name.to_string()
-    } else {
-        format!("{} ({})", s.name, s.unit)
-    };
+    let (dt, x_desc) = if s.dt.is_finite() && s.dt > 0.0 { (s.dt, "time (s)") } else { (1.0, "sample") };
+    let y_desc = if s.unit.is_empty() { s.name.to_string() } else { format!("{} ({})", s.name, s.unit) };
     let to_points = |samples: &[f64]| -> Vec<(f64, f64)> {
-        decimate_min_max(samples, DECIMATION_BUCKETS)
-            .into_iter()
-            .map(|(i, v)| (i as f64 * dt, v))
-            .collect()
+        decimate_min_max(samples, DECIMATION_BUCKETS).into_iter().map(|(i, v)| (i as f64 * dt, v)).collect()
     };
-    let diff: Vec<f64> =
-        s.a.iter()
-            .zip(s.b)
-            .map(|(a, b)| if s.diff_a_minus_b { a - b } else { b - a })
-            .collect();
+    let diff: Vec<f64> = s.a.iter().zip(s.b).map(|(a, b)| if s.diff_a_minus_b { a - b } else { b - a }).collect();
     let top = Panel {
         caption: format!("{}: {} and {}", s.name, s.a_label, s.b_label),
         x_desc: x_desc.into(),
@@ -1112,16 +989,8 @@ fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
     };
     let bottom = Panel {
         caption: format!("difference {}", s.diff_label),
-        y_desc: if s.unit.is_empty() {
-            "difference".into()
-        } else {
-            format!("difference ({})", s.unit)
-        },
-        lines: vec![Line::new(
-            Some(s.diff_label.to_string()),
-            RED,
-            to_points(&diff),
-        )],
+        y_desc: if s.unit.is_empty() { "difference".into() } else { format!("difference ({})", s.unit) },
+        lines: vec![Line::new(Some(s.diff_label.to_string()), RED, to_points(&diff))],
         ..top.clone()
     };
     let x_range = shared_x_range(&[&top, &bottom]);
@@ -1133,35 +1002,20 @@ fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
 
 /// Renders into memory, then writes the file, so a drawing error never leaves a
 /// half-written SVG behind.
-fn render(
-    path: &Path,
-    size: (u32, u32),
-    title: &str,
-    draw: impl FnOnce(&Area) -> DrawResult,
-) -> Result<(), PlotError> {
+fn render(path: &Path, size: (u32, u32), title: &str, draw: impl FnOnce(&Area) -> DrawResult) -> Result<(), PlotError> {
     let mut buf = String::new();
     {
         let root = SVGBackend::with_string(&mut buf, size).into_drawing_area();
         let result = (|| -> DrawResult {
             root.fill(&WHITE)?;
-            let body = if title.is_empty() {
-                root.clone()
-            } else {
-                root.titled(title, (FONT, 26))?
-            };
+            let body = if title.is_empty() { root.clone() } else { root.titled(title, (FONT, 26))? };
             draw(&body)?;
             root.present()?;
             Ok(())
         })();
-        result.map_err(|e| PlotError::Draw {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        result.map_err(|e| PlotError::Draw { path: path.to_path_buf(), message: e.to_string() })?;
     }
-    std::fs::write(path, buf).map_err(|source| PlotError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::write(path, buf).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })
 }
 
 #[cfg(test)]
@@ -1171,11 +1025,7 @@ mod tests {
     fn read_svg(path: &Path) -> String {
         let s = std::fs::read_to_string(path).expect("svg written");
         let t = s.trim();
-        assert!(
-            t.starts_with("<svg"),
-            "does not start with <svg: {}",
-            &t[..t.len().min(80)]
-        );
+        assert!(t.starts_with("<svg"), "does not start with <svg: {}", &t[..t.len().min(80)]);
         assert!(t.ends_with("</svg>"), "does not end with </svg>");
         assert_eq!(s.matches("<text").count(), s.matches("</text>").count());
         assert!(!s.contains("NaN"), "NaN leaked into the SVG");
@@ -1189,9 +1039,7 @@ mod tests {
     /// Keeps example SVGs for looking at when PLOTS_EXAMPLE_DIR is set.
     fn out_dir() -> (tempfile::TempDir, PathBuf) {
         let tmp = tempfile::tempdir().unwrap();
-        let dir = std::env::var_os("PLOTS_EXAMPLE_DIR")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| tmp.path().to_path_buf());
+        let dir = std::env::var_os("PLOTS_EXAMPLE_DIR").map(PathBuf::from).unwrap_or_else(|| tmp.path().to_path_buf());
         std::fs::create_dir_all(&dir).unwrap();
         (tmp, dir)
     }
@@ -1207,29 +1055,12 @@ mod tests {
         let history: Vec<(u32, Vec<f64>)> = (0..12)
             .map(|i| {
                 let k = f64::from(i);
-                (
-                    i,
-                    vec![
-                        80.0 * 0.6f64.powf(k),
-                        50.0 * 0.7f64.powf(k),
-                        30.0 * 0.8f64.powf(k) + 1.0,
-                    ],
-                )
+                (i, vec![80.0 * 0.6f64.powf(k), 50.0 * 0.7f64.powf(k), 30.0 * 0.8f64.powf(k) + 1.0])
             })
             .collect();
-        let united: Vec<(u32, f64)> = history
-            .iter()
-            .map(|(i, v)| (*i, (v.iter().map(|e| e * e).sum::<f64>() / 3.0).sqrt()))
-            .collect();
-        plot_convergence(
-            &path,
-            "Convergence — thesis-4dof-nl",
-            &channels(),
-            &history,
-            &united,
-            5.0,
-        )
-        .unwrap();
+        let united: Vec<(u32, f64)> =
+            history.iter().map(|(i, v)| (*i, (v.iter().map(|e| e * e).sum::<f64>() / 3.0).sqrt())).collect();
+        plot_convergence(&path, "Convergence — thesis-4dof-nl", &channels(), &history, &united, 5.0).unwrap();
         let s = read_svg(&path);
         for label in channels().iter().map(String::as_str).chain([
             "iteration",
@@ -1252,15 +1083,7 @@ mod tests {
 
         let path = dir.join("convergence_bad.svg");
         let history = vec![(0, vec![f64::NAN, 0.0]), (1, vec![-3.0, f64::INFINITY])];
-        plot_convergence(
-            &path,
-            "bad",
-            &channels(),
-            &history,
-            &[(0, f64::NAN)],
-            f64::NAN,
-        )
-        .unwrap();
+        plot_convergence(&path, "bad", &channels(), &history, &[(0, f64::NAN)], f64::NAN).unwrap();
         assert!(read_svg(&path).contains("no data"));
 
         // A single plottable point still draws (marker), with partial NaNs around it.
@@ -1279,11 +1102,8 @@ mod tests {
                 (t * 3.1).sin() * 2.0 + (t * 17.0).sin() * 0.5
             })
             .collect();
-        let response: Vec<f64> = target
-            .iter()
-            .enumerate()
-            .map(|(i, v)| v * 0.97 + 0.02 * ((i as f64) * 0.01).cos())
-            .collect();
+        let response: Vec<f64> =
+            target.iter().enumerate().map(|(i, v)| v * 0.97 + 0.02 * ((i as f64) * 0.01).cos()).collect();
         (target, response)
     }
 
@@ -1293,26 +1113,10 @@ mod tests {
         let path = dir.join("overlay.svg");
         let (mut target, response) = long_signal(65_536);
         target[40_000] = 9.0; // a single-sample peak must survive decimation
-        plot_overlay(
-            &path,
-            "Overlay — fz_front_left",
-            "fz_front_left",
-            "kN",
-            1.0 / 512.0,
-            &target,
-            &response,
-        )
-        .unwrap();
+        plot_overlay(&path, "Overlay — fz_front_left", "fz_front_left", "kN", 1.0 / 512.0, &target, &response).unwrap();
         let s = read_svg(&path);
         assert!(s.len() < 1_000_000, "svg is {} bytes", s.len());
-        for label in [
-            "fz_front_left",
-            "kN",
-            "time (s)",
-            "target",
-            "response",
-            "difference",
-        ] {
+        for label in ["fz_front_left", "kN", "time (s)", "target", "response", "difference"] {
             assert!(s.contains(label), "missing label {label}");
         }
         assert!(has_line(&s));
@@ -1350,10 +1154,7 @@ mod tests {
         assert!(d.contains(&(12_345, 50.0)) && d.contains(&(54_321, -40.0)));
         assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "indices in order");
         // Short signals pass through unchanged; all-NaN buckets become one gap point.
-        assert_eq!(
-            decimate_min_max(&[1.0, 2.0], 1000),
-            vec![(0, 1.0), (1, 2.0)]
-        );
+        assert_eq!(decimate_min_max(&[1.0, 2.0], 1000), vec![(0, 1.0), (1, 2.0)]);
         let nan = vec![f64::NAN; 10];
         let d = decimate_min_max(&nan, 2);
         assert_eq!(d.len(), 2);
@@ -1373,20 +1174,9 @@ mod tests {
             let im = 2.0 * zeta * r;
             magnitude.push(2.5 / (re * re + im * im).sqrt());
             phase_deg.push(-im.atan2(re).to_degrees());
-            coherence.push(if f < 2.0 {
-                0.5 + 0.2 * f
-            } else {
-                0.98 - 0.003 * (f - 40.0).max(0.0)
-            });
+            coherence.push(if f < 2.0 { 0.5 + 0.2 * f } else { 0.98 - 0.003 * (f - 40.0).max(0.0) });
         }
-        FrfSeries {
-            output: "fz_front_left".into(),
-            input: "act_1".into(),
-            freq_hz,
-            magnitude,
-            phase_deg,
-            coherence,
-        }
+        FrfSeries { output: "fz_front_left".into(), input: "act_1".into(), freq_hz, magnitude, phase_deg, coherence }
     }
 
     #[test]
@@ -1409,14 +1199,7 @@ mod tests {
         )
         .unwrap();
         let s = read_svg(&path);
-        for label in [
-            "frequency (Hz)",
-            "magnitude",
-            "phase (deg)",
-            "coherence",
-            "fz_front_left",
-            "act_1",
-        ] {
+        for label in ["frequency (Hz)", "magnitude", "phase (deg)", "coherence", "fz_front_left", "act_1"] {
             assert!(s.contains(label), "missing label {label}");
         }
         assert!(s.matches("<polyline").count() >= 3);
@@ -1429,23 +1212,9 @@ mod tests {
         plot_frf(&path, "FRF", "y", "u", &[], &[], &[], &[]).unwrap();
         assert_eq!(read_svg(&path).matches("no data").count(), 3);
         let path = dir.join("frf_bad.svg");
-        plot_frf(
-            &path,
-            "FRF",
-            "y",
-            "u",
-            &[1.0, 2.0],
-            &[0.0, -1.0],
-            &[f64::NAN],
-            &[0.5, 0.6],
-        )
-        .unwrap();
+        plot_frf(&path, "FRF", "y", "u", &[1.0, 2.0], &[0.0, -1.0], &[f64::NAN], &[0.5, 0.6]).unwrap();
         let s = read_svg(&path);
-        assert_eq!(
-            s.matches("no data").count(),
-            2,
-            "only coherence is plottable"
-        );
+        assert_eq!(s.matches("no data").count(), 2, "only coherence is plottable");
     }
 
     #[test]
@@ -1453,25 +1222,9 @@ mod tests {
         let (_tmp, dir) = out_dir();
         let path = dir.join("drive_vs_force.svg");
         let (force, drive) = long_signal(20_000);
-        plot_drive_vs_force(
-            &path,
-            "Drive vs force — act_1",
-            "act_1",
-            "kN",
-            1.0 / 512.0,
-            &drive,
-            &force,
-        )
-        .unwrap();
+        plot_drive_vs_force(&path, "Drive vs force — act_1", "act_1", "kN", 1.0 / 512.0, &drive, &force).unwrap();
         let s = read_svg(&path);
-        for label in [
-            "act_1",
-            "drive",
-            "true force",
-            "force − drive",
-            "time (s)",
-            "kN",
-        ] {
+        for label in ["act_1", "drive", "true force", "force − drive", "time (s)", "kN"] {
             assert!(s.contains(label), "missing label {label}");
         }
         assert!(has_line(&s));
@@ -1491,10 +1244,7 @@ mod tests {
             v.push((100.0, scale * 400.0));
             v
         };
-        vec![
-            ("loop_step".to_string(), dist(8_000.0)),
-            ("ipc_roundtrip".to_string(), dist(1_500.0)),
-        ]
+        vec![("loop_step".to_string(), dist(8_000.0)), ("ipc_roundtrip".to_string(), dist(1_500.0))]
     }
 
     #[test]
@@ -1503,21 +1253,10 @@ mod tests {
         let path = dir.join("latency.svg");
         plot_latency(&path, "Latency — loop", &latency_series()).unwrap();
         let s = read_svg(&path);
-        for label in [
-            "percentile",
-            "latency (µs)",
-            "50%",
-            "90%",
-            "99%",
-            "99.9%",
-            "99.99%",
-            "loop_step",
-            "ipc_roundtrip",
-        ] {
-            assert!(
-                s.contains(&format!(">{label}<")) || s.contains(label),
-                "missing label {label}"
-            );
+        for label in
+            ["percentile", "latency (µs)", "50%", "90%", "99%", "99.9%", "99.99%", "loop_step", "ipc_roundtrip"]
+        {
+            assert!(s.contains(&format!(">{label}<")) || s.contains(label), "missing label {label}");
         }
         assert!(s.contains("\n99.999%\n"), "five nines in data");
         assert!(!s.contains("\n99.9999%\n"), "axis ends at the data's nines");
@@ -1531,16 +1270,7 @@ mod tests {
         plot_latency(&path, "Latency", &[]).unwrap();
         assert!(read_svg(&path).contains("no data"));
         let path = dir.join("latency_bad.svg");
-        let bad = vec![(
-            "h".to_string(),
-            vec![
-                (f64::NAN, 1.0),
-                (50.0, 0.0),
-                (150.0, 10.0),
-                (-1.0, 5.0),
-                (90.0, -4.0),
-            ],
-        )];
+        let bad = vec![("h".to_string(), vec![(f64::NAN, 1.0), (50.0, 0.0), (150.0, 10.0), (-1.0, 5.0), (90.0, -4.0)])];
         plot_latency(&path, "Latency", &bad).unwrap();
         assert!(read_svg(&path).contains("no data"));
     }
@@ -1550,9 +1280,7 @@ mod tests {
         let path = Path::new("/nonexistent-dir-for-rigloop-plots/x.svg");
         let err = plot_latency(path, "t", &latency_series()).unwrap_err();
         assert!(matches!(err, PlotError::Io { .. }));
-        assert!(err
-            .to_string()
-            .contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
+        assert!(err.to_string().contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
     }
 
     const CONV_CSV: &str = "iteration,channel,error_pct\n\
@@ -1562,20 +1290,11 @@ mod tests {
     fn convergence_csv_round_trips() {
         let (channels, history) = parse_convergence_csv(CONV_CSV).unwrap();
         assert_eq!(channels, vec!["fz".to_string(), "fx".to_string()]);
-        assert_eq!(
-            history,
-            vec![
-                (0, vec![80.5, 40.0]),
-                (1, vec![20.25, 10.0]),
-                (2, vec![5.0, 0.25])
-            ]
-        );
+        assert_eq!(history, vec![(0, vec![80.5, 40.0]), (1, vec![20.25, 10.0]), (2, vec![5.0, 0.25])]);
         let text = format_convergence_csv(&channels, &history);
         assert_eq!(parse_convergence_csv(&text).unwrap(), (channels, history));
         // Missing rows become NaN; CRLF, blank lines and spaces are tolerated.
-        let (ch, h) =
-            parse_convergence_csv("iteration, channel, error_pct\r\n\r\n0,a,1\r\n1,b,2\r\n")
-                .unwrap();
+        let (ch, h) = parse_convergence_csv("iteration, channel, error_pct\r\n\r\n0,a,1\r\n1,b,2\r\n").unwrap();
         assert_eq!(ch, vec!["a", "b"]);
         assert_eq!(h[0].1[0], 1.0);
         assert!(h[0].1[1].is_nan() && h[1].1[0].is_nan());
@@ -1583,16 +1302,14 @@ mod tests {
 
     #[test]
     fn convergence_csv_rejects_bad_lines() {
-        let err =
-            parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n1,fz,abc\n").unwrap_err();
+        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n1,fz,abc\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 3, .. }), "{err}");
         assert!(err.to_string().starts_with("line 3:"), "{err}");
         let err = parse_convergence_csv("iteration,channel,error_pct\n-1,fz,1\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
         let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
-        let err =
-            parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n0,fz,2\n").unwrap_err();
+        let err = parse_convergence_csv("iteration,channel,error_pct\n0,fz,1\n0,fz,2\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 3, .. }), "{err}");
         let err = parse_convergence_csv("it,ch,err\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 1, .. }), "{err}");
@@ -1622,10 +1339,8 @@ mod tests {
         let err = parse_frf_csv(text).unwrap_err();
         assert!(err.to_string().starts_with("line 3:"), "{err}");
         assert!(err.to_string().contains("magnitude"), "{err}");
-        let err = parse_frf_csv(
-            "frequency_hz,output,input,magnitude,phase_deg,coherence\n1,fz,act_1,2.5\n",
-        )
-        .unwrap_err();
+        let err =
+            parse_frf_csv("frequency_hz,output,input,magnitude,phase_deg,coherence\n1,fz,act_1,2.5\n").unwrap_err();
         assert!(matches!(err, PlotError::Parse { line: 2, .. }), "{err}");
         assert!(parse_frf_csv("frequency_hz,output\n").is_err());
     }

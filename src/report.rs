@@ -40,11 +40,14 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
     if conv.exists() {
         let (channels, history) = plots::parse_convergence_csv(&read(&conv)?)
             .map_err(|e| CliError::input(format!("{}: {e}", conv.display())))?;
-        let united: Vec<(u32, f64)> =
-            summary.as_ref().map(|s| s.history.iter().map(|h| (h.iteration, h.united_error_pct)).collect()).unwrap_or_default();
+        let united: Vec<(u32, f64)> = summary
+            .as_ref()
+            .map(|s| s.history.iter().map(|h| (h.iteration, h.united_error_pct)).collect())
+            .unwrap_or_default();
         let tol = summary.as_ref().map(|s| s.tolerance_pct).unwrap_or(f64::NAN);
         let p = plots_dir.join("convergence.svg");
-        plots::plot_convergence(&p, &format!("Convergence — {name}"), &channels, &history, &united, tol).map_err(plot_err)?;
+        plots::plot_convergence(&p, &format!("Convergence — {name}"), &channels, &history, &united, tol)
+            .map_err(plot_err)?;
         written.push(p);
     }
 
@@ -62,8 +65,16 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
                 break;
             }
             let p = plots_dir.join(format!("overlay_{}.svg", safe(&ch.name)));
-            plots::plot_overlay(&p, &format!("Target and final response — {name}"), &ch.name, &ch.unit, t.dt, &t.data[c], &r.data[c])
-                .map_err(plot_err)?;
+            plots::plot_overlay(
+                &p,
+                &format!("Target and final response — {name}"),
+                &ch.name,
+                &ch.unit,
+                t.dt,
+                &t.data[c],
+                &r.data[c],
+            )
+            .map_err(plot_err)?;
             written.push(p);
         }
     }
@@ -73,15 +84,24 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
                 break;
             }
             let p = plots_dir.join(format!("drive_vs_force_{}.svg", safe(&ch.name)));
-            plots::plot_drive_vs_force(&p, &format!("Final drive and true force — {name}"), &ch.name, &ch.unit, d.dt, &d.data[c], &f.data[c])
-                .map_err(plot_err)?;
+            plots::plot_drive_vs_force(
+                &p,
+                &format!("Final drive and true force — {name}"),
+                &ch.name,
+                &ch.unit,
+                d.dt,
+                &d.data[c],
+                &f.data[c],
+            )
+            .map_err(plot_err)?;
             written.push(p);
         }
     }
 
     let frf = dir.join("frf.csv");
     if frf.exists() {
-        let series = plots::parse_frf_csv(&read(&frf)?).map_err(|e| CliError::input(format!("{}: {e}", frf.display())))?;
+        let series =
+            plots::parse_frf_csv(&read(&frf)?).map_err(|e| CliError::input(format!("{}: {e}", frf.display())))?;
         for s in series {
             let p = plots_dir.join(format!("frf_{}_{}.svg", safe(&s.output), safe(&s.input)));
             plots::plot_frf(
@@ -114,8 +134,10 @@ fn latency_series(dir: &Path, summary: Option<&Summary>) -> Vec<(String, Vec<(f6
     let mut out = Vec::new();
     let hist_dir = dir.join("histograms");
     if let Ok(entries) = std::fs::read_dir(&hist_dir) {
-        let mut files: Vec<PathBuf> =
-            entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "hgrm")).collect();
+        let mut files: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "hgrm"))
+            .collect();
         files.sort();
         for f in files {
             if let Ok(text) = std::fs::read_to_string(&f) {
@@ -132,7 +154,12 @@ fn latency_series(dir: &Path, summary: Option<&Summary>) -> Vec<(String, Vec<(f6
                 if st.count > 0 {
                     out.push((
                         name.clone(),
-                        vec![(50.0, st.p50_ns as f64), (99.0, st.p99_ns as f64), (99.9, st.p999_ns as f64), (100.0, st.max_ns as f64)],
+                        vec![
+                            (50.0, st.p50_ns as f64),
+                            (99.0, st.p99_ns as f64),
+                            (99.9, st.p999_ns as f64),
+                            (100.0, st.max_ns as f64),
+                        ],
                     ));
                 }
             }

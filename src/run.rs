@@ -36,6 +36,10 @@ pub struct PipelineArgs {
 /// The pipeline binaries, in start order (the recorder first: the others wait for it).
 pub const PROCESSES: [&str; 3] = ["rigloop-recorder", "rigloop-plant", "rigloop-estimator"];
 
+/// Environment variable (test and diagnostic hook): when set to 16 hex digits, `rigloop run` uses
+/// that run id instead of a fresh one, so a caller knows the run's `/dev/shm` prefix.
+pub const RUN_ID_ENV: &str = "RIGLOOP_RUN_ID";
+
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
 extern "C" fn on_signal(sig: libc::c_int) {
@@ -60,7 +64,8 @@ fn install_signal_handlers() {
 
 /// The directory holding the pipeline binaries: that of the running executable.
 pub fn binary_dir() -> Result<PathBuf, CliError> {
-    let exe = std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot locate the rigloop executable: {e}")))?;
+    let exe =
+        std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot locate the rigloop executable: {e}")))?;
     Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
 }
 
@@ -128,8 +133,10 @@ fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::runtime(format!("{}: cannot read: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| CliError::runtime(format!("{}: not the expected JSON: {e}", path.display())))
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::runtime(format!("{}: cannot read: {e}", path.display())))?;
+    serde_json::from_str(&text)
+        .map_err(|e| CliError::runtime(format!("{}: not the expected JSON: {e}", path.display())))
 }
 
 #[derive(serde::Deserialize)]
@@ -160,7 +167,8 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let pdir = pipeline_dir(&dir);
     let _ = std::fs::remove_dir_all(&pdir);
     std::fs::create_dir_all(&pdir).map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", pdir.display())))?;
-    rigloop_estimator::rundir::write_file(&dir.join("scenario.toml"), &loaded.scenario.to_toml()).map_err(CliError::runtime)?;
+    rigloop_estimator::rundir::write_file(&dir.join("scenario.toml"), &loaded.scenario.to_toml())
+        .map_err(CliError::runtime)?;
     if let Some(m) = &loaded.measured {
         let tf = target_file(&dir);
         write_f64_file(&tf, m).map_err(|e| CliError::runtime(format!("{}: cannot write: {e}", tf.display())))?;
@@ -168,13 +176,23 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     if let Err(e) = cleanup_stale_runs() {
         eprintln!("warning: stale runs not cleaned: {e}");
     }
-    let run_id = RunIpc::fresh_run_id();
-    let args = ProcessArgs { run_id, run_dir: dir.clone(), mode, pace: pipeline.pace, wait, quiet: scenario.quiet }.to_args();
+    let run_id = match std::env::var(RUN_ID_ENV) {
+        Ok(v) if !v.is_empty() => u64::from_str_radix(v.trim(), 16)
+            .map_err(|_| CliError::input(format!("{RUN_ID_ENV}={v} is not a hexadecimal run id")))?,
+        _ => RunIpc::fresh_run_id(),
+    };
+    let args =
+        ProcessArgs { run_id, run_dir: dir.clone(), mode, pace: pipeline.pace, wait, quiet: scenario.quiet }.to_args();
     install_signal_handlers();
     let mut children = Vec::new();
     let mut spawn_error = None;
     for (name, bin) in PROCESSES.iter().zip(&bins) {
-        match std::process::Command::new(bin).args(&args).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).spawn() {
+        match std::process::Command::new(bin)
+            .args(&args)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+        {
             Ok(c) => children.push(Child { name, pid: c.id() as libc::pid_t, status: None }),
             Err(e) => {
                 spawn_error = Some(CliError::runtime(format!("cannot start {}: {e}", bin.display())));
@@ -190,7 +208,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     }
     if let Some(sig) = interrupted {
         let name = if sig == libc::SIGINT { "SIGINT" } else { "SIGTERM" };
-        return Err(CliError::runtime(format!("rigloop run was interrupted by {name}; its processes were stopped and its shared memory removed")));
+        return Err(CliError::runtime(format!(
+            "rigloop run was interrupted by {name}; its processes were stopped and its shared memory removed"
+        )));
     }
     if let Some(i) = failed {
         let c = &children[i];

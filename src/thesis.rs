@@ -34,11 +34,26 @@ pub const THESIS: &[ThesisFigure] = &[
     ThesisFigure { scenario: "thesis-2dof-lin", iterations: 7, error_pct: &[0.8330], converged: true },
     ThesisFigure { scenario: "thesis-2dof-nl", iterations: 8, error_pct: &[0.9284], converged: true },
     ThesisFigure { scenario: "thesis-2dof-nl-snr12", iterations: 50, error_pct: &[5.4559], converged: false },
-    ThesisFigure { scenario: "thesis-2dof-nl-snr12-smallgain", iterations: 500, error_pct: &[7.4345], converged: false },
+    ThesisFigure {
+        scenario: "thesis-2dof-nl-snr12-smallgain",
+        iterations: 500,
+        error_pct: &[7.4345],
+        converged: false,
+    },
     ThesisFigure { scenario: "thesis-2dof-nl-6kn-snr12", iterations: 50, error_pct: &[3.9627], converged: false },
     ThesisFigure { scenario: "thesis-2dof-nl-snr30", iterations: 9, error_pct: &[0.9925], converged: true },
-    ThesisFigure { scenario: "thesis-4dof-lin", iterations: 13, error_pct: &[1.1421, 0.0823, 1.4492, 0.3407], converged: true },
-    ThesisFigure { scenario: "thesis-4dof-nl", iterations: 29, error_pct: &[1.3640, 0.2441, 1.4585, 0.3088], converged: true },
+    ThesisFigure {
+        scenario: "thesis-4dof-lin",
+        iterations: 13,
+        error_pct: &[1.1421, 0.0823, 1.4492, 0.3407],
+        converged: true,
+    },
+    ThesisFigure {
+        scenario: "thesis-4dof-nl",
+        iterations: 29,
+        error_pct: &[1.3640, 0.2441, 1.4585, 0.3088],
+        converged: true,
+    },
 ];
 
 /// One row of `thesis --json` (contract keys).
@@ -122,7 +137,8 @@ pub fn table(rows: &[ThesisRow]) -> String {
     );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for r in rows {
-        let ours = if r.thesis_error_pct.len() == 1 { format!("{:.4}", r.united_error_pct) } else { fmt_list(&r.error_pct) };
+        let ours =
+            if r.thesis_error_pct.len() == 1 { format!("{:.4}", r.united_error_pct) } else { fmt_list(&r.error_pct) };
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",

@@ -202,7 +202,17 @@ pub fn run_campaign(
                 // Identification itself blew up: nothing to invert, no drive played.
                 let frf = estimate_h1(&plan, &[], n_out);
                 let inverse = InverseFrf::new(&frf, it.regularisation);
-                return Ok(finish(setup, Status::Diverged, 0, 0, Vec::new(), vec![0.0; n * n_in], vec![0.0; n * n_out], frf, inverse));
+                return Ok(finish(
+                    setup,
+                    Status::Diverged,
+                    0,
+                    0,
+                    Vec::new(),
+                    vec![0.0; n * n_in],
+                    vec![0.0; n * n_out],
+                    frf,
+                    inverse,
+                ));
             }
             Err(e) => return Err(e),
         }
@@ -234,7 +244,8 @@ pub fn run_campaign(
     let mut k: u32 = 0;
     let status = loop {
         // Respect the drive limit by halving the step, up to three times.
-        let Some(used) = limited_candidate(&drive, &step, gain, setup.drive_limit.as_deref(), n_in, &mut candidate) else {
+        let Some(used) = limited_candidate(&drive, &step, gain, setup.drive_limit.as_deref(), n_in, &mut candidate)
+        else {
             break Status::Aborted;
         };
         std::mem::swap(&mut drive, &mut candidate);
@@ -253,7 +264,13 @@ pub fn run_campaign(
             (vec![f64::NAN; n_out], f64::NAN)
         };
         let crit = criterion_error(criterion, &errors, united);
-        let record = IterationRecord { iteration: k, error_pct: errors, united_error_pct: united, gain_used: used, correction_ns };
+        let record = IterationRecord {
+            iteration: k,
+            error_pct: errors,
+            united_error_pct: united,
+            gain_used: used,
+            correction_ns,
+        };
         observer.iteration(&record);
         history.push(record);
         if !finite {

@@ -25,9 +25,10 @@ pub fn invert(a: &mut [Complex64], n: usize, work: &mut [Complex64]) -> bool {
         return false;
     }
     for col in 0..n {
-        let (p, pv) = (col..n)
-            .map(|r| (r, a[r * n + col].norm()))
-            .fold((col, -1.0), |best, x| if x.1 > best.1 { x } else { best });
+        let (p, pv) =
+            (col..n)
+                .map(|r| (r, a[r * n + col].norm()))
+                .fold((col, -1.0), |best, x| if x.1 > best.1 { x } else { best });
         if pv <= 1e-14 * scale {
             return false;
         }

@@ -103,7 +103,9 @@ pub fn plan_identification(
                 let mut rng = stream(seed, Purpose::IdentSignal, j as u32, 0);
                 let mut x = match spec.signal {
                     SignalKind::Schroeder => Schroeder { amplitude: a, lines: lines.clone() }.render(&mut fft),
-                    SignalKind::Multisine => Multisine { amplitude: a, lines: lines.clone() }.render(&mut fft, &mut rng),
+                    SignalKind::Multisine => {
+                        Multisine { amplitude: a, lines: lines.clone() }.render(&mut fft, &mut rng)
+                    }
                     SignalKind::Random => BandNoise { amplitude: a, lines: lines.clone() }.render(&mut fft, &mut rng),
                     SignalKind::Chirp => Chirp { amplitude: a, f0: band[0], f1: band[1] }.render(n, dt),
                     SignalKind::Pulse => Pulse { amplitude: a }.render(n),
@@ -157,15 +159,7 @@ pub fn plan_identification(
             }
         }
     }
-    IdentificationPlan {
-        n,
-        dt,
-        n_in,
-        mode: spec.mode,
-        band_lines: lines,
-        min_coherence: spec.min_coherence,
-        plays,
-    }
+    IdentificationPlan { n, dt, n_in, mode: spec.mode, band_lines: lines, min_coherence: spec.min_coherence, plays }
 }
 
 /// H1 estimate from the plan and the measured responses (one per play: `measured` periods of
@@ -246,7 +240,8 @@ pub fn estimate_h1(plan: &IdentificationPlan, responses: &[Vec<f64>], n_out: usi
         for i in 0..n_out {
             let yy = syy[k * n_out + i];
             // Multiple coherence: (H Suy)_ii / Syy_ii; for one input the ordinary coherence.
-            let explained: f64 = (0..n_in).map(|j| (hk[i * n_in + j] * syu[(k * n_out + i) * n_in + j].conj()).re).sum();
+            let explained: f64 =
+                (0..n_in).map(|j| (hk[i * n_in + j] * syu[(k * n_out + i) * n_in + j].conj()).re).sum();
             let g = if yy > 0.0 { (explained / yy).clamp(0.0, 1.0) } else { 0.0 };
             for j in 0..n_in {
                 coherence[k * m + i * n_in + j] = g;

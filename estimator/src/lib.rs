@@ -15,7 +15,9 @@ pub mod signals;
 pub mod spectrum;
 pub mod summary;
 
-pub use campaign::{run_campaign, CampaignResult, CorrectionLaw, FixedFrfLaw, IterationRecord, Observer, Rig, RigError, Status};
+pub use campaign::{
+    run_campaign, CampaignResult, CorrectionLaw, FixedFrfLaw, IterationRecord, Observer, Rig, RigError, Status,
+};
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;
 pub use setup::{CampaignSetup, SetupError, Target};

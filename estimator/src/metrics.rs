@@ -31,6 +31,11 @@ pub fn united_error_pct(target: &[f64], response: &[f64]) -> f64 {
 pub fn criterion_error(criterion: Criterion, errors: &[f64], united: f64) -> f64 {
     match criterion {
         Criterion::United => united,
-        Criterion::PerChannel => errors.iter().copied().fold(f64::NEG_INFINITY, |a, b| if b.is_nan() || a.is_nan() { f64::NAN } else { a.max(b) }),
+        Criterion::PerChannel => {
+            errors
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, |a, b| if b.is_nan() || a.is_nan() { f64::NAN } else { a.max(b) })
+        }
     }
 }

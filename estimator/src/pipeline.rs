@@ -25,7 +25,6 @@ use std::time::{Duration, Instant};
 /// Queue depth of the drive and response services (more than [`PACED_AHEAD`]).
 pub const BLOCK_QUEUE: usize = 16;
 
-
 /// Why the estimator process failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
@@ -140,7 +139,11 @@ impl IpcRig {
             let recv_ns = monotonic_ns();
             let h = *blk.header();
             let (rep, b) = (received / bpc, received % bpc);
-            if h.phase != request.phase as u32 || h.cycle != request.cycle || h.repetition as usize != rep || h.block_index as usize != b {
+            if h.phase != request.phase as u32
+                || h.cycle != request.cycle
+                || h.repetition as usize != rep
+                || h.block_index as usize != b
+            {
                 return Err(IpcError::Protocol {
                     service: self.response.service().to_string(),
                     reason: format!(
@@ -158,7 +161,9 @@ impl IpcRig {
                 dst.copy_from_slice(&blk.valid()[..valid * n_out]);
             }
             drop(blk);
-            self.stats.borrow_mut().push(KIND_RESPONSE, [recv_ns.saturating_sub(h.publish_ns) as f64, 0.0, 0.0, 0.0])?;
+            self.stats
+                .borrow_mut()
+                .push(KIND_RESPONSE, [recv_ns.saturating_sub(h.publish_ns) as f64, 0.0, 0.0, 0.0])?;
             received += 1;
         }
         self.stats.borrow_mut().flush()?;
@@ -201,7 +206,13 @@ impl Observer for PipelineObserver {
     fn iteration(&mut self, r: &IterationRecord) {
         if !self.quiet {
             let errs: Vec<String> = r.error_pct.iter().map(|e| format!("{e:.4}")).collect();
-            eprintln!("{}: iteration {:>3}: error % [{}] united {:.4}", self.scenario, r.iteration, errs.join(", "), r.united_error_pct);
+            eprintln!(
+                "{}: iteration {:>3}: error % [{}] united {:.4}",
+                self.scenario,
+                r.iteration,
+                errs.join(", "),
+                r.united_error_pct
+            );
         }
         let mut stats = self.stats.borrow_mut();
         for (c, e) in r.error_pct.iter().enumerate() {
@@ -225,13 +236,13 @@ pub fn run_estimator(args: &ProcessArgs) -> Result<(), PipelineError> {
     let block = scenario.block;
     if let Some(noise) = &setup.sensor_noise {
         let path = rigloop_shared::pipeline::sensor_noise_file(&args.run_dir);
-        rigloop_shared::pipeline::write_f64_file(&path, &noise.sigma).map_err(|e| {
-            crate::rundir::RunDirError(format!("{}: cannot write: {e}", path.display()))
-        })?;
+        rigloop_shared::pipeline::write_f64_file(&path, &noise.sigma)
+            .map_err(|e| crate::rundir::RunDirError(format!("{}: cannot write: {e}", path.display())))?;
     }
     let run = Rc::new(RunIpc::new(args.run_id, "estimator")?);
     let drive = run.publisher(Channel::Drive, ServiceSpec { block, channels: n_in, buffer: BLOCK_QUEUE })?;
-    let response = run.subscriber(Channel::Response, ServiceSpec { block, channels: n_out, buffer: BLOCK_QUEUE }, args.wait)?;
+    let response =
+        run.subscriber(Channel::Response, ServiceSpec { block, channels: n_out, buffer: BLOCK_QUEUE }, args.wait)?;
     let stats = Rc::new(RefCell::new(StatsWriter::new(&run, ESTIMATOR_STATS)?));
     handshake(&run, drive.service(), 1, |t| drive.wait_for_peers(1, t))?;
     {
@@ -244,7 +255,8 @@ pub fn run_estimator(args: &ProcessArgs) -> Result<(), PipelineError> {
         Mode::Paced => PACED_AHEAD,
     };
     let mut rig = IpcRig::new(run.clone(), drive, response, stats.clone(), args.wait, window, block, n_in, n_out);
-    let mut observer = PipelineObserver { stats: stats.clone(), quiet: args.quiet, scenario: scenario.name.clone(), error: None };
+    let mut observer =
+        PipelineObserver { stats: stats.clone(), quiet: args.quiet, scenario: scenario.name.clone(), error: None };
     let result = run_campaign(&setup, &mut rig, &mut observer)?;
     if let Some(e) = observer.error.take() {
         return Err(e.into());

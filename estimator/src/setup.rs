@@ -5,7 +5,7 @@ use crate::signals::{band_lines, Chirp, Cosine, Multisine};
 use crate::spectrum::CycleFft;
 use rigloop_plant::noise::{noise_sigma, NoiseStream};
 use rigloop_plant::stability::{check_step, StepError};
-use rigloop_plant::{Model, ModelError, SensorNoise, Simulator, SimulatedRig};
+use rigloop_plant::{Model, ModelError, SensorNoise, SimulatedRig, Simulator};
 use rigloop_shared::play::{Phase, PlayRequest};
 use rigloop_shared::rng::{stream, Purpose};
 use rigloop_shared::scenario::{CycleKind, ForceKind, NoiseOn, Scenario, TargetSource};

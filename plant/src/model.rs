@@ -91,20 +91,30 @@ impl Model {
                 if !spec.params.is_empty() {
                     return Err(ModelError::new("model.params", "applies only to a preset model"));
                 }
-                let dofs = spec
-                    .dofs
-                    .clone()
-                    .ok_or_else(|| ModelError::new("model", "needs either preset or dofs, mass, element, input and output"))?;
-                let mass = spec.mass.clone().ok_or_else(|| ModelError::new("model.mass", "is required for a custom model"))?;
+                let dofs = spec.dofs.clone().ok_or_else(|| {
+                    ModelError::new("model", "needs either preset or dofs, mass, element, input and output")
+                })?;
+                let mass =
+                    spec.mass.clone().ok_or_else(|| ModelError::new("model.mass", "is required for a custom model"))?;
                 Model {
                     dofs,
                     mass,
                     elements: spec
                         .element
                         .iter()
-                        .map(|e| Element { name: e.name.clone(), coupling: e.coupling.clone(), k: e.k, k_cubic: e.k_cubic, c: e.c })
+                        .map(|e| Element {
+                            name: e.name.clone(),
+                            coupling: e.coupling.clone(),
+                            k: e.k,
+                            k_cubic: e.k_cubic,
+                            c: e.c,
+                        })
                         .collect(),
-                    inputs: spec.input.iter().map(|i| Input { name: i.name.clone(), vector: i.vector.clone() }).collect(),
+                    inputs: spec
+                        .input
+                        .iter()
+                        .map(|i| Input { name: i.name.clone(), vector: i.vector.clone() })
+                        .collect(),
                     outputs: spec
                         .output
                         .iter()
@@ -162,11 +172,17 @@ impl Model {
             finite_vec(format!("model.element[{i}].coupling"), &e.coupling)?;
             for (what, x) in [("k", e.k), ("k_cubic", e.k_cubic), ("c", e.c)] {
                 if !x.is_finite() {
-                    return Err(ModelError::new(format!("model.element[{i}].{what}"), format!("must be finite, not {x}")));
+                    return Err(ModelError::new(
+                        format!("model.element[{i}].{what}"),
+                        format!("must be finite, not {x}"),
+                    ));
                 }
             }
             if e.c < 0.0 {
-                return Err(ModelError::new(format!("model.element[{i}].c"), format!("must not be negative, not {}", e.c)));
+                return Err(ModelError::new(
+                    format!("model.element[{i}].c"),
+                    format!("must not be negative, not {}", e.c),
+                ));
             }
         }
         if self.inputs.is_empty() || self.inputs.len() > MAX_CHANNELS {

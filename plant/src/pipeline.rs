@@ -13,7 +13,9 @@ use crate::model::{Model, ModelError};
 use crate::rig::{SensorNoise, SimulatedRig};
 use crate::simulator::Simulator;
 use rigloop_shared::ipc::stats::{StatsWriter, KIND_PLANT_BLOCK, PLANT_STATS};
-use rigloop_shared::ipc::{monotonic_ns, Block, BlockHeader, BlockSubscriber, Channel, IpcError, RunIpc, ServiceSpec, WaitMode};
+use rigloop_shared::ipc::{
+    monotonic_ns, Block, BlockHeader, BlockSubscriber, Channel, IpcError, RunIpc, ServiceSpec, WaitMode,
+};
 use rigloop_shared::pipeline::{
     check_peers, handshake, load_run_scenario, read_f64_file, sensor_noise_file, wait_until_unsubscribed, Mode,
     ProcessArgs, LIVENESS_PERIOD,
@@ -87,7 +89,8 @@ pub fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
     let dt = scenario.dt();
     let with_sensor_noise = scenario.target.noise.as_ref().is_some_and(|n| n.on == NoiseOn::All);
     let run = RunIpc::new(args.run_id, "plant")?;
-    let mut drive = run.subscriber(Channel::Drive, ServiceSpec { block, channels: n_in, buffer: BLOCK_QUEUE }, args.wait)?;
+    let mut drive =
+        run.subscriber(Channel::Drive, ServiceSpec { block, channels: n_in, buffer: BLOCK_QUEUE }, args.wait)?;
     let mut response = run.publisher(Channel::Response, ServiceSpec { block, channels: n_out, buffer: BLOCK_QUEUE })?;
     let mut stats = StatsWriter::new(&run, PLANT_STATS)?;
     handshake(&run, response.service(), 1, |t| response.wait_for_peers(1, t))?;
@@ -149,7 +152,10 @@ pub fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
         let Some(rig) = rig.as_mut().filter(|_| in_play) else {
             return Err(IpcError::Protocol {
                 service: drive.service().to_string(),
-                reason: format!("block {} of repetition {} arrived before the start of its play", h.block_index, h.repetition),
+                reason: format!(
+                    "block {} of repetition {} arrived before the start of its play",
+                    h.block_index, h.repetition
+                ),
             }
             .into());
         };

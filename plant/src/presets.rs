@@ -68,8 +68,9 @@ pub fn default_params(preset: &str) -> Option<Vec<(&'static str, f64)>> {
 
 /// Builds preset `name` with `overrides` applied to its default parameters.
 pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, ModelError> {
-    let defaults = default_params(name)
-        .ok_or_else(|| ModelError::new("model.preset", format!("unknown preset '{name}' (known: {})", PRESETS.join(", "))))?;
+    let defaults = default_params(name).ok_or_else(|| {
+        ModelError::new("model.preset", format!("unknown preset '{name}' (known: {})", PRESETS.join(", ")))
+    })?;
     let mut p: BTreeMap<&str, f64> = defaults.iter().cloned().collect();
     for (k, v) in overrides {
         match p.get_mut(k.as_str()) {
@@ -137,7 +138,8 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
             let (l1, l2, hf, hr) = (g("l1"), g("l2"), g("wf") / 2.0, g("wr") / 2.0);
             // q = [z, theta (pitch, nose down positive like the half car), phi (roll), w_fl, w_fr, w_rl, w_rr]
             let corner = |x: f64, y: f64| vec![1.0, x, y];
-            let corners = [("fl", corner(-l1, hf)), ("fr", corner(-l1, -hf)), ("rl", corner(l2, hr)), ("rr", corner(l2, -hr))];
+            let corners =
+                [("fl", corner(-l1, hf)), ("fr", corner(-l1, -hf)), ("rl", corner(l2, hr)), ("rr", corner(l2, -hr))];
             let mut elements = Vec::new();
             let mut inputs = Vec::new();
             let mut outputs = Vec::new();

@@ -142,7 +142,11 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RecorderError + '_ {
     move |source| RecorderError::Io { path: path.display().to_string(), source }
 }
 
-fn writer_thread(run_dir: PathBuf, channels: Vec<String>, rx: crossbeam::channel::Receiver<Msg>) -> Result<(), RecorderError> {
+fn writer_thread(
+    run_dir: PathBuf,
+    channels: Vec<String>,
+    rx: crossbeam::channel::Receiver<Msg>,
+) -> Result<(), RecorderError> {
     let conv = run_dir.join("convergence.csv");
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&conv).map_err(io_err(&conv))?);
     writeln!(csv, "iteration,channel,error_pct").map_err(io_err(&conv))?;
@@ -161,7 +165,12 @@ fn writer_thread(run_dir: PathBuf, channels: Vec<String>, rx: crossbeam::channel
     Err(RecorderError::Writer("the IPC loop ended without final histograms".into()))
 }
 
-fn write_histograms(run_dir: &Path, hs: &[Histogram<u64>], mode: Mode, deadline_misses: u64) -> Result<(), RecorderError> {
+fn write_histograms(
+    run_dir: &Path,
+    hs: &[Histogram<u64>],
+    mode: Mode,
+    deadline_misses: u64,
+) -> Result<(), RecorderError> {
     let dir = run_dir.join("histograms");
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     let used: Vec<usize> = match mode {

@@ -27,10 +27,7 @@ enum Kind {
 }
 
 fn kind_of(path: &Path) -> Result<Kind, FormatError> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "rsp" => Ok(Kind::Rpc3(Some(TimeType::Response))),
         "drv" => Ok(Kind::Rpc3(Some(TimeType::Drive))),
@@ -50,11 +47,7 @@ fn kind_of(path: &Path) -> Result<Kind, FormatError> {
 /// Converts `input` to `output`, formats chosen by extension. `dt` is the sample interval for a
 /// CSV input without a time column. Writing `.drv` sets `TIME_TYPE = DRIVE`, `.rsp` `RESPONSE`;
 /// `.tim` keeps the input's. The output is written atomically.
-pub fn convert(
-    input: &Path,
-    output: &Path,
-    dt: Option<f64>,
-) -> Result<ConvertSummary, FormatError> {
+pub fn convert(input: &Path, output: &Path, dt: Option<f64>) -> Result<ConvertSummary, FormatError> {
     let in_kind = kind_of(input)?;
     let out_kind = kind_of(output)?;
     let mut th = match in_kind {
@@ -70,11 +63,7 @@ pub fn convert(
         }
         Kind::Csv => write_csv(output, &th)?,
     }
-    Ok(ConvertSummary {
-        channels: th.n_channels(),
-        samples: th.samples(),
-        dt: th.dt,
-    })
+    Ok(ConvertSummary { channels: th.n_channels(), samples: th.samples(), dt: th.dt })
 }
 
 /// Reads a time history from an RPC-III or CSV file, chosen by extension (`dt` for a CSV without

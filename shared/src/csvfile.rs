@@ -66,11 +66,7 @@ fn split_cells(line: &str) -> Result<Vec<String>, String> {
             in_quotes = true;
             quoted = true;
         } else if ch == ',' {
-            cells.push(if quoted {
-                std::mem::take(&mut cur)
-            } else {
-                cur.trim().to_string()
-            });
+            cells.push(if quoted { std::mem::take(&mut cur) } else { cur.trim().to_string() });
             cur.clear();
             quoted = false;
         } else if quoted && !ch.is_whitespace() {
@@ -92,10 +88,7 @@ fn split_unit(cell: &str) -> (String, String) {
     if let (Some(open), true) = (t.rfind('['), t.ends_with(']')) {
         let name = t[..open].trim();
         if !name.is_empty() {
-            return (
-                name.to_string(),
-                t[open + 1..t.len() - 1].trim().to_string(),
-            );
+            return (name.to_string(), t[open + 1..t.len() - 1].trim().to_string());
         }
     }
     (t.to_string(), String::new())
@@ -119,9 +112,8 @@ pub fn parse_csv(text: &str, name: &str, dt: Option<f64>) -> Result<TimeHistory,
         .map(|(i, l)| (i + 1, l))
         .filter(|(_, l)| !l.trim().is_empty());
 
-    let (header_line, header) = lines
-        .next()
-        .ok_or_else(|| FormatError::invalid(file, "the file is empty: no header row"))?;
+    let (header_line, header) =
+        lines.next().ok_or_else(|| FormatError::invalid(file, "the file is empty: no header row"))?;
     let header = split_cells(header).map_err(|m| line_err(header_line, None, m))?;
     let mut names = Vec::with_capacity(header.len());
     for (i, cell) in header.iter().enumerate() {
@@ -135,18 +127,10 @@ pub fn parse_csv(text: &str, name: &str, dt: Option<f64>) -> Result<TimeHistory,
         }
         names.push(ChannelInfo { name: n, unit: u });
     }
-    let has_time = names.first().is_some_and(|c| {
-        TIME_COLUMN_NAMES
-            .iter()
-            .any(|t| c.name.eq_ignore_ascii_case(t))
-    });
+    let has_time = names.first().is_some_and(|c| TIME_COLUMN_NAMES.iter().any(|t| c.name.eq_ignore_ascii_case(t)));
     let channels: Vec<ChannelInfo> = names.into_iter().skip(usize::from(has_time)).collect();
     if channels.is_empty() {
-        return Err(line_err(
-            header_line,
-            None,
-            "the header names no data channels".to_string(),
-        ));
+        return Err(line_err(header_line, None, "the header names no data channels".to_string()));
     }
     let width = header.len();
 
@@ -155,26 +139,13 @@ pub fn parse_csv(text: &str, name: &str, dt: Option<f64>) -> Result<TimeHistory,
     for (line, row) in lines {
         let cells = split_cells(row).map_err(|m| line_err(line, None, m))?;
         if cells.len() != width {
-            return Err(line_err(
-                line,
-                None,
-                format!(
-                    "the row has {} cells but the header has {width}",
-                    cells.len()
-                ),
-            ));
+            return Err(line_err(line, None, format!("the row has {} cells but the header has {width}", cells.len())));
         }
         for (i, cell) in cells.iter().enumerate() {
-            let v: f64 = cell
-                .trim()
-                .parse()
-                .map_err(|_| line_err(line, Some(i + 1), format!("{cell:?} is not a number")))?;
+            let v: f64 =
+                cell.trim().parse().map_err(|_| line_err(line, Some(i + 1), format!("{cell:?} is not a number")))?;
             if !v.is_finite() {
-                return Err(line_err(
-                    line,
-                    Some(i + 1),
-                    format!("{cell:?} is not a finite number"),
-                ));
+                return Err(line_err(line, Some(i + 1), format!("{cell:?} is not a finite number")));
             }
             if has_time && i == 0 {
                 times.push((line, v));
@@ -185,42 +156,35 @@ pub fn parse_csv(text: &str, name: &str, dt: Option<f64>) -> Result<TimeHistory,
     }
     let n = data.first().map_or(0, Vec::len);
     if n == 0 {
-        return Err(FormatError::invalid(
-            file,
-            "the file has a header row but no data rows",
-        ));
+        return Err(FormatError::invalid(file, "the file has a header row but no data rows"));
     }
 
-    let dt =
-        if has_time && n >= 2 {
-            time_step(file, &times)?
-        } else {
-            match dt {
-                Some(d) if d.is_finite() && d > 0.0 => d,
-                Some(d) => {
-                    return Err(FormatError::invalid(
-                        file,
-                        format!("the given sample interval {d} is not a positive finite number"),
-                    ))
-                }
-                None if has_time => return Err(FormatError::invalid(
+    let dt = if has_time && n >= 2 {
+        time_step(file, &times)?
+    } else {
+        match dt {
+            Some(d) if d.is_finite() && d > 0.0 => d,
+            Some(d) => {
+                return Err(FormatError::invalid(
+                    file,
+                    format!("the given sample interval {d} is not a positive finite number"),
+                ))
+            }
+            None if has_time => {
+                return Err(FormatError::invalid(
                     file,
                     "one row of time cannot give the sample interval, and none was given (--dt)",
-                )),
-                None => {
-                    return Err(FormatError::invalid(
-                        file,
-                        "there is no time column, so the sample interval must be given (--dt)",
-                    ))
-                }
+                ))
             }
-        };
-    Ok(TimeHistory {
-        dt,
-        channels,
-        data,
-        time_type: TimeType::Response,
-    })
+            None => {
+                return Err(FormatError::invalid(
+                    file,
+                    "there is no time column, so the sample interval must be given (--dt)",
+                ))
+            }
+        }
+    };
+    Ok(TimeHistory { dt, channels, data, time_type: TimeType::Response })
 }
 
 /// The sample interval of a time column, checking uniform spacing within [`TIME_TOLERANCE`].
@@ -235,9 +199,7 @@ fn time_step(file: &str, times: &[(usize, f64)]) -> Result<f64, FormatError> {
             file: file.to_string(),
             line: last_line,
             column: Some(1),
-            message: format!(
-                "the time column runs from {t0} to {t_last}, which gives no positive sample interval"
-            ),
+            message: format!("the time column runs from {t0} to {t_last}, which gives no positive sample interval"),
         });
     }
     for (i, &(line, t)) in times.iter().enumerate() {
@@ -273,17 +235,11 @@ pub fn encode_csv(th: &TimeHistory, file: &str) -> Result<String, FormatError> {
         if info.name.contains(['\n', '\r']) || info.unit.contains(['\n', '\r', '[', ']']) {
             return Err(FormatError::invalid(
                 file,
-                format!(
-                    "channel {} name or unit holds a line break or bracket",
-                    c + 1
-                ),
+                format!("channel {} name or unit holds a line break or bracket", c + 1),
             ));
         }
         if info.name.trim().is_empty() {
-            return Err(FormatError::invalid(
-                file,
-                format!("channel {} has an empty name", c + 1),
-            ));
+            return Err(FormatError::invalid(file, format!("channel {} has an empty name", c + 1)));
         }
         out.push(',');
         if info.unit.is_empty() {

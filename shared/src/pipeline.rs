@@ -116,9 +116,11 @@ impl ProcessArgs {
                     }
                 }
                 "--pace" => {
-                    pace = v.parse().ok().filter(|p: &f64| p.is_finite() && *p > 0.0).ok_or_else(|| {
-                        bad(format!("--pace {v} is not a positive number"))
-                    })?
+                    pace = v
+                        .parse()
+                        .ok()
+                        .filter(|p: &f64| p.is_finite() && *p > 0.0)
+                        .ok_or_else(|| bad(format!("--pace {v} is not a positive number")))?
                 }
                 "--wait" => {
                     wait = match v.as_str() {
@@ -246,7 +248,6 @@ pub fn wait_until_unsubscribed(publisher: &BlockPublisher, timeout: Duration) {
         std::thread::sleep(Duration::from_micros(500));
     }
 }
-
 
 /// The sensor noise file of a run directory (standard deviation per output, written by the
 /// estimator for `noise.on = "all"` before it opens any port, read by the plant).

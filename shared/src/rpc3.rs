@@ -118,11 +118,7 @@ fn field_text(bytes: &[u8]) -> String {
 fn parse_record(bytes: &[u8], index: usize) -> Option<Record> {
     let start = index.checked_mul(RECORD_BYTES)?;
     let rec = bytes.get(start..start.checked_add(RECORD_BYTES)?)?;
-    Some(Record {
-        key: field_text(&rec[..KEY_BYTES]),
-        value: field_text(&rec[KEY_BYTES..]),
-        offset: start as u64,
-    })
+    Some(Record { key: field_text(&rec[..KEY_BYTES]), value: field_text(&rec[KEY_BYTES..]), offset: start as u64 })
 }
 
 /// Shows a header value in an error: numbers as they are, text quoted.
@@ -170,21 +166,15 @@ fn parse_float(text: &str) -> Option<f64> {
 
 impl<'a> Header<'a> {
     fn get(&self, key: &str) -> Option<&Record> {
-        self.index
-            .get(&key.to_ascii_uppercase())
-            .and_then(|&i| self.records.get(i))
+        self.index.get(&key.to_ascii_uppercase()).and_then(|&i| self.records.get(i))
     }
 
     fn require(&self, key: &str) -> Result<&Record, FormatError> {
-        self.get(key).ok_or_else(|| FormatError::MissingKey {
-            file: self.file.to_string(),
-            key: key.to_string(),
-        })
+        self.get(key).ok_or_else(|| FormatError::MissingKey { file: self.file.to_string(), key: key.to_string() })
     }
 
     fn uint(&self, rec: &Record) -> Result<u64, FormatError> {
-        parse_uint(&rec.value)
-            .ok_or_else(|| bad_value(self.file, rec, "not a non-negative integer"))
+        parse_uint(&rec.value).ok_or_else(|| bad_value(self.file, rec, "not a non-negative integer"))
     }
 
     fn req_uint(&self, key: &str) -> Result<(u64, &Record), FormatError> {
@@ -205,17 +195,12 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
         return Err(FormatError::Header {
             file: file.to_string(),
             offset: len,
-            message: format!(
-                "the file is {len} bytes, shorter than one {BLOCK_BYTES}-byte header block"
-            ),
+            message: format!("the file is {len} bytes, shorter than one {BLOCK_BYTES}-byte header block"),
         });
     }
     // The first three records, in this order.
     let mut first = Vec::with_capacity(3);
-    for (i, want) in ["FORMAT", "NUM_HEADER_BLOCKS", "NUM_PARAMS"]
-        .into_iter()
-        .enumerate()
-    {
+    for (i, want) in ["FORMAT", "NUM_HEADER_BLOCKS", "NUM_PARAMS"].into_iter().enumerate() {
         let rec = parse_record(bytes, i).ok_or_else(|| FormatError::Header {
             file: file.to_string(),
             offset: len,
@@ -225,11 +210,7 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
             return Err(FormatError::Header {
                 file: file.to_string(),
                 offset: rec.offset,
-                message: format!(
-                    "header record {} has key {:?} where an RPC-III file has {want}",
-                    i + 1,
-                    rec.key
-                ),
+                message: format!("header record {} has key {:?} where an RPC-III file has {want}", i + 1, rec.key),
             });
         }
         first.push(rec);
@@ -238,44 +219,21 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
     let big_endian = match format_rec.value.to_ascii_uppercase().as_str() {
         "BINARY_IEEE_LITTLE_END" | "BINARY" => false,
         "BINARY_IEEE_BIG_END" => true,
-        _ => {
-            return Err(bad_value(
-                file,
-                format_rec,
-                "not BINARY_IEEE_LITTLE_END, BINARY_IEEE_BIG_END or BINARY",
-            ))
-        }
+        _ => return Err(bad_value(file, format_rec, "not BINARY_IEEE_LITTLE_END, BINARY_IEEE_BIG_END or BINARY")),
     };
     let nhb_rec = &first[1];
-    let nhb = parse_uint(&nhb_rec.value)
-        .ok_or_else(|| bad_value(file, nhb_rec, "not a non-negative integer"))?;
+    let nhb = parse_uint(&nhb_rec.value).ok_or_else(|| bad_value(file, nhb_rec, "not a non-negative integer"))?;
     if nhb == 0 {
-        return Err(bad_value(
-            file,
-            nhb_rec,
-            "but a file has at least one header block",
-        ));
+        return Err(bad_value(file, nhb_rec, "but a file has at least one header block"));
     }
-    let header_len = nhb
-        .checked_mul(BLOCK_BYTES as u64)
-        .filter(|&h| h <= len)
-        .ok_or_else(|| {
-            bad_value(
-                file,
-                nhb_rec,
-                format!("but the file is only {len} bytes, shorter than that many 512-byte blocks"),
-            )
-        })?;
+    let header_len = nhb.checked_mul(BLOCK_BYTES as u64).filter(|&h| h <= len).ok_or_else(|| {
+        bad_value(file, nhb_rec, format!("but the file is only {len} bytes, shorter than that many 512-byte blocks"))
+    })?;
     let np_rec = &first[2];
-    let np = parse_uint(&np_rec.value)
-        .ok_or_else(|| bad_value(file, np_rec, "not a non-negative integer"))?;
+    let np = parse_uint(&np_rec.value).ok_or_else(|| bad_value(file, np_rec, "not a non-negative integer"))?;
     let capacity = nhb * 4; // cannot overflow: nhb <= len / 512
     if np < 3 || np > capacity {
-        return Err(bad_value(
-            file,
-            np_rec,
-            format!("but {nhb} header blocks hold between 3 and {capacity} records"),
-        ));
+        return Err(bad_value(file, np_rec, format!("but {nhb} header blocks hold between 3 and {capacity} records")));
     }
     // np <= len / 128, so this allocation is bounded by the file size.
     let mut records = Vec::with_capacity(np as usize);
@@ -289,19 +247,11 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
         index.entry(rec.key.to_ascii_uppercase()).or_insert(i);
         records.push(rec);
     }
-    let h = Header {
-        file,
-        records,
-        index,
-    };
+    let h = Header { file, records, index };
 
     let ft = h.require("FILE_TYPE")?;
     if !ft.value.eq_ignore_ascii_case("TIME_HISTORY") {
-        return Err(bad_value(
-            file,
-            ft,
-            "not TIME_HISTORY, the only RPC-III file type rigloop reads",
-        ));
+        return Err(bad_value(file, ft, "not TIME_HISTORY, the only RPC-III file type rigloop reads"));
     }
     let time_type = match h.get("TIME_TYPE") {
         None => TimeType::Response,
@@ -315,18 +265,10 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
     }
     let (channels, ch_rec) = h.req_uint("CHANNELS")?;
     if channels == 0 {
-        return Err(bad_value(
-            file,
-            ch_rec,
-            "but a time history has at least one channel",
-        ));
+        return Err(bad_value(file, ch_rec, "but a time history has at least one channel"));
     }
     if channels > len {
-        return Err(bad_value(
-            file,
-            ch_rec,
-            format!("more channels than a file of {len} bytes can describe"),
-        ));
+        return Err(bad_value(file, ch_rec, format!("more channels than a file of {len} bytes can describe")));
     }
     let (ppf, ppf_rec) = h.req_uint("PTS_PER_FRAME")?;
     if !ppf.is_power_of_two() {
@@ -334,11 +276,7 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
     }
     let (ppg, ppg_rec) = h.req_uint("PTS_PER_GROUP")?;
     if ppg == 0 || ppg % ppf != 0 {
-        return Err(bad_value(
-            file,
-            ppg_rec,
-            format!("not a positive multiple of PTS_PER_FRAME ({ppf})"),
-        ));
+        return Err(bad_value(file, ppg_rec, format!("not a positive multiple of PTS_PER_FRAME ({ppf})")));
     }
     let (frames, frames_rec) = h.req_uint("FRAMES")?;
     let data_type = match h.get("DATA_TYPE") {
@@ -376,11 +314,7 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
         Some(rec) => {
             let s = h.uint(rec)?;
             if s > points {
-                return Err(bad_value(
-                    file,
-                    rec,
-                    format!("more than FRAMES * PTS_PER_FRAME = {points}"),
-                ));
+                return Err(bad_value(file, rec, format!("more than FRAMES * PTS_PER_FRAME = {points}")));
             }
             s
         }
@@ -394,10 +328,7 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
     let rem_frames = frames % frames_per_group;
     let groups = full_groups + u64::from(rem_frames > 0);
     let per_point = channels.checked_mul(bps).ok_or_else(too_big)?;
-    let padded = groups
-        .checked_mul(ppg)
-        .and_then(|p| p.checked_mul(per_point))
-        .ok_or_else(too_big)?;
+    let padded = groups.checked_mul(ppg).and_then(|p| p.checked_mul(per_point)).ok_or_else(too_big)?;
     let unpadded = full_groups
         .checked_mul(ppg)
         .and_then(|p| p.checked_add(rem_frames * ppf)) // rem_frames * ppf < ppg
@@ -414,12 +345,7 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
         } else {
             format!("{padded} bytes (last group padded) or {unpadded} bytes (last group unpadded)")
         };
-        return Err(FormatError::DataSize {
-            file: file.to_string(),
-            offset: header_len,
-            actual,
-            expected,
-        });
+        return Err(FormatError::DataSize { file: file.to_string(), offset: header_len, actual, expected });
     };
 
     // From here on every count is bounded by the file size.
@@ -439,10 +365,7 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
             .map(|r| r.value.clone())
             .filter(|v| !v.is_empty())
             .unwrap_or_else(|| format!("chan_{c}"));
-        let unit = h
-            .get(&format!("UNITS.CHAN_{c}"))
-            .map(|r| r.value.clone())
-            .unwrap_or_default();
+        let unit = h.get(&format!("UNITS.CHAN_{c}")).map(|r| r.value.clone()).unwrap_or_default();
         let scale = match h.get(&format!("SCALE.CHAN_{c}")) {
             Some(rec) => h.float(rec)?,
             None => 1.0,
@@ -453,12 +376,8 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
 
     let data_bytes = bytes.get(header_len as usize..).unwrap_or(&[]);
     let mut data: Vec<Vec<f64>> = (0..nc).map(|_| Vec::with_capacity(n)).collect();
-    let truncated = || FormatError::DataSize {
-        file: file.to_string(),
-        offset: header_len,
-        actual,
-        expected: "more".to_string(),
-    };
+    let truncated =
+        || FormatError::DataSize { file: file.to_string(), offset: header_len, actual, expected: "more".to_string() };
     let mut pos = 0usize;
     for g in 0..groups_u {
         let glen = if g + 1 == groups_u { last_u } else { ppg_u };
@@ -474,42 +393,25 @@ pub fn parse_rpc3(bytes: &[u8], name: &str) -> Result<TimeHistory, FormatError> 
                 DataType::ShortInteger => {
                     for b in chunk.chunks_exact(2).take(keep) {
                         let raw = [b[0], b[1]];
-                        let v = if big_endian {
-                            i16::from_be_bytes(raw)
-                        } else {
-                            i16::from_le_bytes(raw)
-                        };
+                        let v = if big_endian { i16::from_be_bytes(raw) } else { i16::from_le_bytes(raw) };
                         out.push(f64::from(v) * scale);
                     }
                 }
                 DataType::FloatingPoint => {
                     for b in chunk.chunks_exact(4).take(keep) {
                         let raw = [b[0], b[1], b[2], b[3]];
-                        let v = if big_endian {
-                            f32::from_be_bytes(raw)
-                        } else {
-                            f32::from_le_bytes(raw)
-                        };
+                        let v = if big_endian { f32::from_be_bytes(raw) } else { f32::from_le_bytes(raw) };
                         out.push(f64::from(v));
                     }
                 }
             }
         }
     }
-    Ok(TimeHistory {
-        dt,
-        channels: infos,
-        data,
-        time_type,
-    })
+    Ok(TimeHistory { dt, channels: infos, data, time_type })
 }
 
 /// Writes `th` as an RPC-III file at `path`, atomically (temporary file, then rename).
-pub fn write_rpc3(
-    path: &Path,
-    th: &TimeHistory,
-    options: &Rpc3WriteOptions,
-) -> Result<(), FormatError> {
+pub fn write_rpc3(path: &Path, th: &TimeHistory, options: &Rpc3WriteOptions) -> Result<(), FormatError> {
     let name = path.display().to_string();
     let bytes = encode_rpc3_named(th, options, &name)?;
     write_atomic(path, &bytes)
@@ -522,18 +424,12 @@ pub fn encode_rpc3(th: &TimeHistory, options: &Rpc3WriteOptions) -> Result<Vec<u
 
 fn put_record(out: &mut Vec<u8>, file: &str, key: &str, value: &str) -> Result<(), FormatError> {
     if key.len() >= KEY_BYTES || !key.is_ascii() {
-        return Err(FormatError::invalid(
-            file,
-            format!("header key {key} does not fit an RPC-III key field"),
-        ));
+        return Err(FormatError::invalid(file, format!("header key {key} does not fit an RPC-III key field")));
     }
     if value.len() >= VALUE_BYTES || !value.is_ascii() {
         return Err(FormatError::invalid(
             file,
-            format!(
-                "header key {key} value {value:?} is not ASCII of at most {} bytes",
-                VALUE_BYTES - 1
-            ),
+            format!("header key {key} value {value:?} is not ASCII of at most {} bytes", VALUE_BYTES - 1),
         ));
     }
     let mut rec = [0u8; RECORD_BYTES];
@@ -543,11 +439,7 @@ fn put_record(out: &mut Vec<u8>, file: &str, key: &str, value: &str) -> Result<(
     Ok(())
 }
 
-fn encode_rpc3_named(
-    th: &TimeHistory,
-    options: &Rpc3WriteOptions,
-    file: &str,
-) -> Result<Vec<u8>, FormatError> {
+fn encode_rpc3_named(th: &TimeHistory, options: &Rpc3WriteOptions, file: &str) -> Result<Vec<u8>, FormatError> {
     th.validate(file)?;
     let n = th.samples();
     let nc = th.n_channels();
@@ -557,17 +449,11 @@ fn encode_rpc3_named(
         None => n.max(1).next_power_of_two(),
     };
     if !ppf.is_power_of_two() {
-        return Err(FormatError::invalid(
-            file,
-            format!("PTS_PER_FRAME {ppf} is not a power of two"),
-        ));
+        return Err(FormatError::invalid(file, format!("PTS_PER_FRAME {ppf} is not a power of two")));
     }
     let fpg = options.frames_per_group.unwrap_or(1);
     let ppg = ppf.checked_mul(fpg).filter(|&p| p > 0).ok_or_else(|| {
-        FormatError::invalid(
-            file,
-            format!("{fpg} frames per group of {ppf} points is not a usable PTS_PER_GROUP"),
-        )
+        FormatError::invalid(file, format!("{fpg} frames per group of {ppf} points is not a usable PTS_PER_GROUP"))
     })?;
     if ppg > MAX_PTS_PER_GROUP {
         return Err(FormatError::invalid(
@@ -578,10 +464,7 @@ fn encode_rpc3_named(
     if !(1..=32767).contains(&options.int_full_scale) {
         return Err(FormatError::invalid(
             file,
-            format!(
-                "INT_FULL_SCALE {} is not between 1 and 32767",
-                options.int_full_scale
-            ),
+            format!("INT_FULL_SCALE {} is not between 1 and 32767", options.int_full_scale),
         ));
     }
     let full = f64::from(options.int_full_scale);
@@ -597,10 +480,7 @@ fn encode_rpc3_named(
                 if peak > f64::from(f32::MAX) {
                     return Err(FormatError::invalid(
                         file,
-                        format!(
-                            "channel {} reaches {peak}, beyond the range of 32-bit floats",
-                            c + 1
-                        ),
+                        format!("channel {} reaches {peak}, beyond the range of 32-bit floats", c + 1),
                     ));
                 }
                 scales.push(1.0)
@@ -642,11 +522,7 @@ fn encode_rpc3_named(
         let k = c + 1;
         let max = ch.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let min = ch.iter().copied().fold(f64::INFINITY, f64::min);
-        let (max, min) = if ch.is_empty() {
-            (0.0, 0.0)
-        } else {
-            (max, min)
-        };
+        let (max, min) = if ch.is_empty() { (0.0, 0.0) } else { (max, min) };
         params.push((format!("DESC.CHAN_{k}"), info.name.clone()));
         params.push((format!("UNITS.CHAN_{k}"), info.unit.clone()));
         params.push((format!("SCALE.CHAN_{k}"), format!("{:e}", scales[c])));
@@ -703,10 +579,7 @@ fn encode_rpc3_named(
 
 /// The current UTC time as `DD-Mon-YYYY HH:MM:SS`, for the `DATE` key.
 fn date_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
     // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
@@ -719,14 +592,7 @@ fn date_now() -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    const MONTHS: [&str; 12] = [
-        "Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec",
-    ];
+    const MONTHS: [&str; 12] = ["Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"];
     let mon = MONTHS.get((month - 1) as usize).copied().unwrap_or("Jan");
-    format!(
-        "{day:02}-{mon}-{year} {:02}:{:02}:{:02}",
-        rem / 3600,
-        (rem / 60) % 60,
-        rem % 60
-    )
+    format!("{day:02}-{mon}-{year} {:02}:{:02}:{:02}", rem / 3600, (rem / 60) % 60, rem % 60)
 }

@@ -210,22 +210,12 @@ pub struct TargetSpec {
 
 impl Default for TargetSpec {
     fn default() -> Self {
-        TargetSpec {
-            source: TargetSource::Simulated,
-            file: None,
-            force: default_force(),
-            noise: None,
-        }
+        TargetSpec { source: TargetSource::Simulated, file: None, force: default_force(), noise: None }
     }
 }
 
 fn default_force() -> Vec<ForceSpec> {
-    vec![ForceSpec {
-        kind: ForceKind::Random,
-        amplitude: 1000.0,
-        band: None,
-        frequency: None,
-    }]
+    vec![ForceSpec { kind: ForceKind::Random, amplitude: 1000.0, band: None, frequency: None }]
 }
 
 /// Kind of a simulated road force.
@@ -592,13 +582,19 @@ impl Scenario {
             }
         }
         if !(it.tolerance_pct.is_finite() && it.tolerance_pct >= 0.0) {
-            return bad("iteration.tolerance_pct", format!("must be a non-negative percentage, not {}", it.tolerance_pct));
+            return bad(
+                "iteration.tolerance_pct",
+                format!("must be a non-negative percentage, not {}", it.tolerance_pct),
+            );
         }
         if it.max_iterations == 0 || it.max_iterations > 100_000 {
             return bad("iteration.max_iterations", format!("must be between 1 and 100000, not {}", it.max_iterations));
         }
         if !(it.regularisation.is_finite() && it.regularisation >= 0.0) {
-            return bad("iteration.regularisation", format!("must be a non-negative number, not {}", it.regularisation));
+            return bad(
+                "iteration.regularisation",
+                format!("must be a non-negative number, not {}", it.regularisation),
+            );
         }
         if let Some(l) = &it.drive_limit {
             if let Some(x) = l.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
@@ -643,9 +639,8 @@ pub enum Override {
 impl Override {
     /// Parses `KEY=VALUE` (VALUE in TOML syntax; a bare word is taken as a string).
     pub fn parse_set(arg: &str) -> Result<Override, ScenarioError> {
-        let (key, value) = arg
-            .split_once('=')
-            .ok_or_else(|| ScenarioError::Override(format!("--set {arg}: expected KEY=VALUE")))?;
+        let (key, value) =
+            arg.split_once('=').ok_or_else(|| ScenarioError::Override(format!("--set {arg}: expected KEY=VALUE")))?;
         let key = key.trim();
         check_key(key, "--set")?;
         let value = value.trim();

@@ -100,10 +100,7 @@ fn column_text(column: &Option<usize>) -> String {
 impl FormatError {
     /// Shorthand for [`FormatError::Invalid`].
     pub fn invalid(file: &str, message: impl Into<String>) -> Self {
-        FormatError::Invalid {
-            file: file.to_string(),
-            message: message.into(),
-        }
+        FormatError::Invalid { file: file.to_string(), message: message.into() }
     }
 }
 
@@ -122,10 +119,7 @@ pub struct ChannelInfo {
 impl ChannelInfo {
     /// A channel with the given name and unit.
     pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
-        ChannelInfo {
-            name: name.into(),
-            unit: unit.into(),
-        }
+        ChannelInfo { name: name.into(), unit: unit.into() }
     }
 }
 
@@ -160,14 +154,9 @@ impl TimeType {
     /// Parses the RPC-III `TIME_TYPE` spelling (case-insensitive); `None` when unknown.
     pub fn from_rpc3(text: &str) -> Option<Self> {
         let t = text.trim();
-        [
-            TimeType::Drive,
-            TimeType::Response,
-            TimeType::MultDrive,
-            TimeType::MultResp,
-        ]
-        .into_iter()
-        .find(|tt| tt.as_rpc3().eq_ignore_ascii_case(t))
+        [TimeType::Drive, TimeType::Response, TimeType::MultDrive, TimeType::MultResp]
+            .into_iter()
+            .find(|tt| tt.as_rpc3().eq_ignore_ascii_case(t))
     }
 }
 
@@ -222,22 +211,10 @@ impl TimeHistory {
     ///
     /// A trailing partial frame (fewer values than channels) is dropped; with no channels the
     /// result has no data.
-    pub fn from_interleaved(
-        dt: f64,
-        channels: Vec<ChannelInfo>,
-        values: &[f64],
-        time_type: TimeType,
-    ) -> Self {
+    pub fn from_interleaved(dt: f64, channels: Vec<ChannelInfo>, values: &[f64], time_type: TimeType) -> Self {
         let nc = channels.len();
-        let data: Vec<Vec<f64>> = (0..nc)
-            .map(|c| values.chunks_exact(nc).map(|f| f[c]).collect())
-            .collect();
-        TimeHistory {
-            dt,
-            channels,
-            data,
-            time_type,
-        }
+        let data: Vec<Vec<f64>> = (0..nc).map(|c| values.chunks_exact(nc).map(|f| f[c]).collect()).collect();
+        TimeHistory { dt, channels, data, time_type }
     }
 
     /// Checks the invariants the writers rely on: a positive finite `dt`, at least one channel,
@@ -247,17 +224,11 @@ impl TimeHistory {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(FormatError::invalid(
                 file,
-                format!(
-                    "the sample interval is {}, not a positive finite number",
-                    self.dt
-                ),
+                format!("the sample interval is {}, not a positive finite number", self.dt),
             ));
         }
         if self.channels.is_empty() {
-            return Err(FormatError::invalid(
-                file,
-                "the time history has no channels",
-            ));
+            return Err(FormatError::invalid(file, "the time history has no channels"));
         }
         if self.data.len() != self.channels.len() {
             return Err(FormatError::invalid(
@@ -274,11 +245,7 @@ impl TimeHistory {
             if ch.len() != n {
                 return Err(FormatError::invalid(
                     file,
-                    format!(
-                        "channel {} has {} samples but channel 1 has {n}",
-                        c + 1,
-                        ch.len()
-                    ),
+                    format!("channel {} has {} samples but channel 1 has {n}", c + 1, ch.len()),
                 ));
             }
             if let Some(i) = ch.iter().position(|v| !v.is_finite()) {
@@ -299,24 +266,15 @@ pub(crate) fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), F
     let file = path.display().to_string();
     let io = |action: &'static str| {
         let file = file.clone();
-        move |source| FormatError::Io {
-            file,
-            action,
-            source,
-        }
+        move |source| FormatError::Io { file, action, source }
     };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    let base = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_string());
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
+    let base = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".to_string());
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
     let tmp = dir.join(format!(".{base}.{}.{nanos}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::OpenOptions::new()

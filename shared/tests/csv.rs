@@ -8,11 +8,7 @@ use rigloop_shared::{ChannelInfo, FormatError, TimeHistory, TimeType};
 
 fn err_text(r: Result<TimeHistory, FormatError>) -> String {
     match r {
-        Ok(th) => panic!(
-            "expected an error, got {} channels x {} samples",
-            th.n_channels(),
-            th.samples()
-        ),
+        Ok(th) => panic!("expected an error, got {} channels x {} samples", th.n_channels(), th.samples()),
         Err(e) => e.to_string(),
     }
 }
@@ -22,13 +18,7 @@ fn with_time_column_and_units() {
     let text = "time,force [kN],accel\n0,1,2\n0.01,3,4.5\n0.02,-5,6e3\n";
     let th = parse_csv(text, "a.csv", None).unwrap();
     assert!((th.dt - 0.01).abs() < 1e-15, "{}", th.dt);
-    assert_eq!(
-        th.channels,
-        vec![
-            ChannelInfo::new("force", "kN"),
-            ChannelInfo::new("accel", "")
-        ]
-    );
+    assert_eq!(th.channels, vec![ChannelInfo::new("force", "kN"), ChannelInfo::new("accel", "")]);
     assert_eq!(th.data, vec![vec![1.0, 3.0, -5.0], vec![2.0, 4.5, 6000.0]]);
     assert_eq!(th.time_type, TimeType::Response);
 }
@@ -57,10 +47,7 @@ fn without_time_column_dt_argument() {
 #[test]
 fn missing_dt_is_an_error() {
     let e = err_text(parse_csv("a,b\n1,2\n3,4\n", "nodt.csv", None));
-    assert!(
-        e.starts_with("nodt.csv: ") && e.contains("no time column") && e.contains("--dt"),
-        "{e}"
-    );
+    assert!(e.starts_with("nodt.csv: ") && e.contains("no time column") && e.contains("--dt"), "{e}");
     let e = err_text(parse_csv("a\n1\n", "nodt.csv", Some(-1.0)));
     assert!(e.starts_with("nodt.csv: ") && e.contains("-1"), "{e}");
 }
@@ -95,15 +82,8 @@ fn non_numeric_ragged_empty() {
 
 #[test]
 fn non_uniform_time_names_the_line() {
-    let e = err_text(parse_csv(
-        "time,a\n0,1\n0.1,1\n0.25,1\n0.3,1\n",
-        "u.csv",
-        None,
-    ));
-    assert!(
-        e.starts_with("u.csv: line 4, column 1: ") && e.contains("0.25"),
-        "{e}"
-    );
+    let e = err_text(parse_csv("time,a\n0,1\n0.1,1\n0.25,1\n0.3,1\n", "u.csv", None));
+    assert!(e.starts_with("u.csv: line 4, column 1: ") && e.contains("0.25"), "{e}");
     let e = err_text(parse_csv("time,a\n1,1\n1,1\n", "u.csv", None));
     assert!(e.starts_with("u.csv: line 3, column 1: "), "{e}");
     // Times printed with few digits are within tolerance.
@@ -113,12 +93,7 @@ fn non_uniform_time_names_the_line() {
 
 #[test]
 fn quoted_names_with_commas() {
-    let th = parse_csv(
-        "time,\"Force, left [N]\",\"say \"\"hi\"\"\"\n0,1,2\n1,3,4\n",
-        "q.csv",
-        None,
-    )
-    .unwrap();
+    let th = parse_csv("time,\"Force, left [N]\",\"say \"\"hi\"\"\"\n0,1,2\n1,3,4\n", "q.csv", None).unwrap();
     assert_eq!(th.channels[0], ChannelInfo::new("Force, left", "N"));
     assert_eq!(th.channels[1].name, "say \"hi\"");
 }
@@ -126,17 +101,10 @@ fn quoted_names_with_commas() {
 fn sample(n: usize) -> TimeHistory {
     TimeHistory {
         dt: 1.0 / 1024.0,
-        channels: vec![
-            ChannelInfo::new("Force, left", "N"),
-            ChannelInfo::new("disp", "mm"),
-        ],
+        channels: vec![ChannelInfo::new("Force, left", "N"), ChannelInfo::new("disp", "mm")],
         data: vec![
-            (0..n)
-                .map(|i| (i as f64 * 0.037).sin() * 1234.5678)
-                .collect(),
-            (0..n)
-                .map(|i| (i as f64 * 0.011).cos() * 0.1 + 1e-7 * i as f64)
-                .collect(),
+            (0..n).map(|i| (i as f64 * 0.037).sin() * 1234.5678).collect(),
+            (0..n).map(|i| (i as f64 * 0.011).cos() * 0.1 + 1e-7 * i as f64).collect(),
         ],
         time_type: TimeType::Response,
     }
@@ -149,16 +117,10 @@ fn write_then_read_is_exact() {
     let th = sample(1000);
     write_csv(&p, &th).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
-    assert!(
-        text.starts_with("time,\"Force, left [N]\",disp [mm]\n"),
-        "{text:.60}"
-    );
+    assert!(text.starts_with("time,\"Force, left [N]\",disp [mm]\n"), "{text:.60}");
     let back = read_csv(&p, None).unwrap();
     assert_eq!(back.channels, th.channels);
-    assert_eq!(
-        back.data, th.data,
-        "{{}} formatting round-trips f64 exactly"
-    );
+    assert_eq!(back.data, th.data, "{{}} formatting round-trips f64 exactly");
     assert!((back.dt - th.dt).abs() <= th.dt * 1e-12);
 }
 
@@ -171,14 +133,7 @@ fn csv_to_rsp_to_csv_via_convert() {
     let th = sample(1000);
     write_csv(&a, &th).unwrap();
     let s = convert(&a, &r, None).unwrap();
-    assert_eq!(
-        s,
-        ConvertSummary {
-            channels: 2,
-            samples: 1000,
-            dt: s.dt
-        }
-    );
+    assert_eq!(s, ConvertSummary { channels: 2, samples: 1000, dt: s.dt });
     assert!((s.dt - th.dt).abs() <= th.dt * 1e-12);
     assert_eq!(read_rpc3(&r).unwrap().time_type, TimeType::Response);
     convert(&r, &b, None).unwrap();
@@ -188,10 +143,7 @@ fn csv_to_rsp_to_csv_via_convert() {
     for (x, y) in th.data.iter().zip(&back.data) {
         let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (a, b) in x.iter().zip(y) {
-            assert!(
-                (a - b).abs() <= peak / 32752.0 / 2.0 * 1.000001,
-                "{a} vs {b}"
-            );
+            assert!((a - b).abs() <= peak / 32752.0 / 2.0 * 1.000001, "{a} vs {b}");
         }
     }
 }
@@ -202,16 +154,8 @@ fn csv_to_float_rsp_to_csv_within_f32() {
     let r = dir.path().join("mid.rsp");
     let b = dir.path().join("out.csv");
     let th = sample(1000);
-    let opts = Rpc3WriteOptions {
-        data_type: DataType::FloatingPoint,
-        ..Default::default()
-    };
-    write_rpc3(
-        &r,
-        &parse_csv(&csv_text(&th), "x.csv", None).unwrap(),
-        &opts,
-    )
-    .unwrap();
+    let opts = Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Default::default() };
+    write_rpc3(&r, &parse_csv(&csv_text(&th), "x.csv", None).unwrap(), &opts).unwrap();
     convert(&r, &b, None).unwrap();
     let back = read_csv(&b, None).unwrap();
     assert_eq!(back.samples(), 1000);

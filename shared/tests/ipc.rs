@@ -9,16 +9,12 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use rigloop_shared::ipc::{
-    cleanup, cleanup_stale_runs, prefix_for, root_dir_for, BlockHeader, BlockPublisher, Channel,
-    IpcError, RunIpc, ServiceSpec, WaitMode, TEST_SKIP_SEQUENCE_ENV,
+    cleanup, cleanup_stale_runs, prefix_for, root_dir_for, BlockHeader, BlockPublisher, Channel, IpcError, RunIpc,
+    ServiceSpec, WaitMode, TEST_SKIP_SEQUENCE_ENV,
 };
 
 const CHILD_RUN_ENV: &str = "RIGLOOP_TEST_CHILD_RUN";
-const SPEC: ServiceSpec = ServiceSpec {
-    block: 8,
-    channels: 3,
-    buffer: 16,
-};
+const SPEC: ServiceSpec = ServiceSpec { block: 8, channels: 3, buffer: 16 };
 
 fn deadline() -> Instant {
     Instant::now() + Duration::from_secs(10)
@@ -69,11 +65,7 @@ fn check_block(run_id: u64, n: u32, i: u32, h: &BlockHeader, samples: &[f64], va
     assert_eq!(valid.len(), rows * SPEC.channels);
     for row in 0..SPEC.block {
         for ch in 0..SPEC.channels {
-            let want = if row < rows {
-                value(i as u64, row, ch)
-            } else {
-                0.0
-            };
+            let want = if row < rows { value(i as u64, row, ch) } else { 0.0 };
             assert_eq!(samples[row * SPEC.channels + ch], want);
         }
     }
@@ -97,14 +89,9 @@ fn roundtrip(wait: WaitMode, n: u32) {
     let run_id = RunIpc::fresh_run_id();
     let sub = std::thread::spawn(move || {
         let run = RunIpc::new(run_id, "sub").expect("sub node");
-        let mut sub = run
-            .subscriber(Channel::Drive, SPEC, wait)
-            .expect("subscriber");
+        let mut sub = run.subscriber(Channel::Drive, SPEC, wait).expect("subscriber");
         for i in 0..n {
-            let block = sub
-                .receive(wait, deadline())
-                .expect("receive")
-                .expect("block before deadline");
+            let block = sub.receive(wait, deadline()).expect("receive").expect("block before deadline");
             check_block(run_id, n, i, block.header(), block.samples(), block.valid());
         }
         // nothing more than what was sent
@@ -113,9 +100,7 @@ fn roundtrip(wait: WaitMode, n: u32) {
     {
         let run = RunIpc::new(run_id, "pub").expect("pub node");
         let mut publisher = run.publisher(Channel::Drive, SPEC).expect("publisher");
-        publisher
-            .wait_for_peers(1, Duration::from_secs(10))
-            .expect("handshake");
+        publisher.wait_for_peers(1, Duration::from_secs(10)).expect("handshake");
         publish_blocks(&mut publisher, n);
         sub.join().expect("subscriber thread");
     }
@@ -146,12 +131,8 @@ fn receive_without_publisher_times_out() {
     {
         let run = RunIpc::new(run_id, "lonely").expect("node");
         for wait in [WaitMode::Spin, WaitMode::Event] {
-            let mut sub = run
-                .subscriber(Channel::Response, SPEC, wait)
-                .expect("subscriber");
-            let got = sub
-                .receive(wait, Instant::now() + Duration::from_millis(50))
-                .expect("receive");
+            let mut sub = run.subscriber(Channel::Response, SPEC, wait).expect("subscriber");
+            let got = sub.receive(wait, Instant::now() + Duration::from_millis(50)).expect("receive");
             assert!(got.is_none());
         }
         assert!(run.dead_peers().expect("dead peers").is_empty());
@@ -160,10 +141,7 @@ fn receive_without_publisher_times_out() {
             .expect("publisher")
             .wait_for_peers(5, Duration::from_millis(20))
             .expect_err("only one subscriber can be there");
-        assert!(matches!(
-            err,
-            IpcError::HandshakeTimeout { expected: 5, .. }
-        ));
+        assert!(matches!(err, IpcError::HandshakeTimeout { expected: 5, .. }));
     }
     cleanup(run_id).expect("cleanup");
     assert_clean(run_id);
@@ -178,21 +156,12 @@ fn two_runs_at_once_do_not_interfere() {
         .map(|(k, &run_id)| {
             std::thread::spawn(move || {
                 let run = RunIpc::new(run_id, "both").expect("node");
-                let mut sub = run
-                    .subscriber(Channel::Drive, SPEC, WaitMode::Spin)
-                    .expect("sub");
+                let mut sub = run.subscriber(Channel::Drive, SPEC, WaitMode::Spin).expect("sub");
                 let mut publisher = run.publisher(Channel::Drive, SPEC).expect("pub");
-                publisher
-                    .wait_for_peers(1, Duration::from_secs(10))
-                    .expect("handshake");
+                publisher.wait_for_peers(1, Duration::from_secs(10)).expect("handshake");
                 for _ in 0..50 {
-                    publisher
-                        .publish_with(|_, s| s.fill(k as f64))
-                        .expect("publish");
-                    let b = sub
-                        .receive(WaitMode::Spin, deadline())
-                        .expect("receive")
-                        .expect("block");
+                    publisher.publish_with(|_, s| s.fill(k as f64)).expect("publish");
+                    let b = sub.receive(WaitMode::Spin, deadline()).expect("receive").expect("block");
                     assert_eq!(b.header().run_id, run_id);
                     assert!(b.samples().iter().all(|&v| v == k as f64));
                 }
@@ -216,9 +185,7 @@ fn invalid_valid_samples_is_rejected_without_using_a_sequence_number() {
     {
         let run = RunIpc::new(run_id, "bad").expect("node");
         let mut publisher = run.publisher(Channel::Stats, SPEC).expect("pub");
-        let err = publisher
-            .publish_with(|h, _| h.valid_samples = 9)
-            .expect_err("too many rows");
+        let err = publisher.publish_with(|h, _| h.valid_samples = 9).expect_err("too many rows");
         assert!(matches!(err, IpcError::InvalidHeader { .. }));
         assert_eq!(publisher.next_sequence(), 0);
     }
@@ -229,16 +196,10 @@ fn invalid_valid_samples_is_rejected_without_using_a_sequence_number() {
 fn spawn_child(test: &str, run_id: u64, extra_env: &[(&str, &str)]) -> Child {
     let exe = std::env::current_exe().expect("test binary path");
     let mut cmd = Command::new(exe);
-    cmd.args([
-        test,
-        "--exact",
-        "--ignored",
-        "--nocapture",
-        "--test-threads=1",
-    ])
-    .env(CHILD_RUN_ENV, format!("{run_id:x}"))
-    .env_remove(TEST_SKIP_SEQUENCE_ENV)
-    .stdout(Stdio::null());
+    cmd.args([test, "--exact", "--ignored", "--nocapture", "--test-threads=1"])
+        .env(CHILD_RUN_ENV, format!("{run_id:x}"))
+        .env_remove(TEST_SKIP_SEQUENCE_ENV)
+        .stdout(Stdio::null());
     for (k, v) in extra_env {
         cmd.env(k, v);
     }
@@ -257,9 +218,7 @@ fn child_gap_publisher() {
     let Some(run_id) = child_run_id() else { return };
     let run = RunIpc::new(run_id, "gap-pub").expect("node");
     let mut publisher = run.publisher(Channel::Drive, SPEC).expect("publisher");
-    publisher
-        .wait_for_peers(1, Duration::from_secs(10))
-        .expect("handshake");
+    publisher.wait_for_peers(1, Duration::from_secs(10)).expect("handshake");
     publish_blocks(&mut publisher, 5);
     let start = Instant::now();
     while publisher.subscriber_count() > 0 && start.elapsed() < Duration::from_secs(10) {
@@ -272,37 +231,21 @@ fn forced_sequence_gap_is_reported() {
     let run_id = RunIpc::fresh_run_id();
     {
         let run = RunIpc::new(run_id, "gap-sub").expect("node");
-        let mut sub = run
-            .subscriber(Channel::Drive, SPEC, WaitMode::Event)
-            .expect("subscriber");
-        let mut child = spawn_child(
-            "child_gap_publisher",
-            run_id,
-            &[(TEST_SKIP_SEQUENCE_ENV, "2")],
-        );
+        let mut sub = run.subscriber(Channel::Drive, SPEC, WaitMode::Event).expect("subscriber");
+        let mut child = spawn_child("child_gap_publisher", run_id, &[(TEST_SKIP_SEQUENCE_ENV, "2")]);
         for seq in 0..2 {
-            let b = sub
-                .receive(WaitMode::Event, deadline())
-                .expect("receive")
-                .expect("block");
+            let b = sub.receive(WaitMode::Event, deadline()).expect("receive").expect("block");
             assert_eq!(b.header().sequence, seq);
         }
         match sub.receive(WaitMode::Event, deadline()) {
-            Err(IpcError::SequenceGap {
-                service,
-                expected,
-                got,
-            }) => {
+            Err(IpcError::SequenceGap { service, expected, got }) => {
                 assert_eq!(service, run.service_name(Channel::Drive));
                 assert_eq!((expected, got), (2, 3));
             }
             other => panic!("expected a sequence gap, got {other:?}"),
         }
         // the stream continues after the gap
-        let b = sub
-            .receive(WaitMode::Event, deadline())
-            .expect("receive after gap")
-            .expect("block");
+        let b = sub.receive(WaitMode::Event, deadline()).expect("receive after gap").expect("block");
         assert_eq!(b.header().sequence, 4);
         drop(b);
         drop(sub);
@@ -328,18 +271,13 @@ fn killed_peer_is_detected_and_cleaned() {
     let mut child = spawn_child("child_sleeper", run_id, &[]);
     {
         let run = RunIpc::new(run_id, "watcher").expect("node");
-        let mut sub = run
-            .subscriber(Channel::Response, SPEC, WaitMode::Spin)
-            .expect("subscriber");
-        sub.wait_for_peers(1, Duration::from_secs(10))
-            .expect("child publisher appears");
+        let mut sub = run.subscriber(Channel::Response, SPEC, WaitMode::Spin).expect("subscriber");
+        sub.wait_for_peers(1, Duration::from_secs(10)).expect("child publisher appears");
         assert_eq!(run.alive_peers().expect("alive").len(), 1);
         child.kill().expect("SIGKILL child");
         child.wait().expect("reap child");
         // the peer sends nothing: the receive ends at its deadline, and the node is dead
-        let got = sub
-            .receive(WaitMode::Spin, Instant::now() + Duration::from_millis(20))
-            .expect("receive");
+        let got = sub.receive(WaitMode::Spin, Instant::now() + Duration::from_millis(20)).expect("receive");
         assert!(got.is_none());
         let dead = run.dead_peers().expect("dead peers");
         assert_eq!(dead.len(), 1);
@@ -368,10 +306,7 @@ fn stale_run_of_killed_process_is_cleaned_at_start() {
         if n > 0 {
             break;
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "child never started"
-        );
+        assert!(start.elapsed() < Duration::from_secs(10), "child never started");
         std::thread::sleep(Duration::from_millis(5));
     }
     // a live run is never touched

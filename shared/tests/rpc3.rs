@@ -3,9 +3,7 @@
 //! NUM_HEADER_BLOCKS * 512, per group per channel PTS_PER_GROUP samples), not with the writer.
 
 use proptest::prelude::*;
-use rigloop_shared::rpc3::{
-    encode_rpc3, parse_rpc3, read_rpc3, write_rpc3, DataType, Endian, Rpc3WriteOptions,
-};
+use rigloop_shared::rpc3::{encode_rpc3, parse_rpc3, read_rpc3, write_rpc3, DataType, Endian, Rpc3WriteOptions};
 use rigloop_shared::{ChannelInfo, FormatError, TimeHistory, TimeType};
 
 // ---------------------------------------------------------------- fixture building (independent)
@@ -49,10 +47,7 @@ fn be32f(v: &[f32]) -> Vec<u8> {
 fn records_of(bytes: &[u8]) -> Vec<(String, String)> {
     let text = |b: &[u8]| {
         let end = b.iter().position(|&c| c == 0).unwrap_or(b.len());
-        String::from_utf8(b[..end].to_vec())
-            .unwrap()
-            .trim()
-            .to_string()
+        String::from_utf8(b[..end].to_vec()).unwrap().trim().to_string()
     };
     let nhb: usize = text(&bytes[128 + 32..256]).parse().unwrap();
     (0..nhb * 4)
@@ -70,11 +65,7 @@ fn value_of<'a>(recs: &'a [(String, String)], key: &str) -> Option<&'a str> {
 
 fn err_text(r: Result<TimeHistory, FormatError>) -> String {
     match r {
-        Ok(th) => panic!(
-            "expected an error, got {} channels x {} samples",
-            th.n_channels(),
-            th.samples()
-        ),
+        Ok(th) => panic!("expected an error, got {} channels x {} samples", th.n_channels(), th.samples()),
         Err(e) => e.to_string(),
     }
 }
@@ -126,29 +117,11 @@ fn short_integer_little_endian_fixture_value_by_value() {
     let th = parse_rpc3(&f, "fix.rsp").unwrap();
     assert_eq!(th.dt, 1.953125e-3);
     assert_eq!(th.time_type, TimeType::Drive);
-    assert_eq!(
-        th.channels,
-        vec![
-            ChannelInfo::new("Force left", "N"),
-            ChannelInfo::new("Accel", "m/s^2")
-        ]
-    );
+    assert_eq!(th.channels, vec![ChannelInfo::new("Force left", "N"), ChannelInfo::new("Accel", "m/s^2")]);
     assert_eq!(th.samples(), 8);
-    assert_eq!(
-        th.data[0],
-        vec![0.5, -1.0, 1.5, -2.0, 2.5, 3.0, 3.5, 4.0],
-        "channel 1 = int * 0.5"
-    );
-    assert_eq!(
-        th.data[1],
-        vec![200.0, 400.0, -600.0, 65504.0, -2.0, -4.0, -6.0, -65536.0],
-        "channel 2 = int * 2"
-    );
-    assert_eq!(
-        th.interleaved()[..4],
-        [0.5, 200.0, -1.0, 400.0],
-        "interleaved is time order"
-    );
+    assert_eq!(th.data[0], vec![0.5, -1.0, 1.5, -2.0, 2.5, 3.0, 3.5, 4.0], "channel 1 = int * 0.5");
+    assert_eq!(th.data[1], vec![200.0, 400.0, -600.0, 65504.0, -2.0, -4.0, -6.0, -65536.0], "channel 2 = int * 2");
+    assert_eq!(th.interleaved()[..4], [0.5, 200.0, -1.0, 400.0], "interleaved is time order");
 }
 
 #[test]
@@ -178,11 +151,7 @@ fn big_endian_floating_point_fixture() {
     let vals = [1.5f32, -2.25, 3.0e6, 1.0e-3];
     f.extend(be32f(&vals));
     let th = parse_rpc3(&f, "be.rsp").unwrap();
-    assert_eq!(
-        th.time_type,
-        TimeType::Response,
-        "TIME_TYPE absent: RESPONSE"
-    );
+    assert_eq!(th.time_type, TimeType::Response, "TIME_TYPE absent: RESPONSE");
     let want: Vec<f64> = vals.iter().map(|&v| f64::from(v)).collect();
     assert_eq!(th.data[0], want);
 }
@@ -260,11 +229,7 @@ fn last_group_unpadded_and_padded_read_the_same() {
         let f = last_group_fixture(padded, None);
         assert_eq!(f.len(), 3 * 512 + if padded { 32 } else { 24 });
         let th = parse_rpc3(&f, "g.rsp").unwrap();
-        assert_eq!(
-            th.data[0],
-            vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
-            "padded={padded}"
-        );
+        assert_eq!(th.data[0], vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], "padded={padded}");
         assert_eq!(th.data[1], vec![-1.0, -2.0, -3.0, -4.0, -5.0, -6.0]);
     }
 }
@@ -278,10 +243,7 @@ fn samples_key_is_honoured() {
         assert_eq!(th.data[1], vec![-1.0, -2.0, -3.0, -4.0, -5.0]);
     }
     let e = err_text(parse_rpc3(&last_group_fixture(false, Some("7")), "s.rsp"));
-    assert!(
-        e.starts_with("s.rsp: header key SAMPLES at byte 1280 is 7"),
-        "{e}"
-    );
+    assert!(e.starts_with("s.rsp: header key SAMPLES at byte 1280 is 7"), "{e}");
 }
 
 #[test]
@@ -301,11 +263,7 @@ fn half_frames_forms() {
             ],
         );
         f.extend(le16(&[3, 4]));
-        assert_eq!(
-            parse_rpc3(&f, "h.rsp").unwrap().data[0],
-            vec![3.0, 4.0],
-            "HALF_FRAMES {v}"
-        );
+        assert_eq!(parse_rpc3(&f, "h.rsp").unwrap().data[0], vec![3.0, 4.0], "HALF_FRAMES {v}");
     }
     let mut f = header(
         "BINARY_IEEE_LITTLE_END",
@@ -322,10 +280,7 @@ fn half_frames_forms() {
     );
     f.extend(le16(&[3, 4]));
     let e = err_text(parse_rpc3(&f, "h.rsp"));
-    assert!(
-        e.contains("HALF_FRAMES at byte 1152") && e.contains("MAYBE"),
-        "{e}"
-    );
+    assert!(e.contains("HALF_FRAMES at byte 1152") && e.contains("MAYBE"), "{e}");
 }
 
 // ---------------------------------------------------------------- bad input
@@ -364,27 +319,18 @@ fn truncated_header() {
     assert!(e.starts_with("t.rsp: ") && e.contains("300 bytes"), "{e}");
     // NUM_HEADER_BLOCKS says 3 (1536 bytes) but only 1100 bytes are there.
     let e = err_text(parse_rpc3(&f[..1100], "t.rsp"));
-    assert!(
-        e.starts_with("t.rsp: header key NUM_HEADER_BLOCKS at byte 128 is 3") && e.contains("1100"),
-        "{e}"
-    );
+    assert!(e.starts_with("t.rsp: header key NUM_HEADER_BLOCKS at byte 128 is 3") && e.contains("1100"), "{e}");
 }
 
 #[test]
 fn truncated_data_names_both_sizes() {
     let f = minimal(&[], &le16(&[1, 2, 3, 4]));
     let e = err_text(parse_rpc3(&f[..f.len() - 2], "d.rsp"));
-    assert_eq!(
-        e,
-        "d.rsp: the data section at byte 1536 is 6 bytes, but the header implies 8 bytes"
-    );
+    assert_eq!(e, "d.rsp: the data section at byte 1536 is 6 bytes, but the header implies 8 bytes");
     // With a partial last group both accepted sizes are named.
     let f = last_group_fixture(true, None);
     let e = err_text(parse_rpc3(&f[..f.len() - 4], "d.rsp"));
-    assert!(
-        e.contains("is 28 bytes") && e.contains("32 bytes") && e.contains("24 bytes"),
-        "{e}"
-    );
+    assert!(e.contains("is 28 bytes") && e.contains("32 bytes") && e.contains("24 bytes"), "{e}");
     // Extra data is as wrong as missing data.
     let mut f = minimal(&[], &le16(&[1, 2, 3, 4]));
     f.extend([0, 0]);
@@ -396,32 +342,17 @@ fn huge_header_numbers_in_a_tiny_file_fail_cleanly() {
     let data = le16(&[1, 2, 3, 4]);
     let cases: [(&[(&str, &str)], &str); 6] = [
         (&[("CHANNELS", "1000000000000")], "CHANNELS at byte 640"),
-        (
-            &[("CHANNELS", "18446744073709551615")],
-            "CHANNELS at byte 640",
-        ),
+        (&[("CHANNELS", "18446744073709551615")], "CHANNELS at byte 640"),
         (&[("FRAMES", "1000000000000")], "1536"),
         (&[("FRAMES", "18446744073709551615")], "FRAMES at byte 1024"),
-        (
-            &[
-                ("PTS_PER_FRAME", "4611686018427387904"),
-                ("PTS_PER_GROUP", "4611686018427387904"),
-            ],
-            "FRAMES at byte 1024",
-        ),
+        (&[("PTS_PER_FRAME", "4611686018427387904"), ("PTS_PER_GROUP", "4611686018427387904")], "FRAMES at byte 1024"),
         (&[("SAMPLES", "99999999999")], "SAMPLES at byte 1152"),
     ];
     for (over, want) in cases {
         let e = err_text(parse_rpc3(&minimal(over, &data), "huge.rsp"));
-        assert!(
-            e.starts_with("huge.rsp: ") && e.contains(want),
-            "{over:?}: {e}"
-        );
+        assert!(e.starts_with("huge.rsp: ") && e.contains(want), "{over:?}: {e}");
     }
-    let e = err_text(parse_rpc3(
-        &minimal(&[("FRAMES", "1000000000000")], &data),
-        "huge.rsp",
-    ));
+    let e = err_text(parse_rpc3(&minimal(&[("FRAMES", "1000000000000")], &data), "huge.rsp"));
     assert!(e.contains("4000000000000 bytes"), "{e}");
 }
 
@@ -444,21 +375,12 @@ fn first_record_must_be_format() {
     let mut f = minimal(&[], &le16(&[1, 2, 3, 4]));
     f[..6].copy_from_slice(b"FORMAX");
     let e = err_text(parse_rpc3(&f, "x.rsp"));
-    assert!(
-        e.starts_with("x.rsp: ") && e.contains("FORMAX") && e.contains("byte 0"),
-        "{e}"
-    );
+    assert!(e.starts_with("x.rsp: ") && e.contains("FORMAX") && e.contains("byte 0"), "{e}");
 }
 
 #[test]
 fn missing_required_key() {
-    for key in [
-        "DELTA_T",
-        "CHANNELS",
-        "PTS_PER_FRAME",
-        "FRAMES",
-        "FILE_TYPE",
-    ] {
+    for key in ["DELTA_T", "CHANNELS", "PTS_PER_FRAME", "FRAMES", "FILE_TYPE"] {
         let keys: Vec<(&str, &str)> = [
             ("FILE_TYPE", "TIME_HISTORY"),
             ("DELTA_T", "0.1"),
@@ -472,10 +394,7 @@ fn missing_required_key() {
         .collect();
         let mut f = header("BINARY_IEEE_LITTLE_END", 3, &keys);
         f.extend(le16(&[1, 2, 3, 4]));
-        assert_eq!(
-            err_text(parse_rpc3(&f, "m.rsp")),
-            format!("m.rsp: header key {key} is missing")
-        );
+        assert_eq!(err_text(parse_rpc3(&f, "m.rsp")), format!("m.rsp: header key {key} is missing"));
     }
 }
 
@@ -493,10 +412,7 @@ fn non_power_of_two_pts_per_frame() {
 fn other_bad_values() {
     let data = le16(&[1, 2, 3, 4]);
     let cases: [(&[(&str, &str)], &str); 7] = [
-        (
-            &[("PTS_PER_GROUP", "3")],
-            "PTS_PER_GROUP at byte 896 is 3, not a positive multiple",
-        ),
+        (&[("PTS_PER_GROUP", "3")], "PTS_PER_GROUP at byte 896 is 3, not a positive multiple"),
         (&[("DELTA_T", "-1")], "DELTA_T at byte 512 is -1"),
         (&[("DELTA_T", "fast")], "DELTA_T at byte 512 is \"fast\""),
         (&[("CHANNELS", "0")], "CHANNELS at byte 640 is 0"),
@@ -506,10 +422,7 @@ fn other_bad_values() {
     ];
     for (over, want) in cases {
         let e = err_text(parse_rpc3(&minimal(over, &data), "b.rsp"));
-        assert!(
-            e.starts_with("b.rsp: header key ") && e.contains(want),
-            "{over:?}: {e}"
-        );
+        assert!(e.starts_with("b.rsp: header key ") && e.contains(want), "{over:?}: {e}");
     }
 }
 
@@ -518,10 +431,7 @@ fn read_rpc3_missing_file_is_an_io_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("nope.rsp");
     let e = err_text(read_rpc3(&p));
-    assert!(
-        e.starts_with(&format!("{}: cannot read", p.display())),
-        "{e}"
-    );
+    assert!(e.starts_with(&format!("{}: cannot read", p.display())), "{e}");
 }
 
 // ---------------------------------------------------------------- round trips via the writer
@@ -534,8 +444,7 @@ fn signal(channels: usize, n: usize) -> TimeHistory {
             (0..n)
                 .map(|i| {
                     let t = i as f64 * 0.001;
-                    amp * ((2.0 * std::f64::consts::PI * 7.3 * t + c as f64).sin()
-                        + 0.3 * (t * 123.4).cos())
+                    amp * ((2.0 * std::f64::consts::PI * 7.3 * t + c as f64).sin() + 0.3 * (t * 123.4).cos())
                 })
                 .collect(),
         );
@@ -585,11 +494,7 @@ fn round_trips_short_integer_and_float_both_endians() {
         let th = signal(3, n);
         for data_type in [DataType::ShortInteger, DataType::FloatingPoint] {
             for endian in [Endian::Little, Endian::Big] {
-                let opts = Rpc3WriteOptions {
-                    data_type,
-                    endian,
-                    ..Default::default()
-                };
+                let opts = Rpc3WriteOptions { data_type, endian, ..Default::default() };
                 check_round_trip(&th, &opts);
             }
         }
@@ -616,20 +521,9 @@ fn round_trip_several_groups_with_padded_last_group() {
             assert_eq!(value_of(&recs, "PTS_PER_GROUP"), Some("768"));
             assert_eq!(value_of(&recs, "FRAMES"), Some("8"));
             assert_eq!(value_of(&recs, "SAMPLES"), Some("2000"));
-            let nhb: usize = value_of(&recs, "NUM_HEADER_BLOCKS")
-                .unwrap()
-                .parse()
-                .unwrap();
-            let bps = if data_type == DataType::ShortInteger {
-                2
-            } else {
-                4
-            };
-            assert_eq!(
-                bytes.len(),
-                nhb * 512 + 3 * 768 * 2 * bps,
-                "last group padded"
-            );
+            let nhb: usize = value_of(&recs, "NUM_HEADER_BLOCKS").unwrap().parse().unwrap();
+            let bps = if data_type == DataType::ShortInteger { 2 } else { 4 };
+            assert_eq!(bytes.len(), nhb * 512 + 3 * 768 * 2 * bps, "last group padded");
         }
     }
 }
@@ -690,10 +584,7 @@ fn writer_rejects_bad_histories_and_options() {
     th.data[1].pop();
     assert!(encode_rpc3(&th, &Default::default()).is_err());
     let th = signal(1, 10);
-    let opts = Rpc3WriteOptions {
-        pts_per_frame: Some(1000),
-        ..Default::default()
-    };
+    let opts = Rpc3WriteOptions { pts_per_frame: Some(1000), ..Default::default() };
     assert!(encode_rpc3(&th, &opts).is_err());
 }
 
@@ -711,16 +602,11 @@ fn write_rpc3_is_atomic() {
     bad.data[0][0] = f64::INFINITY;
     assert!(write_rpc3(&p, &bad, &Default::default()).is_err());
     assert_eq!(std::fs::read(&p).unwrap(), before);
-    let names: Vec<_> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names, vec![std::ffi::OsString::from("out.rsp")]);
     // A directory that does not exist is an I/O error naming the file.
     let q = dir.path().join("no/such/dir/x.rsp");
-    let e = write_rpc3(&q, &th, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = write_rpc3(&q, &th, &Default::default()).unwrap_err().to_string();
     assert!(e.starts_with(&q.display().to_string()), "{e}");
 }
 
@@ -814,15 +700,11 @@ fn lenient_number_forms_and_key_case() {
 fn writer_rejects_names_an_rpc3_header_cannot_hold() {
     let mut th = signal(1, 10);
     th.channels[0].unit = "m/s\u{b2}".into();
-    let e = encode_rpc3(&th, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = encode_rpc3(&th, &Default::default()).unwrap_err().to_string();
     assert!(e.contains("UNITS.CHAN_1") && e.contains("ASCII"), "{e}");
     let mut th = signal(1, 10);
     th.channels[0].name = "x".repeat(96);
-    let e = encode_rpc3(&th, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = encode_rpc3(&th, &Default::default()).unwrap_err().to_string();
     assert!(e.contains("DESC.CHAN_1"), "{e}");
     th.channels[0].name = "x".repeat(95);
     assert!(encode_rpc3(&th, &Default::default()).is_ok());

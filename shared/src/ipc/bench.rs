@@ -43,9 +43,7 @@ impl std::str::FromStr for Touch {
         match s {
             "full" => Ok(Touch::Full),
             "none" => Ok(Touch::None),
-            _ => Err(IpcError::Bench(format!(
-                "--touch must be full or none, not {s:?}"
-            ))),
+            _ => Err(IpcError::Bench(format!("--touch must be full or none, not {s:?}"))),
         }
     }
 }
@@ -116,37 +114,20 @@ pub struct BenchOptions {
 impl Default for BenchOptions {
     /// `--sizes 1KiB,64KiB,1MiB --iterations 10000 --touch full`, 200 warm-up round trips.
     fn default() -> Self {
-        Self {
-            sizes: vec![1 << 10, 64 << 10, 1 << 20],
-            iterations: 10_000,
-            warmup: 200,
-            touch: Touch::Full,
-        }
+        Self { sizes: vec![1 << 10, 64 << 10, 1 << 20], iterations: 10_000, warmup: 200, touch: Touch::Full }
     }
 }
 
 /// Parses a size such as `1KiB`, `64KiB`, `1MiB`, `4096` or `512B`.
 pub fn parse_size(s: &str) -> Result<usize> {
     let t = s.trim();
-    let (num, mult) = [
-        ("GiB", 1usize << 30),
-        ("MiB", 1 << 20),
-        ("KiB", 1 << 10),
-        ("B", 1),
-    ]
-    .iter()
-    .find_map(|(suf, m)| t.strip_suffix(suf).map(|n| (n, *m)))
-    .unwrap_or((t, 1));
-    num.trim()
-        .parse::<usize>()
-        .ok()
-        .and_then(|n| n.checked_mul(mult))
-        .filter(|&n| n >= 8)
-        .ok_or_else(|| {
-            IpcError::Bench(format!(
-                "size {s:?} is not a byte count of at least 8 such as 1KiB, 64KiB or 1MiB"
-            ))
-        })
+    let (num, mult) = [("GiB", 1usize << 30), ("MiB", 1 << 20), ("KiB", 1 << 10), ("B", 1)]
+        .iter()
+        .find_map(|(suf, m)| t.strip_suffix(suf).map(|n| (n, *m)))
+        .unwrap_or((t, 1));
+    num.trim().parse::<usize>().ok().and_then(|n| n.checked_mul(mult)).filter(|&n| n >= 8).ok_or_else(|| {
+        IpcError::Bench(format!("size {s:?} is not a byte count of at least 8 such as 1KiB, 64KiB or 1MiB"))
+    })
 }
 
 /// Parses a comma-separated list of sizes (`--sizes 1KiB,64KiB,1MiB`).
@@ -209,9 +190,7 @@ impl PongArgs {
             transport,
             run_id: u64::from_str_radix(get("--run-id")?, 16).map_err(|_| bad("--run-id"))?,
             size_bytes: get("--size")?.parse().map_err(|_| bad("--size"))?,
-            round_trips: get("--round-trips")?
-                .parse()
-                .map_err(|_| bad("--round-trips"))?,
+            round_trips: get("--round-trips")?.parse().map_err(|_| bad("--round-trips"))?,
             touch: get("--touch")?.parse()?,
             socket: PathBuf::from(get("--socket")?),
         })
@@ -263,11 +242,7 @@ pub fn run_pong(args: &PongArgs) -> Result<()> {
 }
 
 fn spec_for(size_bytes: usize) -> ServiceSpec {
-    ServiceSpec {
-        block: f64s_for(size_bytes),
-        channels: 1,
-        buffer: 2,
-    }
+    ServiceSpec { block: f64s_for(size_bytes), channels: 1, buffer: 2 }
 }
 
 fn pong_iceoryx2(args: &PongArgs) -> Result<()> {
@@ -314,16 +289,12 @@ fn pong_uds(args: &PongArgs) -> Result<()> {
     let mut buf = vec![0.0f64; HEADER_BYTES / 8 + f64s_for(args.size_bytes)];
     let mut sink = 0.0;
     for i in 0..args.round_trips {
-        stream
-            .read_exact(as_bytes_mut(&mut buf))
-            .map_err(io("pong: read"))?;
+        stream.read_exact(as_bytes_mut(&mut buf)).map_err(io("pong: read"))?;
         if args.touch == Touch::Full {
             sink += read_all_values(&buf[HEADER_BYTES / 8..]);
             write_all_values(&mut buf[HEADER_BYTES / 8..], i);
         }
-        stream
-            .write_all(as_bytes(&buf))
-            .map_err(io("pong: write"))?;
+        stream.write_all(as_bytes(&buf)).map_err(io("pong: write"))?;
     }
     black_box(sink);
     Ok(())
@@ -343,14 +314,10 @@ impl Pong {
                 if status.success() {
                     Ok(())
                 } else {
-                    Err(IpcError::Bench(format!(
-                        "pong process exited with {status}"
-                    )))
+                    Err(IpcError::Bench(format!("pong process exited with {status}")))
                 }
             }
-            Pong::Thread(h) => h
-                .join()
-                .map_err(|_| IpcError::Bench("pong thread panicked".into()))?,
+            Pong::Thread(h) => h.join().map_err(|_| IpcError::Bench("pong thread panicked".into()))?,
         }
     }
 
@@ -366,16 +333,10 @@ impl Pong {
 }
 
 fn new_histogram() -> Result<Histogram<u64>> {
-    Histogram::new_with_bounds(1, 3_600_000_000_000, 3)
-        .map_err(|e| IpcError::Bench(format!("histogram: {e}")))
+    Histogram::new_with_bounds(1, 3_600_000_000_000, 3).map_err(|e| IpcError::Bench(format!("histogram: {e}")))
 }
 
-fn result_of(
-    transport: Transport,
-    touch: Touch,
-    size_bytes: usize,
-    h: &Histogram<u64>,
-) -> LatencyResult {
+fn result_of(transport: Transport, touch: Touch, size_bytes: usize, h: &Histogram<u64>) -> LatencyResult {
     LatencyResult {
         transport: transport.as_str(),
         touch,
@@ -426,8 +387,7 @@ fn ping_iceoryx2(
                         write_all_values(s, i);
                     }
                 })?;
-                let Some(block) = sub.receive(WaitMode::Spin, Instant::now() + PEER_TIMEOUT)?
-                else {
+                let Some(block) = sub.receive(WaitMode::Spin, Instant::now() + PEER_TIMEOUT)? else {
                     let dead = run.dead_peers()?;
                     return Err(IpcError::Bench(if dead.is_empty() {
                         "no pong within the timeout".into()
@@ -475,9 +435,7 @@ fn ping_uds(
         std::fs::create_dir_all(&dir).map_err(io("creating the socket directory"))?;
         let socket = dir.join("bench.sock");
         let listener = UnixListener::bind(&socket).map_err(io("binding the socket"))?;
-        listener
-            .set_nonblocking(true)
-            .map_err(io("configuring the socket"))?;
+        listener.set_nonblocking(true).map_err(io("configuring the socket"))?;
         let total = opts.warmup + opts.iterations;
         let pong = start(PongArgs {
             transport: Transport::Uds,
@@ -501,12 +459,8 @@ fn ping_uds(
                     Err(e) => return Err(io("accepting the pong connection")(e)),
                 }
             };
-            stream
-                .set_nonblocking(false)
-                .map_err(io("configuring the socket"))?;
-            stream
-                .set_read_timeout(Some(PEER_TIMEOUT))
-                .map_err(io("configuring the socket"))?;
+            stream.set_nonblocking(false).map_err(io("configuring the socket"))?;
+            stream.set_read_timeout(Some(PEER_TIMEOUT)).map_err(io("configuring the socket"))?;
             let mut buf = vec![0.0f64; HEADER_BYTES / 8 + f64s_for(size)];
             let mut hist = new_histogram()?;
             let mut sink = 0.0;
@@ -516,12 +470,8 @@ fn ping_uds(
                 if opts.touch == Touch::Full {
                     write_all_values(&mut buf[HEADER_BYTES / 8..], i);
                 }
-                stream
-                    .write_all(as_bytes(&buf))
-                    .map_err(io("ping: write"))?;
-                stream
-                    .read_exact(as_bytes_mut(&mut buf))
-                    .map_err(io("ping: read"))?;
+                stream.write_all(as_bytes(&buf)).map_err(io("ping: write"))?;
+                stream.read_exact(as_bytes_mut(&mut buf)).map_err(io("ping: read"))?;
                 sink += buf[0];
                 if opts.touch == Touch::Full {
                     sink += read_all_values(&buf[HEADER_BYTES / 8..]);
@@ -549,10 +499,7 @@ fn ping_uds(
     result
 }
 
-fn run_all(
-    opts: &BenchOptions,
-    start: &mut dyn FnMut(PongArgs) -> Result<Pong>,
-) -> Result<Vec<LatencyResult>> {
+fn run_all(opts: &BenchOptions, start: &mut dyn FnMut(PongArgs) -> Result<Pong>) -> Result<Vec<LatencyResult>> {
     if opts.iterations == 0 {
         return Err(IpcError::Bench("--iterations must be at least 1".into()));
     }
@@ -567,10 +514,7 @@ fn run_all(
 /// Runs the benchmark with the pong side in a second process: `pong_command()` must return a
 /// [`Command`] that re-executes the binary with its hidden pong subcommand; the [`PongArgs`] are
 /// appended as arguments. Results: per size, iceoryx2 then uds.
-pub fn latency(
-    opts: &BenchOptions,
-    pong_command: &dyn Fn() -> Command,
-) -> Result<Vec<LatencyResult>> {
+pub fn latency(opts: &BenchOptions, pong_command: &dyn Fn() -> Command) -> Result<Vec<LatencyResult>> {
     run_all(opts, &mut |args: PongArgs| {
         let child = pong_command()
             .args(args.to_args())
@@ -585,9 +529,7 @@ pub fn latency(
 /// Runs the benchmark with the pong side on a thread of this process (each side with its own
 /// node); for tests and quick checks, not the published numbers.
 pub fn latency_in_threads(opts: &BenchOptions) -> Result<Vec<LatencyResult>> {
-    run_all(opts, &mut |args: PongArgs| {
-        Ok(Pong::Thread(std::thread::spawn(move || run_pong(&args))))
-    })
+    run_all(opts, &mut |args: PongArgs| Ok(Pong::Thread(std::thread::spawn(move || run_pong(&args)))))
 }
 
 #[cfg(test)]
@@ -596,10 +538,7 @@ mod tests {
 
     #[test]
     fn sizes_parse() {
-        assert_eq!(
-            parse_sizes("1KiB,64KiB,1MiB").ok(),
-            Some(vec![1024, 65536, 1 << 20])
-        );
+        assert_eq!(parse_sizes("1KiB,64KiB,1MiB").ok(), Some(vec![1024, 65536, 1 << 20]));
         assert_eq!(parse_size("4096").ok(), Some(4096));
         assert!(parse_size("4").is_err());
         assert!(parse_size("lots").is_err());
@@ -620,12 +559,7 @@ mod tests {
 
     #[test]
     fn thread_bench_produces_ordered_percentiles() {
-        let opts = BenchOptions {
-            sizes: vec![1024],
-            iterations: 50,
-            warmup: 5,
-            touch: Touch::Full,
-        };
+        let opts = BenchOptions { sizes: vec![1024], iterations: 50, warmup: 5, touch: Touch::Full };
         let results = latency_in_threads(&opts).expect("bench");
         assert_eq!(results.len(), 2);
         assert_eq!(results[0].transport, "iceoryx2");

@@ -17,11 +17,14 @@ use iceoryx2::waitset::WaitSetRunResult;
 use super::run::{monotonic_ns, RunIpc, ServiceSpec};
 use super::{ice, BlockHeader, IpcError, Result, TEST_SKIP_SEQUENCE_ENV};
 
+/// Polls of [`WaitMode::Spin`] before it starts yielding the CPU between polls (a few µs).
+const SPIN_BEFORE_YIELD: u32 = 4096;
+
 /// How a receiver waits for the next block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
-    /// Busy poll (`std::hint::spin_loop`), checking the deadline every few polls: lowest latency,
-    /// burns a core. Only the plant and the estimator spin (DESIGN 3).
+    /// Busy poll (`std::hint::spin_loop`), checking the deadline every few polls, yielding the
+    /// CPU between polls after a few µs: lowest latency, burns a core. Only the plant and the estimator spin (DESIGN 3).
     Spin,
     /// Block on an iceoryx2 event (WaitSet with a deadline attachment) that the publisher raises
     /// after every block: no CPU while idle, one syscall per block on each side.
@@ -29,10 +32,7 @@ pub enum WaitMode {
 }
 
 fn service_name(name: &str) -> Result<ServiceName> {
-    ServiceName::new(name).map_err(|e| IpcError::InvalidName {
-        name: name.to_string(),
-        detail: format!("{e:?}"),
-    })
+    ServiceName::new(name).map_err(|e| IpcError::InvalidName { name: name.to_string(), detail: format!("{e:?}") })
 }
 
 fn open_pubsub(
@@ -52,20 +52,11 @@ fn open_pubsub(
 }
 
 fn open_event(run: &RunIpc, name: &ServiceName) -> Result<EventFactory<ipc::Service>> {
-    run.node()
-        .service_builder(name)
-        .event()
-        .open_or_create()
-        .map_err(ice("event open_or_create"))
+    run.node().service_builder(name).event().open_or_create().map_err(ice("event open_or_create"))
 }
 
 /// Polls `count()` until it reaches `expected` or `timeout` passes (handshake helper).
-fn wait_for_count(
-    service: &str,
-    expected: usize,
-    timeout: Duration,
-    mut count: impl FnMut() -> usize,
-) -> Result<()> {
+fn wait_for_count(service: &str, expected: usize, timeout: Duration, mut count: impl FnMut() -> usize) -> Result<()> {
     let start = Instant::now();
     loop {
         let found = count();
@@ -73,11 +64,7 @@ fn wait_for_count(
             return Ok(());
         }
         if start.elapsed() >= timeout {
-            return Err(IpcError::HandshakeTimeout {
-                service: service.to_string(),
-                expected,
-                found,
-            });
+            return Err(IpcError::HandshakeTimeout { service: service.to_string(), expected, found });
         }
         std::thread::sleep(Duration::from_millis(1));
     }
@@ -122,13 +109,8 @@ impl BlockPublisher {
             .create()
             .map_err(ice("publisher create"))?;
         let event = open_event(run, &sname)?;
-        let notifier = event
-            .notifier_builder()
-            .create()
-            .map_err(ice("notifier create"))?;
-        let skip_sequence = std::env::var(TEST_SKIP_SEQUENCE_ENV)
-            .ok()
-            .and_then(|v| v.trim().parse::<u64>().ok());
+        let notifier = event.notifier_builder().create().map_err(ice("notifier create"))?;
+        let skip_sequence = std::env::var(TEST_SKIP_SEQUENCE_ENV).ok().and_then(|v| v.trim().parse::<u64>().ok());
         Ok(Self {
             name: name.to_string(),
             run_id: run.run_id(),
@@ -170,15 +152,9 @@ impl BlockPublisher {
     /// delivered. Errors with [`IpcError::HandshakeTimeout`] when `timeout` passes first.
     pub fn wait_for_peers(&self, expected: usize, timeout: Duration) -> Result<()> {
         let pubsub = &self.pubsub;
-        wait_for_count(&self.name, expected, timeout, || {
-            pubsub.dynamic_config().number_of_subscribers()
-        })?;
-        self.publisher
-            .update_connections()
-            .map_err(ice("Publisher::update_connections"))?;
-        self.notifier
-            .update_connections()
-            .map_err(ice("Notifier::update_connections"))
+        wait_for_count(&self.name, expected, timeout, || pubsub.dynamic_config().number_of_subscribers())?;
+        self.publisher.update_connections().map_err(ice("Publisher::update_connections"))?;
+        self.notifier.update_connections().map_err(ice("Notifier::update_connections"))
     }
 
     /// Loans a sample, lets `fill` write the header and the samples in place, then publishes it
@@ -192,15 +168,9 @@ impl BlockPublisher {
     ///
     /// If `valid_samples > block` the block is not sent, no sequence number is used, and
     /// [`IpcError::InvalidHeader`] is returned.
-    pub fn publish_with<R>(
-        &mut self,
-        fill: impl FnOnce(&mut BlockHeader, &mut [f64]) -> R,
-    ) -> Result<R> {
+    pub fn publish_with<R>(&mut self, fill: impl FnOnce(&mut BlockHeader, &mut [f64]) -> R) -> Result<R> {
         let len = self.spec.slice_len();
-        let uninit = self
-            .publisher
-            .loan_slice_uninit(len)
-            .map_err(ice("Publisher::loan_slice_uninit"))?;
+        let uninit = self.publisher.loan_slice_uninit(len).map_err(ice("Publisher::loan_slice_uninit"))?;
         // SAFETY: the payload lives in a POSIX shared-memory segment that the kernel zero-fills
         // when it is created and that afterwards only ever holds values written through this type
         // (f64 blocks); its bytes are therefore initialised, and every bit pattern is a valid
@@ -217,10 +187,7 @@ impl BlockPublisher {
         if valid > self.spec.block {
             return Err(IpcError::InvalidHeader {
                 service: self.name.clone(),
-                reason: format!(
-                    "valid_samples {valid} exceeds the block length {}",
-                    self.spec.block
-                ),
+                reason: format!("valid_samples {valid} exceeds the block length {}", self.spec.block),
             });
         }
         let payload = sample.payload_mut();
@@ -254,9 +221,7 @@ pub struct Block {
 
 impl std::fmt::Debug for Block {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Block")
-            .field("header", self.header())
-            .finish_non_exhaustive()
+        f.debug_struct("Block").field("header", self.header()).finish_non_exhaustive()
     }
 }
 
@@ -311,11 +276,8 @@ impl BlockSubscriber {
     pub fn new(run: &RunIpc, name: &str, spec: ServiceSpec, wait: WaitMode) -> Result<Self> {
         let sname = service_name(name)?;
         let pubsub = open_pubsub(run, &sname, spec)?;
-        let subscriber = pubsub
-            .subscriber_builder()
-            .buffer_size(spec.buffer.max(1))
-            .create()
-            .map_err(ice("subscriber create"))?;
+        let subscriber =
+            pubsub.subscriber_builder().buffer_size(spec.buffer.max(1)).create().map_err(ice("subscriber create"))?;
         let event = open_event(run, &sname)?;
         let mut this = Self {
             name: name.to_string(),
@@ -357,21 +319,13 @@ impl BlockSubscriber {
     /// registered and connects to them; [`IpcError::HandshakeTimeout`] when `timeout` passes.
     pub fn wait_for_peers(&self, expected: usize, timeout: Duration) -> Result<()> {
         let pubsub = &self.pubsub;
-        wait_for_count(&self.name, expected, timeout, || {
-            pubsub.dynamic_config().number_of_publishers()
-        })?;
-        self.subscriber
-            .update_connections()
-            .map_err(ice("Subscriber::update_connections"))
+        wait_for_count(&self.name, expected, timeout, || pubsub.dynamic_config().number_of_publishers())?;
+        self.subscriber.update_connections().map_err(ice("Subscriber::update_connections"))
     }
 
     fn ensure_listener(&mut self) -> Result<()> {
         if self.listener.is_none() {
-            let listener = self
-                .event
-                .listener_builder()
-                .create()
-                .map_err(ice("listener create"))?;
+            let listener = self.event.listener_builder().create().map_err(ice("listener create"))?;
             let waitset = WaitSetBuilder::new()
                 .signal_handling_mode(self.signal_mode)
                 .create::<ipc::Service>()
@@ -387,11 +341,7 @@ impl BlockSubscriber {
     /// dropped and the expected sequence continues after it) and [`IpcError::PayloadLength`] when
     /// the publisher used another block shape.
     pub fn try_receive(&mut self) -> Result<Option<Block>> {
-        let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(ice("Subscriber::receive"))?
-        else {
+        let Some(sample) = self.subscriber.receive().map_err(ice("Subscriber::receive"))? else {
             return Ok(None);
         };
         let got_len = sample.payload().len();
@@ -406,17 +356,10 @@ impl BlockSubscriber {
         if seq != self.expected_sequence {
             let expected = self.expected_sequence;
             self.expected_sequence = seq.wrapping_add(1);
-            return Err(IpcError::SequenceGap {
-                service: self.name.clone(),
-                expected,
-                got: seq,
-            });
+            return Err(IpcError::SequenceGap { service: self.name.clone(), expected, got: seq });
         }
         self.expected_sequence += 1;
-        Ok(Some(Block {
-            sample,
-            channels: self.spec.channels,
-        }))
+        Ok(Some(Block { sample, channels: self.spec.channels }))
     }
 
     /// Waits for the next block until `deadline`; `Ok(None)` means the deadline passed with no
@@ -433,9 +376,18 @@ impl BlockSubscriber {
                     if let Some(block) = self.try_receive()? {
                         return Ok(Some(block));
                     }
-                    polls = polls.wrapping_add(1);
-                    if polls & 63 == 0 && Instant::now() >= deadline {
-                        return Ok(None);
+                    polls = polls.saturating_add(1);
+                    if polls & 63 == 0 {
+                        if Instant::now() >= deadline {
+                            return Ok(None);
+                        }
+                        // After a short pure spin, yield between polls: on a loaded machine
+                        // (2 cores, other work) this lets the peer we wait for run on our core
+                        // instead of losing a whole time slice to us; when the machine is idle
+                        // sched_yield returns at once, so latency stays that of a spin.
+                        if polls >= SPIN_BEFORE_YIELD {
+                            std::thread::yield_now();
+                        }
                     }
                     std::hint::spin_loop();
                 }
@@ -470,23 +422,17 @@ impl BlockSubscriber {
             return Ok(());
         };
         let result = {
-            let _guard = waitset
-                .attach_deadline(listener, timeout)
-                .map_err(ice("WaitSet::attach_deadline"))?;
+            let _guard = waitset.attach_deadline(listener, timeout).map_err(ice("WaitSet::attach_deadline"))?;
             waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout)
                 .map_err(ice("WaitSet::wait_and_process_once_with_timeout"))?
         };
         match result {
             WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
-                Err(IpcError::Interrupted {
-                    service: self.name.clone(),
-                })
+                Err(IpcError::Interrupted { service: self.name.clone() })
             }
             _ => {
-                listener
-                    .try_wait(|_| {})
-                    .map_err(ice("Listener::try_wait"))?;
+                listener.try_wait(|_| {}).map_err(ice("Listener::try_wait"))?;
                 Ok(())
             }
         }
@@ -510,17 +456,11 @@ pub fn wait_any(subscribers: &mut [&mut BlockSubscriber], timeout: Duration) -> 
         .signal_handling_mode(signal_mode)
         .create::<ipc::Service>()
         .map_err(ice("WaitSetBuilder::create"))?;
-    let listeners: Vec<&Listener<ipc::Service>> = subscribers
-        .iter()
-        .filter_map(|s| s.listener.as_ref().map(|l| &l.0))
-        .collect();
+    let listeners: Vec<&Listener<ipc::Service>> =
+        subscribers.iter().filter_map(|s| s.listener.as_ref().map(|l| &l.0)).collect();
     let mut guards = Vec::with_capacity(listeners.len());
     for l in &listeners {
-        guards.push(
-            waitset
-                .attach_notification(*l)
-                .map_err(ice("WaitSet::attach_notification"))?,
-        );
+        guards.push(waitset.attach_notification(*l).map_err(ice("WaitSet::attach_notification"))?);
     }
     let result = waitset
         .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout)
@@ -530,9 +470,9 @@ pub fn wait_any(subscribers: &mut [&mut BlockSubscriber], timeout: Duration) -> 
         l.try_wait(|_| {}).map_err(ice("Listener::try_wait"))?;
     }
     match result {
-        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => Err(IpcError::Interrupted {
-            service: subscribers.first().map(|s| s.name.clone()).unwrap_or_default(),
-        }),
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
+            Err(IpcError::Interrupted { service: subscribers.first().map(|s| s.name.clone()).unwrap_or_default() })
+        }
         _ => Ok(()),
     }
 }

@@ -22,8 +22,8 @@ pub mod stats;
 
 pub use block::{wait_any, Block, BlockPublisher, BlockSubscriber, WaitMode};
 pub use run::{
-    base_root_dir, cleanup, cleanup_stale_runs, monotonic_ns, prefix_for, root_dir_for, Channel,
-    CleanupReport, PeerInfo, RunIpc, ServiceSpec, ROOT_ENV,
+    base_root_dir, cleanup, cleanup_stale_runs, monotonic_ns, prefix_for, root_dir_for, Channel, CleanupReport,
+    PeerInfo, RunIpc, ServiceSpec, ROOT_ENV,
 };
 
 use iceoryx2::prelude::*;
@@ -197,8 +197,5 @@ pub type Result<T, E = IpcError> = std::result::Result<T, E>;
 
 /// Maps an iceoryx2 error (any `Debug` type) into [`IpcError::Iceoryx`] naming the operation.
 pub(crate) fn ice<E: core::fmt::Debug>(op: &'static str) -> impl FnOnce(E) -> IpcError {
-    move |e| IpcError::Iceoryx {
-        op,
-        detail: format!("{e:?}"),
-    }
+    move |e| IpcError::Iceoryx { op, detail: format!("{e:?}") }
 }

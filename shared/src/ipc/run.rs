@@ -65,11 +65,7 @@ pub struct ServiceSpec {
 impl ServiceSpec {
     /// A spec with the default queue depth of 16 blocks.
     pub fn new(block: usize, channels: usize) -> Self {
-        Self {
-            block,
-            channels,
-            buffer: 16,
-        }
+        Self { block, channels, buffer: 16 }
     }
 
     /// The fixed payload length in `f64` values: `block * channels`.
@@ -137,10 +133,7 @@ pub fn root_dir_for(run_id: u64) -> PathBuf {
 /// `CLOCK_MONOTONIC` in nanoseconds; the same clock in every process on the machine, so header
 /// timestamps can be compared across processes.
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC is always supported on Linux.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     if rc != 0 {
@@ -150,11 +143,7 @@ pub fn monotonic_ns() -> u64 {
 }
 
 fn io_err<'a>(op: &'static str, path: &'a StdPath) -> impl FnOnce(std::io::Error) -> IpcError + 'a {
-    move |source| IpcError::Io {
-        op,
-        path: path.display().to_string(),
-        source,
-    }
+    move |source| IpcError::Io { op, path: path.display().to_string(), source }
 }
 
 impl RunIpc {
@@ -165,19 +154,14 @@ impl RunIpc {
         std::fs::create_dir_all(&root).map_err(io_err("creating", &root))?;
         let mut config = Config::default();
         let prefix = prefix_for(run_id);
-        config.global.prefix =
-            FileName::new(prefix.as_bytes()).map_err(|e| IpcError::InvalidName {
-                name: prefix.clone(),
-                detail: format!("{e:?}"),
-            })?;
+        config.global.prefix = FileName::new(prefix.as_bytes())
+            .map_err(|e| IpcError::InvalidName { name: prefix.clone(), detail: format!("{e:?}") })?;
         let mut root_str = root.display().to_string();
         if !root_str.ends_with('/') {
             root_str.push('/');
         }
-        let root_path = Path::new(root_str.as_bytes()).map_err(|e| IpcError::InvalidName {
-            name: root_str.clone(),
-            detail: format!("{e:?}"),
-        })?;
+        let root_path = Path::new(root_str.as_bytes())
+            .map_err(|e| IpcError::InvalidName { name: root_str.clone(), detail: format!("{e:?}") })?;
         config.global.set_root_path(&root_path);
         Ok(config)
     }
@@ -191,27 +175,17 @@ impl RunIpc {
     /// Like [`RunIpc::new`], choosing iceoryx2's signal handling: with
     /// `HandleTerminationRequests` iceoryx2 installs SIGINT/SIGTERM handlers on the first wait, and
     /// event-mode receives then end with [`IpcError::Interrupted`].
-    pub fn with_signal_handling(
-        run_id: u64,
-        node_name: &str,
-        mode: SignalHandlingMode,
-    ) -> Result<Self> {
+    pub fn with_signal_handling(run_id: u64, node_name: &str, mode: SignalHandlingMode) -> Result<Self> {
         let config = Self::config_for(run_id)?;
-        let name = NodeName::new(node_name).map_err(|e| IpcError::InvalidName {
-            name: node_name.to_string(),
-            detail: format!("{e:?}"),
-        })?;
+        let name = NodeName::new(node_name)
+            .map_err(|e| IpcError::InvalidName { name: node_name.to_string(), detail: format!("{e:?}") })?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)
             .signal_handling_mode(mode)
             .create::<ipc::Service>()
             .map_err(ice("NodeBuilder::create"))?;
-        Ok(Self {
-            run_id,
-            config,
-            node,
-        })
+        Ok(Self { run_id, config, node })
     }
 
     /// A run id unlikely to collide with any other run on the machine (pid, monotonic time and a
@@ -256,12 +230,7 @@ impl RunIpc {
 
     /// Creates a subscriber of `channel`; `wait` is the mode it will mostly be used with (an
     /// event listener is created for [`WaitMode::Event`], lazily otherwise).
-    pub fn subscriber(
-        &self,
-        channel: Channel,
-        spec: ServiceSpec,
-        wait: WaitMode,
-    ) -> Result<BlockSubscriber> {
+    pub fn subscriber(&self, channel: Channel, spec: ServiceSpec, wait: WaitMode) -> Result<BlockSubscriber> {
         BlockSubscriber::new(self, &self.service_name(channel), spec, wait)
     }
 
@@ -305,14 +274,8 @@ impl RunIpc {
 
 fn peer_info(details: &Option<iceoryx2::node::NodeDetails>) -> PeerInfo {
     match details {
-        Some(d) => PeerInfo {
-            name: d.name().as_str().to_string(),
-            pid: d.process_id().value(),
-        },
-        None => PeerInfo {
-            name: String::new(),
-            pid: 0,
-        },
+        Some(d) => PeerInfo { name: d.name().as_str().to_string(), pid: d.process_id().value() },
+        None => PeerInfo { name: String::new(), pid: 0 },
     }
 }
 

@@ -1,0 +1,207 @@
+//! Integration tests of `rigloop run`: they start the real binaries (build them first with
+//! `cargo build --release --workspace --bins`; the pipeline binaries must sit beside `rigloop`).
+//! No assertion depends on wall-clock time.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+fn rigloop() -> PathBuf {
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
+    let dir = bin.parent().expect("binary directory").to_path_buf();
+    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
+        assert!(
+            dir.join(name).is_file(),
+            "{} is missing beside {}: run `cargo build --workspace --bins` (same profile) before these tests",
+            name,
+            bin.display()
+        );
+    }
+    bin
+}
+
+/// A run id unique to this test process and call, so /dev/shm can be checked for its prefix.
+fn run_id() -> u64 {
+    static N: AtomicU64 = AtomicU64::new(1);
+    (0x7e57u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
+}
+
+fn leftovers(id: u64) -> Vec<String> {
+    let prefix = format!("rl{id:016x}_");
+    let mut left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default();
+    let root = std::env::temp_dir().join("rigloop-ipc").join(format!("rl{id:016x}"));
+    if root.exists() {
+        left.push(root.display().to_string());
+    }
+    left
+}
+
+fn command(id: u64, args: &[&str], out: &Path) -> Command {
+    let mut c = Command::new(rigloop());
+    c.args(args).args(["--json", "--quiet", "--out"]).arg(out).env("RIGLOOP_RUN_ID", format!("{id:016x}"));
+    c
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!("stdout is not one JSON object ({e}); stderr: {}", String::from_utf8_lossy(&o.stderr))
+    })
+}
+
+fn solo_digest(scenario: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let o = command(0, &["solo", "--scenario", scenario], dir.path()).output().unwrap();
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(1),
+        "solo failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    json(&o)["drive_digest"].as_str().unwrap().to_string()
+}
+
+fn run_ok(scenario: &str, extra: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let mut args = vec!["run", "--scenario", scenario];
+    args.extend_from_slice(extra);
+    let o = command(id, &args, dir.path()).output().unwrap();
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(1),
+        "run {extra:?} failed ({:?}): {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the run");
+    let j = json(&o);
+    assert_eq!(j["processes"], 3);
+    for f in ["summary.json", "convergence.csv", "frf.csv", "drive.drv", "histograms/drive_latency.hgrm"] {
+        assert!(dir.path().join(f).is_file(), "run directory lacks {f}");
+    }
+    j
+}
+
+fn check_timing(j: &serde_json::Value, paced: bool) {
+    let mut names = vec!["drive_latency", "response_latency", "plant_block_compute", "estimator_correction"];
+    if paced {
+        names.push("paced_lateness");
+        assert!(j["deadline_misses"].is_u64(), "paced run lacks deadline_misses");
+    }
+    for n in names {
+        assert!(j["timing"][n]["count"].as_u64().unwrap_or(0) > 0, "timing {n} is empty: {}", j["timing"]);
+    }
+}
+
+#[test]
+fn quarter_car_run_equals_solo_in_every_mode() {
+    let solo = solo_digest("thesis-2dof-nl");
+    let free = run_ok("thesis-2dof-nl", &["--mode", "free", "--wait", "spin"]);
+    assert_eq!(free["drive_digest"].as_str().unwrap(), solo, "free/spin digest differs from solo");
+    check_timing(&free, false);
+    let paced = run_ok("thesis-2dof-nl", &["--mode", "paced", "--pace", "1000", "--wait", "event"]);
+    assert_eq!(paced["drive_digest"].as_str().unwrap(), solo, "paced/event digest differs from solo");
+    check_timing(&paced, true);
+}
+
+#[test]
+fn half_car_run_equals_solo_in_every_mode() {
+    let solo = solo_digest("thesis-4dof-nl");
+    let free = run_ok("thesis-4dof-nl", &["--mode", "free", "--wait", "spin"]);
+    assert_eq!(free["drive_digest"].as_str().unwrap(), solo, "free/spin digest differs from solo");
+    check_timing(&free, false);
+    let paced = run_ok("thesis-4dof-nl", &["--mode", "paced", "--pace", "2000", "--wait", "event"]);
+    assert_eq!(paced["drive_digest"].as_str().unwrap(), solo, "paced/event digest differs from solo");
+    check_timing(&paced, true);
+}
+
+#[test]
+fn two_concurrent_runs_both_succeed() {
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (i1, i2) = (run_id(), run_id());
+    let args = ["run", "--scenario", "thesis-2dof-lin", "--wait", "event"];
+    let c1 = command(i1, &args, d1.path()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let c2 = command(i2, &args, d2.path()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let (o1, o2) = (c1.wait_with_output().unwrap(), c2.wait_with_output().unwrap());
+    for o in [&o1, &o2] {
+        assert!(
+            o.status.code() == Some(0) || o.status.code() == Some(1),
+            "a concurrent run failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    assert_eq!(json(&o1)["drive_digest"], json(&o2)["drive_digest"]);
+    assert_eq!(leftovers(i1), Vec::<String>::new());
+    assert_eq!(leftovers(i2), Vec::<String>::new());
+}
+
+#[test]
+fn sequence_gap_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let o = command(id, &["run", "--scenario", "thesis-2dof-lin"], dir.path())
+        .env("RIGLOOP_TEST_SKIP_SEQUENCE", "3")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
+    assert!(
+        err.contains("sequence gap") && err.contains("expected block 3, got 4"),
+        "stderr does not name the gap: {err}"
+    );
+    assert!(o.stdout.is_empty(), "stdout should be empty on failure");
+    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the failed run");
+}
+
+fn child_pid(parent: u32, name: &str) -> Option<u32> {
+    let children = std::fs::read_to_string(format!("/proc/{parent}/task/{parent}/children")).ok()?;
+    children
+        .split_whitespace()
+        .filter_map(|p| p.parse::<u32>().ok())
+        .find(|p| std::fs::read_to_string(format!("/proc/{p}/comm")).map(|c| c.trim() == name).unwrap_or(false))
+}
+
+#[test]
+fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id();
+    // paced at 20x real time: the half car takes long enough to be killed mid-run
+    let c = command(
+        id,
+        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"],
+        dir.path(),
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let start = Instant::now();
+    let plant = loop {
+        if let Some(p) = child_pid(c.id(), "rigloop-plant") {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "the plant process never appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: plain kill(2) of the plant child found above.
+    unsafe {
+        libc_kill(plant as i32, 9);
+    }
+    let o = c.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
+    assert!(err.contains("plant"), "the message does not name the plant: {err}");
+    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the plant was killed");
+}
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
