@@ -132,12 +132,14 @@ fn match_channels(
     let order: Vec<usize> = match by_name {
         Some(idx) => idx,
         None if th.n_channels() == names.len() => (0..names.len()).collect(),
-        None => return Err(CliError::input(format!(
+        None => {
+            return Err(CliError::input(format!(
             "{file}: holds {} channels but the model has {} outputs ({}), and its channel names do not name them all",
             th.n_channels(),
             names.len(),
             names.join(", ")
-        ))),
+        )))
+        }
     };
     let mut out = Vec::with_capacity(samples * names.len());
     for i in 0..samples {

@@ -196,7 +196,7 @@ fn simulate_target(
             let sigma = noise_sigma(&clean, n_out, noise.snr_db);
             let mut values = clean.clone();
             NoiseStream::new(scenario.seed, Purpose::TargetNoise, 0, &sigma).add_to(&mut values);
-            let sensor = (noise.on == NoiseOn::All).then(|| SensorNoise { seed: scenario.seed, sigma });
+            let sensor = (noise.on == NoiseOn::All).then_some(SensorNoise { seed: scenario.seed, sigma });
             (values, sensor)
         }
     };

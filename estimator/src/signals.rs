@@ -13,7 +13,7 @@ use std::f64::consts::PI;
 /// `with_dc` and the band starts at 0; the Nyquist line of an even cycle never is.
 pub fn band_lines(n: usize, dt: f64, band: [f64; 2], with_dc: bool) -> Vec<usize> {
     let df = 1.0 / (n as f64 * dt);
-    let top = if n % 2 == 0 { n / 2 - 1 } else { n / 2 };
+    let top = if n.is_multiple_of(2) { n / 2 - 1 } else { n / 2 };
     let tol = 1e-9 * df;
     let mut lines = Vec::new();
     if with_dc && band[0] <= 0.0 {

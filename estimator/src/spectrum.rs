@@ -63,7 +63,7 @@ impl CycleFft {
         self.freq.copy_from_slice(spec);
         // A real signal's DC and (even length) Nyquist lines are real.
         self.freq[0].im = 0.0;
-        if self.n % 2 == 0 {
+        if self.n.is_multiple_of(2) {
             let last = self.freq.len() - 1;
             self.freq[last].im = 0.0;
         }

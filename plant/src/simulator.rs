@@ -155,7 +155,7 @@ impl Simulator {
                 *yi = s.iter().zip(&self.q).map(|(a, b)| a * b).sum();
             }
         }
-        let bad = self.q.iter().chain(&self.v).any(|x| !(x.abs() < BLOW_UP));
+        let bad = self.q.iter().chain(&self.v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP);
         if bad {
             return Err(Diverged { sample: self.samples });
         }

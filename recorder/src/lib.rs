@@ -135,7 +135,7 @@ pub fn percentile_text(h: &Histogram<u64>) -> String {
 
 enum Msg {
     Convergence { iteration: u32, channel: usize, error_pct: f64 },
-    Finish { histograms: Box<Vec<Histogram<u64>>>, mode: Mode, deadline_misses: u64 },
+    Finish { histograms: Vec<Histogram<u64>>, mode: Mode, deadline_misses: u64 },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RecorderError + '_ {
@@ -269,7 +269,7 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
         let _ = writer.join();
         return Err(e);
     }
-    let _ = tx.send(Msg::Finish { histograms: Box::new(hs), mode: args.mode, deadline_misses: misses });
+    let _ = tx.send(Msg::Finish { histograms: hs, mode: args.mode, deadline_misses: misses });
     drop(tx);
     writer.join().map_err(|_| RecorderError::Writer("it panicked".into()))?
 }
