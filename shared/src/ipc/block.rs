@@ -20,11 +20,15 @@ use super::{ice, BlockHeader, IpcError, Result, TEST_SKIP_SEQUENCE_ENV};
 /// Polls of [`WaitMode::Spin`] before it starts yielding the CPU between polls (a few µs).
 const SPIN_BEFORE_YIELD: u32 = 4096;
 
+/// Longest stretch [`WaitMode::Spin`] busy-polls before it blocks on the service's event.
+const SPIN_BUDGET: Duration = Duration::from_micros(200);
+
 /// How a receiver waits for the next block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
     /// Busy poll (`std::hint::spin_loop`), checking the deadline every few polls, yielding the
-    /// CPU between polls after a few µs: lowest latency, burns a core. Only the plant and the estimator spin (DESIGN 3).
+    /// CPU between polls after a few µs, and blocking on the event after 200 µs without a block
+    /// (the peer is computing, not streaming): lowest latency while blocks flow. Only the plant and the estimator spin (DESIGN 3).
     Spin,
     /// Block on an iceoryx2 event (WaitSet with a deadline attachment) that the publisher raises
     /// after every block: no CPU while idle, one syscall per block on each side.
@@ -271,8 +275,9 @@ impl std::fmt::Debug for BlockSubscriber {
 
 impl BlockSubscriber {
     /// Opens (or creates) the block service `name` and creates a subscriber with a queue of
-    /// `spec.buffer` blocks. With [`WaitMode::Event`] the event listener is created now (so the
-    /// publisher's first notification already reaches it), otherwise on the first event receive.
+    /// `spec.buffer` blocks. The event listener is created now in either mode (so the
+    /// publisher's first notification already reaches it, and spin mode can fall back to it);
+    /// `wait` names the mode the caller will mostly use.
     pub fn new(run: &RunIpc, name: &str, spec: ServiceSpec, wait: WaitMode) -> Result<Self> {
         let sname = service_name(name)?;
         let pubsub = open_pubsub(run, &sname, spec)?;
@@ -289,9 +294,11 @@ impl BlockSubscriber {
             signal_mode: run.node().signal_handling_mode(),
             expected_sequence: 0,
         };
-        if wait == WaitMode::Event {
-            this.ensure_listener()?;
-        }
+        // the listener exists from the start in both modes: spin mode falls back to it when the
+        // publisher stays silent, and a listener created later would miss the notifier's
+        // connection made at the handshake
+        let _ = wait;
+        this.ensure_listener()?;
         Ok(this)
     }
 
@@ -372,14 +379,22 @@ impl BlockSubscriber {
         match wait {
             WaitMode::Spin => {
                 let mut polls: u32 = 0;
+                let spin_until = Instant::now() + SPIN_BUDGET;
                 loop {
                     if let Some(block) = self.try_receive()? {
                         return Ok(Some(block));
                     }
                     polls = polls.saturating_add(1);
                     if polls & 63 == 0 {
-                        if Instant::now() >= deadline {
+                        let now = Instant::now();
+                        if now >= deadline {
                             return Ok(None);
+                        }
+                        // A peer that stays silent for the whole budget is computing (e.g. the
+                        // estimator's correction between cycles): block on the event instead
+                        // of burning a core it may need.
+                        if now >= spin_until {
+                            return self.receive(WaitMode::Event, deadline);
                         }
                         // After a short pure spin, yield between polls: on a loaded machine
                         // (2 cores, other work) this lets the peer we wait for run on our core
