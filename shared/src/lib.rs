@@ -6,6 +6,7 @@ pub mod clock;
 pub mod convert;
 pub mod csvfile;
 pub mod ipc;
+pub mod pipeline;
 pub mod play;
 pub mod rng;
 pub mod rpc3;

@@ -17,11 +17,18 @@ use iceoryx2::waitset::WaitSetRunResult;
 use super::run::{monotonic_ns, RunIpc, ServiceSpec};
 use super::{ice, BlockHeader, IpcError, Result, TEST_SKIP_SEQUENCE_ENV};
 
+/// Polls of [`WaitMode::Spin`] before it starts yielding the CPU between polls (a few µs).
+const SPIN_BEFORE_YIELD: u32 = 4096;
+
+/// Longest stretch [`WaitMode::Spin`] busy-polls before it blocks on the service's event.
+const SPIN_BUDGET: Duration = Duration::from_micros(200);
+
 /// How a receiver waits for the next block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
-    /// Busy poll (`std::hint::spin_loop`), checking the deadline every few polls: lowest latency,
-    /// burns a core. Only the plant and the estimator spin (DESIGN 3).
+    /// Busy poll (`std::hint::spin_loop`), checking the deadline every few polls, yielding the
+    /// CPU between polls after a few µs, and blocking on the event after 200 µs without a block
+    /// (the peer is computing, not streaming): lowest latency while blocks flow. Only the plant and the estimator spin (DESIGN 3).
     Spin,
     /// Block on an iceoryx2 event (WaitSet with a deadline attachment) that the publisher raises
     /// after every block: no CPU while idle, one syscall per block on each side.
@@ -268,8 +275,9 @@ impl std::fmt::Debug for BlockSubscriber {
 
 impl BlockSubscriber {
     /// Opens (or creates) the block service `name` and creates a subscriber with a queue of
-    /// `spec.buffer` blocks. With [`WaitMode::Event`] the event listener is created now (so the
-    /// publisher's first notification already reaches it), otherwise on the first event receive.
+    /// `spec.buffer` blocks. The event listener is created now in either mode (so the
+    /// publisher's first notification already reaches it, and spin mode can fall back to it);
+    /// `wait` names the mode the caller will mostly use.
     pub fn new(run: &RunIpc, name: &str, spec: ServiceSpec, wait: WaitMode) -> Result<Self> {
         let sname = service_name(name)?;
         let pubsub = open_pubsub(run, &sname, spec)?;
@@ -286,9 +294,11 @@ impl BlockSubscriber {
             signal_mode: run.node().signal_handling_mode(),
             expected_sequence: 0,
         };
-        if wait == WaitMode::Event {
-            this.ensure_listener()?;
-        }
+        // the listener exists from the start in both modes: spin mode falls back to it when the
+        // publisher stays silent, and a listener created later would miss the notifier's
+        // connection made at the handshake
+        let _ = wait;
+        this.ensure_listener()?;
         Ok(this)
     }
 
@@ -369,13 +379,30 @@ impl BlockSubscriber {
         match wait {
             WaitMode::Spin => {
                 let mut polls: u32 = 0;
+                let spin_until = Instant::now() + SPIN_BUDGET;
                 loop {
                     if let Some(block) = self.try_receive()? {
                         return Ok(Some(block));
                     }
-                    polls = polls.wrapping_add(1);
-                    if polls & 63 == 0 && Instant::now() >= deadline {
-                        return Ok(None);
+                    polls = polls.saturating_add(1);
+                    if polls & 63 == 0 {
+                        let now = Instant::now();
+                        if now >= deadline {
+                            return Ok(None);
+                        }
+                        // A peer that stays silent for the whole budget is computing (e.g. the
+                        // estimator's correction between cycles): block on the event instead
+                        // of burning a core it may need.
+                        if now >= spin_until {
+                            return self.receive(WaitMode::Event, deadline);
+                        }
+                        // After a short pure spin, yield between polls: on a loaded machine
+                        // (2 cores, other work) this lets the peer we wait for run on our core
+                        // instead of losing a whole time slice to us; when the machine is idle
+                        // sched_yield returns at once, so latency stays that of a spin.
+                        if polls >= SPIN_BEFORE_YIELD {
+                            std::thread::yield_now();
+                        }
                     }
                     std::hint::spin_loop();
                 }
@@ -398,6 +425,12 @@ impl BlockSubscriber {
         }
     }
 
+    /// The event listener of this subscriber, created on first use (for [`wait_any`]).
+    fn listener(&mut self) -> Result<&Listener<ipc::Service>> {
+        self.ensure_listener()?;
+        Ok(&self.listener.as_ref().expect("listener was just created").0)
+    }
+
     /// Sleeps until the listener is notified or `timeout` passes, then drains the listener.
     fn wait_event(&self, timeout: Duration) -> Result<()> {
         let Some((listener, waitset)) = &self.listener else {
@@ -418,5 +451,43 @@ impl BlockSubscriber {
                 Ok(())
             }
         }
+    }
+}
+
+/// Blocks (never spins) until any of `subscribers` is notified of a new block or `timeout`
+/// passes; then drains their listeners. The caller then calls
+/// [`BlockSubscriber::try_receive`] on each. Used by the recorder, which waits on several
+/// services at once; allocates a little per call, so it is not meant for a per-block hot path.
+///
+/// Errors with [`IpcError::Interrupted`] when iceoryx2 signal handling is enabled and a
+/// termination signal arrives.
+pub fn wait_any(subscribers: &mut [&mut BlockSubscriber], timeout: Duration) -> Result<()> {
+    let mut signal_mode = SignalHandlingMode::Disabled;
+    for s in subscribers.iter_mut() {
+        s.listener()?;
+        signal_mode = s.signal_mode;
+    }
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(signal_mode)
+        .create::<ipc::Service>()
+        .map_err(ice("WaitSetBuilder::create"))?;
+    let listeners: Vec<&Listener<ipc::Service>> =
+        subscribers.iter().filter_map(|s| s.listener.as_ref().map(|l| &l.0)).collect();
+    let mut guards = Vec::with_capacity(listeners.len());
+    for l in &listeners {
+        guards.push(waitset.attach_notification(*l).map_err(ice("WaitSet::attach_notification"))?);
+    }
+    let result = waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout)
+        .map_err(ice("WaitSet::wait_and_process_once_with_timeout"))?;
+    drop(guards);
+    for l in &listeners {
+        l.try_wait(|_| {}).map_err(ice("Listener::try_wait"))?;
+    }
+    match result {
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
+            Err(IpcError::Interrupted { service: subscribers.first().map(|s| s.name.clone()).unwrap_or_default() })
+        }
+        _ => Ok(()),
     }
 }
