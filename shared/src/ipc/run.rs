@@ -257,6 +257,25 @@ impl RunIpc {
     /// "peer slow" (empty). Only other processes can be detected: a thread's node is alive as long
     /// as its process is.
     pub fn dead_peers(&self) -> Result<Vec<PeerInfo>> {
+        let dead = self.list_dead()?;
+        if !dead.is_empty() {
+            // Cleaning a freshly killed node sometimes takes more than one pass (measured: a
+            // first pass can fail, or succeed and leave the node still listed as dead); repeat
+            // until no dead node is listed, a bounded number of times.
+            for _ in 0..10 {
+                self.node.blocking_cleanup_dead_nodes(std::time::Duration::from_millis(50));
+                if self.list_dead()?.is_empty() {
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+        }
+        Ok(dead)
+    }
+}
+
+impl RunIpc {
+    fn list_dead(&self) -> Result<Vec<PeerInfo>> {
         let mut dead = Vec::new();
         Node::<ipc::Service>::list(&self.config, |state| {
             if let NodeState::Dead(view) = &state {
@@ -265,9 +284,6 @@ impl RunIpc {
             CallbackProgression::Continue
         })
         .map_err(ice("Node::list"))?;
-        if !dead.is_empty() {
-            self.node.try_cleanup_dead_nodes();
-        }
         Ok(dead)
     }
 }
