@@ -201,7 +201,15 @@ pub fn plot_frf(
     phase_deg: &[f64],
     coherence: &[f64],
 ) -> Result<(), PlotError> {
-    let pts = |ys: &[f64]| -> Vec<(f64, f64)> { freq_hz.iter().copied().zip(ys.iter().copied()).collect() };
+    // Long cycles have tens of thousands of lines: keep each panel's extremes per pixel bucket
+    // (resonance peaks survive) so the SVG stays small.
+    let pts = |ys: &[f64]| -> Vec<(f64, f64)> {
+        let n = freq_hz.len().min(ys.len());
+        if n <= 2 * DECIMATION_BUCKETS {
+            return freq_hz.iter().copied().zip(ys.iter().copied()).collect();
+        }
+        decimate_min_max(&ys[..n], DECIMATION_BUCKETS).into_iter().map(|(i, y)| (freq_hz[i], y)).collect()
+    };
     let name = format!("{output} / {input}");
     let mag = Panel {
         caption: format!("magnitude |H| ({name})"),

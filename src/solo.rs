@@ -45,8 +45,19 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let outcome = run_setup(setup, &mut progress)?;
     progress.finish();
     let dir: PathBuf = args.out.clone().unwrap_or_else(|| rundir::default_run_dir(&outcome.setup.scenario.name));
-    let mut summary = Summary::new(&outcome.setup.scenario, &outcome.result, 0.0, 1, &dir.display().to_string());
-    summary.wall_s = t0.elapsed().as_secs_f64();
-    write_run_dir(&dir, &outcome, &summary)?;
+    // Timed like `rigloop run`: up to the run directory's results, before the plots.
+    rundir::create(&dir)?;
+    rundir::write_results(&dir, &outcome.setup, &outcome.result)?;
+    let summary = Summary::new(
+        &outcome.setup.scenario,
+        &outcome.result,
+        t0.elapsed().as_secs_f64(),
+        1,
+        &dir.display().to_string(),
+    );
+    rundir::write_summary(&dir, &summary)?;
+    if let Err(e) = crate::report::render(&dir) {
+        eprintln!("warning: plots not drawn: {e}");
+    }
     Ok(summary)
 }

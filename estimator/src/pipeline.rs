@@ -230,6 +230,9 @@ impl Observer for PipelineObserver {
 /// The estimator process: set up, handshake, campaign, results into the run directory
 /// (`pipeline/estimator.json` holds its [`Summary`], without timing).
 pub fn run_estimator(args: &ProcessArgs) -> Result<(), PipelineError> {
+    if args.wait == rigloop_shared::ipc::WaitMode::Spin {
+        rigloop_shared::pipeline::pin_for_spin(rigloop_shared::pipeline::SpinRole::Estimator);
+    }
     let (scenario, measured) = load_run_scenario(&args.run_dir).map_err(PipelineError::Scenario)?;
     let setup = CampaignSetup::new(&scenario, measured)?;
     let (n_in, n_out) = (setup.model.n_inputs(), setup.model.n_outputs());

@@ -82,6 +82,9 @@ fn wait_until(slot_ns: u64, wait: WaitMode) {
 
 /// The plant process: handshake, then blocks until the estimator's end-of-run block.
 pub fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
+    if args.wait == rigloop_shared::ipc::WaitMode::Spin {
+        rigloop_shared::pipeline::pin_for_spin(rigloop_shared::pipeline::SpinRole::Plant);
+    }
     let (scenario, _) = load_run_scenario(&args.run_dir).map_err(PlantError::Scenario)?;
     let model = Model::from_spec(&scenario.model)?;
     let (n_in, n_out) = (model.n_inputs(), model.n_outputs());

@@ -254,3 +254,40 @@ pub fn wait_until_unsubscribed(publisher: &BlockPublisher, timeout: Duration) {
 pub fn sensor_noise_file(run_dir: &Path) -> PathBuf {
     pipeline_dir(run_dir).join("sensor_noise.f64")
 }
+
+/// Which spinning process asks for a core (see [`pin_for_spin`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SpinRole {
+    /// The plant: the last allowed CPU.
+    Plant,
+    /// The estimator: the one before it.
+    Estimator,
+}
+
+/// In spin mode, pins the plant and the estimator to two different CPUs of the allowed set.
+///
+/// Measured on the 2-core machine: unpinned, the scheduler often keeps both spinners on one core
+/// for the first few hundred blocks, each spinning until its budget runs out before the other
+/// can run, which put the median `drive_latency` of thesis-4dof-nl near 200 µs; pinned, the two
+/// poll from separate cores. With fewer than two allowed CPUs nothing is pinned. Returns the CPU
+/// chosen, if any.
+pub fn pin_for_spin(role: SpinRole) -> Option<usize> {
+    // SAFETY: cpu_set_t is plain data; sched_getaffinity/sched_setaffinity get its true size.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return None;
+        }
+        let allowed: Vec<usize> = (0..libc::CPU_SETSIZE as usize).filter(|&c| libc::CPU_ISSET(c, &set)).collect();
+        if allowed.len() < 2 {
+            return None;
+        }
+        let cpu = match role {
+            SpinRole::Plant => allowed[allowed.len() - 1],
+            SpinRole::Estimator => allowed[allowed.len() - 2],
+        };
+        let mut one: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut one);
+        (libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &one) == 0).then_some(cpu)
+    }
+}
