@@ -205,3 +205,45 @@ extern "C" {
     #[link_name = "kill"]
     fn libc_kill(pid: i32, sig: i32) -> i32;
 }
+
+#[test]
+fn sigint_stops_the_run_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let c = command(
+        id,
+        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"],
+        dir.path(),
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let start = Instant::now();
+    while child_pid(c.id(), "rigloop-plant").is_none() {
+        assert!(start.elapsed() < Duration::from_secs(30), "the plant process never appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let supervisor = c.id();
+    // SAFETY: plain kill(2) of the supervisor we started, with SIGINT (2) as Ctrl-C would send.
+    unsafe {
+        libc_kill(supervisor as i32, 2);
+    }
+    let o = c.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
+    assert!(err.contains("SIGINT"), "the message does not say it was interrupted: {err}");
+    assert!(o.stdout.is_empty(), "no result may be printed for an interrupted run");
+    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after Ctrl-C");
+    // No process of this run is left: none has the run directory on its command line.
+    let out = dir.path().to_string_lossy().into_owned();
+    let survivors: Vec<String> = std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
+        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+        .filter(|c| c.contains(&out))
+        .collect();
+    assert!(survivors.is_empty(), "processes outlived the interrupted run: {survivors:?}");
+}
