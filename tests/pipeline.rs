@@ -247,3 +247,20 @@ fn sigint_stops_the_run_cleanly() {
         .collect();
     assert!(survivors.is_empty(), "processes outlived the interrupted run: {survivors:?}");
 }
+
+#[test]
+fn measured_target_run_equals_solo() {
+    // A simulated campaign's target.rsp is the measured target of both a solo and a run.
+    let src = tempfile::tempdir().unwrap();
+    let o = command(0, &["solo", "--scenario", "thesis-2dof-nl"], src.path()).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let target = src.path().join("target.rsp");
+    let target = target.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let o = command(0, &["solo", "--scenario", "thesis-2dof-nl", "--target", target], dir.path()).output().unwrap();
+    let solo = json(&o);
+    let run = run_ok("thesis-2dof-nl", &["--target", target]);
+    assert_eq!(run["status"], "converged");
+    assert!(run["force_error_pct"].is_null());
+    assert_eq!(run["drive_digest"], solo["drive_digest"]);
+}
