@@ -167,15 +167,13 @@ fn child_pid(parent: u32, name: &str) -> Option<u32> {
         .find(|p| std::fs::read_to_string(format!("/proc/{p}/comm")).map(|c| c.trim() == name).unwrap_or(false))
 }
 
-#[test]
-fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
-    let dir = tempfile::tempdir().unwrap();
-    let id = run_id();
-    // paced at 20x real time: the half car takes long enough to be killed mid-run
+/// Starts thesis-4dof-nl paced at 20x real time (long enough to be interrupted mid-run) and
+/// returns once its plant has been running for a moment, with the plant's pid.
+fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
     let c = command(
         id,
         &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"],
-        dir.path(),
+        out,
     )
     .stdout(Stdio::piped())
     .stderr(Stdio::piped())
@@ -190,6 +188,14 @@ fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(300));
+    (c, plant)
+}
+
+#[test]
+fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let (c, plant) = start_slow_run(id, dir.path());
     // SAFETY: plain kill(2) of the plant child found above.
     unsafe {
         libc_kill(plant as i32, 9);
@@ -210,21 +216,7 @@ extern "C" {
 fn sigint_stops_the_run_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
-    let c = command(
-        id,
-        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"],
-        dir.path(),
-    )
-    .stdout(Stdio::piped())
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
-    let start = Instant::now();
-    while child_pid(c.id(), "rigloop-plant").is_none() {
-        assert!(start.elapsed() < Duration::from_secs(30), "the plant process never appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300));
+    let (c, _) = start_slow_run(id, dir.path());
     let supervisor = c.id();
     // SAFETY: plain kill(2) of the supervisor we started, with SIGINT (2) as Ctrl-C would send.
     unsafe {

@@ -19,20 +19,7 @@ pub struct HistoryEntry {
     pub united_error_pct: f64,
 }
 
-/// Percentiles of one timing histogram, nanoseconds.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct TimingStats {
-    /// Recorded values.
-    pub count: u64,
-    /// Median.
-    pub p50_ns: u64,
-    /// 99th percentile.
-    pub p99_ns: u64,
-    /// 99.9th percentile.
-    pub p999_ns: u64,
-    /// Largest value.
-    pub max_ns: u64,
-}
+pub use rigloop_shared::pipeline::TimingStats;
 
 /// The summary of one campaign.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -69,20 +69,7 @@ impl RecorderError {
     }
 }
 
-/// Percentiles of one histogram, ns (the summary's `timing` entries).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct TimingStats {
-    /// Recorded values.
-    pub count: u64,
-    /// Median.
-    pub p50_ns: u64,
-    /// 99th percentile.
-    pub p99_ns: u64,
-    /// 99.9th percentile.
-    pub p999_ns: u64,
-    /// Largest value.
-    pub max_ns: u64,
-}
+pub use rigloop_shared::pipeline::TimingStats;
 
 /// What the recorder leaves for the supervisor in `pipeline/timing.json`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -291,3 +291,19 @@ pub fn pin_for_spin(role: SpinRole) -> Option<usize> {
         (libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &one) == 0).then_some(cpu)
     }
 }
+
+/// Percentiles of one timing histogram, nanoseconds: the summary's `timing` entries, written by
+/// the recorder and read by the supervisor.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct TimingStats {
+    /// Recorded values.
+    pub count: u64,
+    /// Median.
+    pub p50_ns: u64,
+    /// 99th percentile.
+    pub p99_ns: u64,
+    /// 99.9th percentile.
+    pub p999_ns: u64,
+    /// Largest value.
+    pub max_ns: u64,
+}
