@@ -1,24 +1,5 @@
 //! `rigloop-estimator`: the estimator process of `rigloop run` (started by the supervisor).
 
-use rigloop_shared::pipeline::{die_with_parent, ProcessArgs};
-use std::process::ExitCode;
-
-fn main() -> ExitCode {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    let args = match ProcessArgs::parse(&argv) {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("rigloop-estimator: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    die_with_parent();
-    match rigloop_estimator::pipeline::run_estimator(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("rigloop-estimator: {e}");
-            let _ = std::fs::write(args.pipeline_dir().join("estimator.error"), e.to_string());
-            ExitCode::from(e.exit_code())
-        }
-    }
+fn main() -> std::process::ExitCode {
+    rigloop_shared::pipeline::process_main("estimator", rigloop_estimator::pipeline::run_estimator, |e| e.exit_code())
 }

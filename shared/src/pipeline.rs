@@ -307,3 +307,30 @@ pub struct TimingStats {
     /// Largest value.
     pub max_ns: u64,
 }
+
+/// The `main` of a pipeline process: parses its arguments (exit 2 on bad ones), ties its life to
+/// the supervisor, runs `body`, and on failure prints one sentence, leaves it in
+/// `pipeline/<role>.error` for the supervisor to report, and exits with `exit_code(&error)`.
+pub fn process_main<E: std::fmt::Display>(
+    role: &str,
+    body: impl FnOnce(&ProcessArgs) -> Result<(), E>,
+    exit_code: impl FnOnce(&E) -> u8,
+) -> std::process::ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let args = match ProcessArgs::parse(&argv) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("rigloop-{role}: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    die_with_parent();
+    match body(&args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rigloop-{role}: {e}");
+            let _ = std::fs::write(args.pipeline_dir().join(format!("{role}.error")), e.to_string());
+            std::process::ExitCode::from(exit_code(&e))
+        }
+    }
+}
