@@ -46,8 +46,8 @@ extern "C" fn on_signal(sig: libc::c_int) {
     SIGNAL.store(sig, Ordering::SeqCst);
 }
 
-/// Installs SIGINT/SIGTERM handlers without `SA_RESTART`, so a blocking `waitpid` returns
-/// `EINTR` and the supervisor can forward the signal.
+/// Installs SIGINT/SIGTERM handlers that note the signal, for one that arrives before the
+/// supervisor blocks them (see `supervise`).
 fn install_signal_handlers() {
     for sig in [libc::SIGINT, libc::SIGTERM] {
         // SAFETY: a zeroed sigaction is valid; the handler only stores to an atomic, which is
@@ -98,36 +98,69 @@ fn kill_all(children: &[Child], sig: libc::c_int) {
 
 /// Blocks until every child exited; forwards signals; kills the rest after a failure. Returns
 /// the first failing child (index) and the signal that interrupted the run, if any.
+///
+/// SIGINT, SIGTERM and SIGCHLD are blocked and taken with `sigtimedwait`, so a signal that
+/// arrives at any moment is seen (a plain blocking `waitpid` could miss one that lands just
+/// before it is entered); the timeout only bounds how long a missed SIGCHLD could go unnoticed.
 fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
     let mut failed = None;
     let mut interrupted = None;
-    while children.iter().any(|c| c.status.is_none()) {
-        let sig = SIGNAL.swap(0, Ordering::SeqCst);
-        if sig != 0 {
-            interrupted.get_or_insert(sig);
-            kill_all(children, sig);
+    // SAFETY: plain signal-set manipulation on a zeroed sigset_t owned here.
+    let set = unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGCHLD] {
+            libc::sigaddset(&mut set, sig);
         }
-        let mut status: libc::c_int = 0;
-        // SAFETY: status is a valid out pointer; -1 waits for any child of this process.
-        let pid = unsafe { libc::waitpid(-1, &mut status, 0) };
-        if pid < 0 {
-            let err = std::io::Error::last_os_error();
-            if err.raw_os_error() == Some(libc::EINTR) {
-                continue;
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+        set
+    };
+    let forward = |children: &[Child], sig: i32, interrupted: &mut Option<i32>| {
+        interrupted.get_or_insert(sig);
+        kill_all(children, sig);
+    };
+    while children.iter().any(|c| c.status.is_none()) {
+        // A signal caught by the handler before the mask took effect.
+        let early = SIGNAL.swap(0, Ordering::SeqCst);
+        if early != 0 {
+            forward(children, early, &mut interrupted);
+        }
+        // Reap whatever has exited.
+        loop {
+            let mut status: libc::c_int = 0;
+            // SAFETY: status is a valid out pointer; -1 with WNOHANG polls any child.
+            let pid = unsafe { libc::waitpid(-1, &mut status, libc::WNOHANG) };
+            if pid == 0 {
+                break;
             }
-            // ECHILD: nothing left to wait for
-            for c in children.iter_mut().filter(|c| c.status.is_none()) {
-                c.status = Some(0);
+            if pid < 0 {
+                // ECHILD: nothing left to wait for.
+                for c in children.iter_mut().filter(|c| c.status.is_none()) {
+                    c.status = Some(0);
+                }
+                break;
             }
+            if let Some(i) = children.iter().position(|c| c.pid == pid) {
+                children[i].status = Some(status);
+                if !ok(status) && failed.is_none() && interrupted.is_none() {
+                    failed = Some(i);
+                    kill_all(children, libc::SIGKILL);
+                }
+            }
+        }
+        if children.iter().all(|c| c.status.is_some()) {
             break;
         }
-        if let Some(i) = children.iter().position(|c| c.pid == pid) {
-            children[i].status = Some(status);
-            if !ok(status) && failed.is_none() && interrupted.is_none() {
-                failed = Some(i);
-                kill_all(children, libc::SIGKILL);
-            }
+        let timeout = libc::timespec { tv_sec: 0, tv_nsec: 200_000_000 };
+        // SAFETY: set and timeout are valid; a null info pointer is allowed.
+        let sig = unsafe { libc::sigtimedwait(&set, std::ptr::null_mut(), &timeout) };
+        if sig == libc::SIGINT || sig == libc::SIGTERM {
+            forward(children, sig, &mut interrupted);
         }
+    }
+    // SAFETY: restores the mask set above.
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
     }
     (failed, interrupted)
 }
