@@ -256,3 +256,15 @@ fn measured_target_run_equals_solo() {
     assert!(run["force_error_pct"].is_null());
     assert_eq!(run["drive_digest"], solo["drive_digest"]);
 }
+
+#[test]
+fn sensor_noise_on_every_response_is_the_same_in_three_processes() {
+    let extra = ["--set", "target.noise.on=\"all\"", "--set", "iteration.max_iterations=4"];
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec!["solo", "--scenario", "thesis-2dof-nl-snr30"];
+    args.extend_from_slice(&extra);
+    let solo = json(&command(0, &args, dir.path()).output().unwrap());
+    let run = run_ok("thesis-2dof-nl-snr30", &extra);
+    assert_eq!(run["iterations"], 4);
+    assert_eq!(run["drive_digest"], solo["drive_digest"]);
+}
