@@ -268,3 +268,33 @@ fn sensor_noise_on_every_response_is_the_same_in_three_processes() {
     assert_eq!(run["iterations"], 4);
     assert_eq!(run["drive_digest"], solo["drive_digest"]);
 }
+
+#[test]
+fn diverging_campaign_reports_the_same_in_three_processes() {
+    // The cubic 1-DOF chirp case blows up (a non-finite cycle): status diverged, exit 1, the
+    // best drive kept, and the summary (with null errors for the blown-up cycle) still reads.
+    let dir = tempfile::tempdir().unwrap();
+    let o = command(0, &["solo", "--scenario", "thesis-1dof-nl-chirp"], dir.path()).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let solo = json(&o);
+    let run = run_ok("thesis-1dof-nl-chirp", &[]);
+    assert_eq!(run["status"], "diverged");
+    assert_eq!(run["drive_digest"], solo["drive_digest"]);
+    assert_eq!(run["history"], solo["history"]);
+    let last = run["history"].as_array().unwrap().last().unwrap().clone();
+    assert!(last["united_error_pct"].is_null(), "the blown-up cycle's error should be null: {last}");
+}
+
+#[test]
+fn long_campaign_loses_no_stats_and_equals_solo() {
+    // 500 drive cycles: thousands of stats records reach the recorder; none may be dropped
+    // (a dropped one is a sequence gap, which fails the run).
+    let solo = solo_digest("thesis-2dof-nl-snr12-smallgain");
+    for wait in ["spin", "event"] {
+        let run = run_ok("thesis-2dof-nl-snr12-smallgain", &["--wait", wait]);
+        assert_eq!(run["iterations"], 500);
+        assert_eq!(run["drive_digest"], solo.as_str(), "{wait}");
+        // One correction per drive: the first (H+ T) and one after each of the first 499 cycles.
+        assert_eq!(run["timing"]["estimator_correction"]["count"], 500, "{wait}");
+    }
+}

@@ -14,8 +14,10 @@ pub struct HistoryEntry {
     /// Drive cycle number.
     pub iteration: u32,
     /// Error per channel, percent.
+    #[serde(deserialize_with = "nan::vec")]
     pub error_pct: Vec<f64>,
     /// United error, percent.
+    #[serde(deserialize_with = "nan::scalar")]
     pub united_error_pct: f64,
 }
 
@@ -43,12 +45,16 @@ pub struct Summary {
     /// Iteration of the final drive.
     pub best_iteration: u32,
     /// Final drive's error per output channel, percent.
+    #[serde(deserialize_with = "nan::vec")]
     pub error_pct: Vec<f64>,
     /// Final drive's united error, percent.
+    #[serde(deserialize_with = "nan::scalar")]
     pub united_error_pct: f64,
     /// Against the noise-free target (simulated targets only).
+    #[serde(deserialize_with = "nan::opt_vec")]
     pub clean_error_pct: Option<Vec<f64>>,
     /// Final drive against the true force (simulated targets only).
+    #[serde(deserialize_with = "nan::opt_vec")]
     pub force_error_pct: Option<Vec<f64>>,
     /// Per-iteration errors.
     pub history: Vec<HistoryEntry>,
@@ -124,5 +130,23 @@ impl Summary {
     /// The summary as pretty JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".into())
+    }
+}
+
+/// Errors of a diverged cycle are NaN, which JSON writes as `null`; these read `null` back as NaN
+/// so that a summary always round-trips.
+mod nan {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn scalar<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+    }
+
+    pub fn opt_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+        Ok(Option::<Vec<Option<f64>>>::deserialize(d)?.map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
     }
 }

@@ -50,7 +50,9 @@ fn open_pubsub(
         .user_header::<BlockHeader>()
         .subscriber_max_buffer_size(spec.buffer.max(1))
         .history_size(0)
-        .enable_safe_overflow(true)
+        // No block may be lost: a full subscriber queue holds the publisher back (see the
+        // publisher's backpressure strategy) instead of overwriting the oldest block.
+        .enable_safe_overflow(false)
         .open_or_create()
         .map_err(ice("publish_subscribe open_or_create"))
 }
@@ -110,6 +112,7 @@ impl BlockPublisher {
         let publisher = pubsub
             .publisher_builder()
             .initial_max_slice_len(spec.slice_len().max(1))
+            .backpressure_strategy(iceoryx2::prelude::BackpressureStrategy::RetryUntilDelivered)
             .create()
             .map_err(ice("publisher create"))?;
         let event = open_event(run, &sname)?;

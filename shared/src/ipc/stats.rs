@@ -31,7 +31,7 @@ pub const KIND_CONVERGENCE: u32 = 12;
 
 /// The shape of every stats service.
 pub fn stats_spec() -> ServiceSpec {
-    ServiceSpec { block: STATS_ROWS, channels: STATS_COLUMNS, buffer: 64 }
+    ServiceSpec { block: STATS_ROWS, channels: STATS_COLUMNS, buffer: 256 }
 }
 
 /// Batches records of one sender and publishes them on its stats service.
