@@ -12,7 +12,7 @@ use std::process::ExitCode;
 /// Exit codes: 0 converged (thesis: all ran), 1 finished without converging, 2 bad input or
 /// configuration, 3 runtime failure.
 #[derive(Parser)]
-#[command(name = "rigloop", version, about, long_about = None, propagate_version = true)]
+#[command(name = "rigloop", version, propagate_version = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
