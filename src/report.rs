@@ -20,6 +20,13 @@ fn safe(name: &str) -> String {
     name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
 }
 
+/// Draws the plots after a campaign; a failure only warns, since the results are already written.
+pub fn render_or_warn(dir: &Path) {
+    if let Err(e) = render(dir) {
+        eprintln!("warning: plots not drawn: {e}");
+    }
+}
+
 /// Draws every plot the run directory's files allow; returns the files written.
 pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
     if !dir.is_dir() {

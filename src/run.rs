@@ -271,8 +271,6 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     summary.wall_s = t0.elapsed().as_secs_f64();
     rundir::write_summary(&dir, &summary)?;
     let _ = std::fs::remove_dir_all(&pdir);
-    if let Err(e) = crate::report::render(&dir) {
-        eprintln!("warning: plots not drawn: {e}");
-    }
+    crate::report::render_or_warn(&dir);
     Ok(summary)
 }

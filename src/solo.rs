@@ -25,15 +25,19 @@ pub fn run_setup(setup: CampaignSetup, observer: &mut dyn Observer) -> Result<So
     Ok(SoloOutcome { setup, result })
 }
 
-/// Writes the run directory (results, plots, summary last).
-pub fn write_run_dir(dir: &std::path::Path, outcome: &SoloOutcome, summary: &Summary) -> Result<(), CliError> {
+/// Writes the run directory: results, then the summary that `summary` builds once they are on
+/// disk (so its wall time covers them, as `rigloop run`'s does), then the plots.
+pub fn write_run_dir(
+    dir: &std::path::Path,
+    outcome: &SoloOutcome,
+    summary: impl FnOnce() -> Summary,
+) -> Result<Summary, CliError> {
     rundir::create(dir)?;
     rundir::write_results(dir, &outcome.setup, &outcome.result)?;
-    rundir::write_summary(dir, summary)?;
-    if let Err(e) = crate::report::render(dir) {
-        eprintln!("warning: plots not drawn: {e}");
-    }
-    Ok(())
+    let summary = summary();
+    rundir::write_summary(dir, &summary)?;
+    crate::report::render_or_warn(dir);
+    Ok(summary)
 }
 
 /// The `solo` command: returns the summary (already written to the run directory).
@@ -45,19 +49,8 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let outcome = run_setup(setup, &mut progress)?;
     progress.finish();
     let dir: PathBuf = args.out.clone().unwrap_or_else(|| rundir::default_run_dir(&outcome.setup.scenario.name));
-    // Timed like `rigloop run`: up to the run directory's results, before the plots.
-    rundir::create(&dir)?;
-    rundir::write_results(&dir, &outcome.setup, &outcome.result)?;
-    let summary = Summary::new(
-        &outcome.setup.scenario,
-        &outcome.result,
-        t0.elapsed().as_secs_f64(),
-        1,
-        &dir.display().to_string(),
-    );
-    rundir::write_summary(&dir, &summary)?;
-    if let Err(e) = crate::report::render(&dir) {
-        eprintln!("warning: plots not drawn: {e}");
-    }
-    Ok(summary)
+    let run_dir = dir.display().to_string();
+    write_run_dir(&dir, &outcome, || {
+        Summary::new(&outcome.setup.scenario, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir)
+    })
 }

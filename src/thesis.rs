@@ -99,8 +99,9 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
         let r = &outcome.result;
         if let Some(out) = out {
             let dir = out.join(fig.scenario);
-            let summary = Summary::new(&outcome.setup.scenario, r, wall, 1, &dir.display().to_string());
-            write_run_dir(&dir, &outcome, &summary)?;
+            write_run_dir(&dir, &outcome, || {
+                Summary::new(&outcome.setup.scenario, r, wall, 1, &dir.display().to_string())
+            })?;
         }
         let row = ThesisRow {
             scenario: fig.scenario.to_string(),

@@ -21,11 +21,7 @@ pub const TIME_TOLERANCE: f64 = 0.01;
 /// Reads a CSV time history; `dt` is the sample interval to use when there is no time column.
 pub fn read_csv(path: &Path, dt: Option<f64>) -> Result<TimeHistory, FormatError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
-        file: name.clone(),
-        action: "read the file",
-        source,
-    })?;
+    let bytes = crate::timehistory::read_input(path)?;
     let text = match std::str::from_utf8(&bytes) {
         Ok(t) => t,
         Err(e) => {

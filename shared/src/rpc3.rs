@@ -88,11 +88,7 @@ impl Default for Rpc3WriteOptions {
 /// Errors name the file and the offending header key, byte offset or data size.
 pub fn read_rpc3(path: &Path) -> Result<TimeHistory, FormatError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
-        file: name.clone(),
-        action: "read the file",
-        source,
-    })?;
+    let bytes = crate::timehistory::read_input(path)?;
     parse_rpc3(&bytes, &name)
 }
 

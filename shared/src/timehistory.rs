@@ -97,6 +97,15 @@ fn column_text(column: &Option<usize>) -> String {
     }
 }
 
+/// Reads a whole input file, the error naming it.
+pub(crate) fn read_input(path: &std::path::Path) -> Result<Vec<u8>, FormatError> {
+    std::fs::read(path).map_err(|source| FormatError::Io {
+        file: path.display().to_string(),
+        action: "read the file",
+        source,
+    })
+}
+
 impl FormatError {
     /// Shorthand for [`FormatError::Invalid`].
     pub fn invalid(file: &str, message: impl Into<String>) -> Self {
