@@ -3,10 +3,10 @@
 //! included). Figures go to BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use rigloop_estimator::campaign::NoObserver;
-use rigloop_estimator::{run_campaign, CampaignSetup, CorrectionLaw, FixedFrfLaw};
+use rigloop::load::{load, ScenarioArgs};
+use rigloop::prepare::prepare;
+use rigloop_estimator::{run_campaign, CorrectionLaw, FixedFrfLaw, LawPlanner, NoObserver, PlayedCycle};
 use rigloop_plant::{presets, Simulator};
-use rigloop_shared::builtin::load_builtin;
 use std::collections::BTreeMap;
 use std::hint::black_box;
 
@@ -34,26 +34,36 @@ fn rk4(c: &mut Criterion) {
 }
 
 fn campaign(c: &mut Criterion) {
-    let scenario = load_builtin("thesis-4dof-nl", &[]).unwrap();
+    let args = ScenarioArgs { scenario: Some("thesis-4dof-nl".into()), quiet: true, ..ScenarioArgs::default() };
+    let loaded = load(&args).unwrap();
     let mut g = c.benchmark_group("campaign");
     g.sample_size(20);
-    g.bench_function("thesis-4dof-nl in-process", |b| {
+    g.bench_function("thesis-4dof-nl in-process (target simulation included)", |b| {
         b.iter(|| {
-            let setup = CampaignSetup::new(&scenario, None).unwrap();
-            let mut rig = setup.rig();
-            black_box(run_campaign(&setup, &mut rig, &mut NoObserver).unwrap().iterations)
+            let p = prepare(loaded.clone()).unwrap();
+            let planner = LawPlanner::from_spec(&p.setup.scenario.iteration);
+            black_box(run_campaign(&p.setup, planner, &mut p.rig(), &mut NoObserver).unwrap().iterations)
         })
     });
-    let setup = CampaignSetup::new(&scenario, None).unwrap();
-    let mut rig = setup.rig();
-    let result = run_campaign(&setup, &mut rig, &mut NoObserver).unwrap();
+    let p = prepare(loaded.clone()).unwrap();
+    let setup = &p.setup;
+    let planner = LawPlanner::from_spec(&setup.scenario.iteration);
+    let result = run_campaign(setup, planner, &mut p.rig(), &mut NoObserver).unwrap();
     g.bench_function("inverse 4x2 on 4097 lines (faer SVD)", |b| {
         b.iter(|| black_box(rigloop_estimator::InverseFrf::new(&result.frf, 1e-3)))
     });
-    let mut law = FixedFrfLaw::new(result.inverse.clone(), setup.n);
+    let mut law = FixedFrfLaw::new(&result.frf, setup.scenario.iteration.regularisation);
     let mut step = vec![0.0; setup.n * 2];
     g.bench_function("one correction (FFT 4 ch, H+ E, iFFT 2 ch)", |b| {
-        b.iter(|| law.step(&setup.target.values, &result.final_drive, black_box(&result.final_response), &mut step))
+        b.iter(|| {
+            let cycle = PlayedCycle {
+                iteration: 1,
+                target: &setup.target.values,
+                drive: &result.final_drive,
+                response: Some(black_box(&result.final_response)),
+            };
+            law.step(&cycle, &mut step)
+        })
     });
     let exe = env!("CARGO_BIN_EXE_rigloop");
     let dir = std::env::temp_dir().join(format!("rigloop-bench-{}", std::process::id()));

@@ -2,10 +2,10 @@
 //! a Unix-socket baseline; this binary re-executes itself as the pong side.
 
 use crate::error::CliError;
-use rigloop_shared::ipc::bench::{self, BenchOptions, PongArgs};
+use rigloop_latency::{self as bench, BenchOptions, PongArgs};
 use std::process::Command;
 
-/// Runs the benchmark and prints a table or the JSON object of DESIGN section 4.
+/// Runs the benchmark and prints a table or the JSON object of `docs/cli.md`.
 pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<(), CliError> {
     let mut opts =
         BenchOptions { sizes: bench::parse_sizes(sizes).map_err(CliError::input)?, ..BenchOptions::default() };

@@ -1,5 +1,6 @@
-//! Errors at the command line: one sentence each, with the exit code of DESIGN section 4
-//! (2 bad input or configuration, 3 runtime failure).
+//! Errors at the command line: one sentence each, with the exit code of `docs/cli.md` (2 bad
+//! input or configuration, 3 runtime failure). This is the binary's context layer: library
+//! errors are typed, and each is classified here once.
 
 use std::fmt;
 

@@ -5,24 +5,33 @@
 pub mod bench;
 pub mod error;
 pub mod load;
-pub mod plots;
+pub mod prepare;
 pub mod progress;
 pub mod report;
-pub mod run;
-pub mod rundir;
 pub mod solo;
-pub mod summary;
+pub mod supervisor;
 pub mod thesis;
 
+use rigloop_rundir::Summary;
+use std::path::PathBuf;
+
+/// The default run directory: `runs/<scenario>-<UTC timestamp>-<pid>/`.
+pub fn default_run_dir(scenario: &str) -> PathBuf {
+    let t = rigloop_formats::clock::UtcTime::now();
+    let stamp = format!("{:04}{:02}{:02}T{:02}{:02}{:02}Z", t.year, t.month, t.day, t.hour, t.minute, t.second);
+    PathBuf::from("runs").join(format!("{scenario}-{stamp}-{}", std::process::id()))
+}
+
 /// A short human-readable summary (what `run`/`solo` print without `--json`).
-pub fn summary_text(s: &summary::Summary) -> String {
+pub fn summary_text(s: &Summary) -> String {
     let errs: Vec<String> = s.error_pct.iter().map(|e| format!("{e:.4}")).collect();
     let mut out = format!(
-        "{}: {} after {} iterations (best {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
+        "{}: {} after {} iterations (best {}, law {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
         s.scenario,
         s.status,
         s.iterations,
         s.best_iteration,
+        s.law,
         errs.join(", "),
         s.united_error_pct,
         s.tolerance_pct,

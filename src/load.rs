@@ -2,13 +2,13 @@
 //! file and its matching to the model's outputs.
 
 use crate::error::CliError;
+use rigloop_formats::convert::read_time_history;
 use rigloop_plant::Model;
-use rigloop_shared::builtin::{load_builtin, DEFAULT_SCENARIO};
-use rigloop_shared::convert::read_time_history;
-use rigloop_shared::scenario::{Override, Scenario, TargetSource};
+use rigloop_scenario::builtin::{load_builtin, DEFAULT_SCENARIO};
+use rigloop_scenario::scenario::{Override, Scenario, TargetSource};
 use std::path::{Path, PathBuf};
 
-/// The scenario options of DESIGN section 4.
+/// The scenario options (`docs/cli.md`).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ScenarioArgs {
     /// Built-in scenario to run (see `rigloop scenarios`); default thesis-4dof-nl.
@@ -122,7 +122,7 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
 /// else by order when the counts agree.
 fn match_channels(
     model: &Model,
-    th: &rigloop_shared::TimeHistory,
+    th: &rigloop_formats::TimeHistory,
     file: &str,
     samples: usize,
 ) -> Result<Vec<f64>, CliError> {

@@ -25,7 +25,7 @@ enum Command {
         #[command(flatten)]
         scenario: ScenarioArgs,
         #[command(flatten)]
-        pipeline: rigloop::run::PipelineArgs,
+        pipeline: rigloop::supervisor::PipelineArgs,
     },
     /// Run a campaign in this one process (same numerics, same drive digest as `run`).
     Solo {
@@ -46,8 +46,12 @@ enum Command {
     /// Run every thesis-* scenario and print the thesis' figures beside ours.
     Thesis {
         /// Print one JSON object {"rows": [..]} on stdout.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "markdown")]
         json: bool,
+        /// Print the table as Markdown between the markers README.md keeps it in (what the
+        /// README's thesis table is generated from; a test checks they agree).
+        #[arg(long)]
+        markdown: bool,
         /// Also write a run directory per scenario below DIR.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -123,7 +127,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn print_summary(summary: &rigloop::summary::Summary, json: bool) {
+fn print_summary(summary: &rigloop_rundir::Summary, json: bool) {
     if json {
         println!("{}", serde_json::to_string(summary).unwrap_or_else(|_| "{}".into()));
     } else {
@@ -139,20 +143,20 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             Ok(summary.exit_code())
         }
         Command::Run { scenario, pipeline } => {
-            let summary = rigloop::run::run(&scenario, &pipeline)?;
+            let summary = rigloop::supervisor::run(&scenario, &pipeline)?;
             print_summary(&summary, scenario.json);
             Ok(summary.exit_code())
         }
         Command::Scenarios { show } => {
             match show {
                 Some(name) => {
-                    let b = rigloop_shared::builtin::builtin(&name).ok_or_else(|| {
+                    let b = rigloop_scenario::builtin::builtin(&name).ok_or_else(|| {
                         CliError::input(format!("no built-in scenario named '{name}' (rigloop scenarios lists them)"))
                     })?;
                     print!("{}", b.toml);
                 }
                 None => {
-                    for b in rigloop_shared::builtin::builtins() {
+                    for b in rigloop_scenario::builtin::builtins() {
                         println!("{:<32}  {}", b.name, b.description);
                     }
                 }
@@ -160,24 +164,25 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             Ok(0)
         }
         Command::Validate { file } => {
-            let scenario = rigloop_shared::scenario::Scenario::from_file(&file, &[]).map_err(CliError::input)?;
+            let scenario = rigloop_scenario::scenario::Scenario::from_file(&file, &[]).map_err(CliError::input)?;
             let args = ScenarioArgs { config: Some(file.clone()), quiet: true, ..Default::default() };
-            let loaded = rigloop::load::load(&args)?;
-            rigloop_estimator::CampaignSetup::new(&loaded.scenario, loaded.measured)?;
+            rigloop::prepare::prepare(rigloop::load::load(&args)?)?;
             eprintln!("{}: scenario '{}' is valid", file.display(), scenario.name);
             Ok(0)
         }
-        Command::Thesis { json, out, quiet } => {
+        Command::Thesis { json, markdown, out, quiet } => {
             let rows = rigloop::thesis::run_all(quiet, out.as_deref())?;
             if json {
                 println!("{}", serde_json::json!({ "rows": rows }));
+            } else if markdown {
+                print!("{}", rigloop::thesis::markdown(&rows));
             } else {
                 print!("{}", rigloop::thesis::table(&rows));
             }
             Ok(0)
         }
         Command::Convert { input, output, dt } => {
-            let s = rigloop_shared::convert::convert(&input, &output, dt).map_err(CliError::input)?;
+            let s = rigloop_formats::convert::convert(&input, &output, dt).map_err(CliError::input)?;
             eprintln!(
                 "{} -> {}: {} channels, {} samples, dt = {} s",
                 input.display(),

@@ -1,15 +1,11 @@
 //! `rigloop report RUN_DIR`: (re)draws a run directory's plots from its files alone.
 
 use crate::error::CliError;
-use crate::plots;
-use crate::summary::Summary;
-use rigloop_shared::rpc3::read_rpc3;
-use rigloop_shared::TimeHistory;
+use rigloop_formats::rpc3::read_rpc3;
+use rigloop_formats::TimeHistory;
+use rigloop_plots as plots;
+use rigloop_rundir::{RunDir, Summary};
 use std::path::{Path, PathBuf};
-
-fn read(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path).map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))
-}
 
 fn plot_err(e: plots::PlotError) -> CliError {
     CliError::runtime(e)
@@ -32,21 +28,16 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
     if !dir.is_dir() {
         return Err(CliError::input(format!("{}: not a run directory", dir.display())));
     }
-    let summary: Option<Summary> = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .map(|t| serde_json::from_str(&t))
-        .transpose()
-        .map_err(|e| CliError::input(format!("{}: {e}", dir.join("summary.json").display())))?;
+    let run = RunDir::new(dir);
+    let summary: Option<Summary> = run.read_summary().map_err(CliError::input)?;
     let name = summary.as_ref().map(|s| s.scenario.clone()).unwrap_or_else(|| dir.display().to_string());
     let plots_dir = dir.join("plots");
     std::fs::create_dir_all(&plots_dir)
         .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", plots_dir.display())))?;
     let mut written = Vec::new();
 
-    let conv = dir.join("convergence.csv");
-    if conv.exists() {
-        let (channels, history) = plots::parse_convergence_csv(&read(&conv)?)
-            .map_err(|e| CliError::input(format!("{}: {e}", conv.display())))?;
+    if let Some(table) = run.read_convergence().map_err(CliError::input)? {
+        let (channels, history) = (table.channels, table.history);
         let united: Vec<(u32, f64)> = summary
             .as_ref()
             .map(|s| s.history.iter().map(|h| (h.iteration, h.united_error_pct)).collect())
@@ -105,11 +96,8 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
         }
     }
 
-    let frf = dir.join("frf.csv");
-    if frf.exists() {
-        let series =
-            plots::parse_frf_csv(&read(&frf)?).map_err(|e| CliError::input(format!("{}: {e}", frf.display())))?;
-        for s in series {
+    if let Some(table) = run.read_frf().map_err(CliError::input)? {
+        for s in table.series {
             let p = plots_dir.join(format!("frf_{}_{}.svg", safe(&s.output), safe(&s.input)));
             plots::plot_frf(
                 &p,

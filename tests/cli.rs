@@ -243,3 +243,19 @@ fn scenario_file_target_is_relative_to_the_scenario_and_checks_dt() {
     std::fs::write(&bad, base.replace("dt = 0.01", "dt = 0.005")).unwrap();
     expect_bad(&["solo", "--config", bad.to_str().unwrap()], "DELTA_T");
 }
+
+#[test]
+fn the_law_is_a_scenario_key_shown_reported_and_checked() {
+    for name in ["thesis-2dof-lin", "thesis-4dof-nl", "full-car-nl"] {
+        let out = rigloop(&["scenarios", "--show", name]);
+        assert!(String::from_utf8_lossy(&out.stdout).contains("law = \"fixed-frf\""), "{name} does not show its law");
+    }
+    let d = tmp("law");
+    let (_, j) = solo(&["--scenario", "thesis-2dof-lin", "--set", "iteration.law=\"fixed-frf\""], &d);
+    assert_eq!(j["law"], "fixed-frf");
+    let out = rigloop(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.law=\"newton\"", "--quiet"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(err.contains("iteration.law") && err.contains("newton") && err.contains("fixed-frf"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one sentence: {err}");
+}

@@ -44,9 +44,14 @@ fn leftovers(id: u64) -> Vec<String> {
     left
 }
 
+/// `rigloop ARGS --json --quiet --out OUT`; a `run` also gets the run id `id` (hidden option), so
+/// its shared-memory prefix is known.
 fn command(id: u64, args: &[&str], out: &Path) -> Command {
     let mut c = Command::new(rigloop());
-    c.args(args).args(["--json", "--quiet", "--out"]).arg(out).env("RIGLOOP_RUN_ID", format!("{id:016x}"));
+    c.args(args).args(["--json", "--quiet", "--out"]).arg(out);
+    if args.first() == Some(&"run") {
+        c.args(["--run-id", &format!("{id:016x}")]);
+    }
     c
 }
 
@@ -145,8 +150,7 @@ fn two_concurrent_runs_both_succeed() {
 fn sequence_gap_is_reported() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
-    let o = command(id, &["run", "--scenario", "thesis-2dof-lin"], dir.path())
-        .env("RIGLOOP_TEST_SKIP_SEQUENCE", "3")
+    let o = command(id, &["run", "--scenario", "thesis-2dof-lin", "--test-skip-sequence", "3"], dir.path())
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

@@ -1,40 +1,20 @@
-//! The drive iteration of DESIGN 1.4: identify, invert, then per drive cycle play, measure,
-//! correct `D += gain * H+ (T - Y)` until the error meets the tolerance, the cycle budget ends,
-//! the loop diverges or the drive limit aborts it. The rig is behind [`Rig`], so the same loop
-//! runs in one process (`rigloop solo`) and against the plant process.
+//! The drive iteration (`docs/method.md`): identify, build the correction law, then per drive
+//! cycle play, measure, correct `D += gain * step` until the error meets the tolerance, the
+//! cycle budget ends, the loop diverges or the drive limit aborts it.
+//!
+//! [`Campaign`] is the estimator's task: a state machine that says which play comes next
+//! ([`Campaign::next_play`]) and takes its outcome ([`Campaign::complete`]), so that whoever
+//! owns the rig (the in-process simulated rig of `rigloop solo`, or the block streamer of the
+//! estimator process) drives it, and its whole state is plain data between plays.
+//! [`run_campaign`] drives it against any [`Rig`].
 
-use crate::frf::{estimate_h1, plan_identification, FrfMatrix};
-use crate::inverse::InverseFrf;
+use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPlan};
+use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
 use crate::setup::CampaignSetup;
 use crate::spectrum::CycleFft;
-use num_complex::Complex64;
-use rigloop_shared::play::{Phase, PlayRequest};
-use rigloop_shared::scenario::Criterion;
-
-/// A rig failure that is not the plant's own divergence.
-#[derive(Debug, thiserror::Error)]
-pub enum RigError {
-    /// The plant state blew up during the play (a campaign outcome, not a fault).
-    #[error(transparent)]
-    Diverged(#[from] rigloop_plant::Diverged),
-    /// The rig could not be reached or failed (a runtime failure).
-    #[error("rig failure: {0}")]
-    Failure(String),
-}
-
-/// Something that plays drive cycles: the simulated rig, or the plant process over IPC.
-pub trait Rig {
-    /// Plays `drive` (one cycle, inputs interleaved) as `request` says and writes the measured
-    /// repetitions (outputs interleaved, back to back) into `response`.
-    fn play(&mut self, request: &PlayRequest, drive: &[f64], response: &mut [f64]) -> Result<(), RigError>;
-}
-
-impl Rig for rigloop_plant::SimulatedRig {
-    fn play(&mut self, request: &PlayRequest, drive: &[f64], response: &mut [f64]) -> Result<(), RigError> {
-        rigloop_plant::SimulatedRig::play(self, request, drive, response).map_err(RigError::Diverged)
-    }
-}
+use rigloop_scenario::play::{Phase, PlayRequest, Rig, RigError};
+use rigloop_scenario::scenario::{Criterion, LawKind};
 
 /// How a campaign ended (contract spelling via [`Status::as_str`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,6 +27,8 @@ pub enum Status {
     Diverged,
     /// The drive limit could not be respected by halving the step.
     Aborted,
+    /// Stopped from outside (a signal) before it ended on its own.
+    Interrupted,
 }
 
 impl Status {
@@ -57,6 +39,7 @@ impl Status {
             Status::MaxIterations => "max-iterations",
             Status::Diverged => "diverged",
             Status::Aborted => "aborted",
+            Status::Interrupted => "interrupted",
         }
     }
 }
@@ -72,15 +55,15 @@ pub struct IterationRecord {
     pub united_error_pct: f64,
     /// The gain actually used for the step that produced this drive (halved by drive limits).
     pub gain_used: f64,
-    /// Wall time of the correction that produced this drive, ns (0 for the first).
+    /// Wall time of the correction that produced this drive, ns (diagnostics only).
     pub correction_ns: u64,
 }
 
 /// Events for progress display and statistics.
 pub trait Observer {
-    /// A play is about to start.
-    fn play_started(&mut self, _request: &PlayRequest, _plays_total_hint: u32) {}
-    /// The FRF was identified and inverted.
+    /// A play is about to start; `plays_hint` is the most plays the campaign may take.
+    fn play_started(&mut self, _request: &PlayRequest, _plays_hint: u32) {}
+    /// The FRF was identified and the law built.
     fn identified(&mut self, _frf: &FrfMatrix) {}
     /// A drive cycle was played and evaluated.
     fn iteration(&mut self, _record: &IterationRecord) {}
@@ -90,68 +73,13 @@ pub trait Observer {
 pub struct NoObserver;
 impl Observer for NoObserver {}
 
-/// The correction step behind one small interface, so control laws can be swapped: given the
-/// inverse, target, last drive and response, write the unscaled step (`gain` is applied, and
-/// halved on drive limits, by the loop).
-pub trait CorrectionLaw {
-    /// Writes the correction direction for the next drive into `step` (inputs interleaved).
-    fn step(&mut self, target: &[f64], drive: &[f64], response: &[f64], step: &mut [f64]);
-}
-
-/// The thesis' fixed-FRF law: `step = H+ (T - Y)`, line by line in the frequency domain.
-pub struct FixedFrfLaw {
-    inverse: InverseFrf,
-    fft: CycleFft,
-    n_in: usize,
-    n_out: usize,
-    error: Vec<f64>,
-    e_spec: Vec<Vec<Complex64>>,
-    d_spec: Vec<Vec<Complex64>>,
-}
-
-impl FixedFrfLaw {
-    /// A law around an inverse for cycles of `n` samples; buffers are allocated here, once.
-    pub fn new(inverse: InverseFrf, n: usize) -> FixedFrfLaw {
-        let fft = CycleFft::new(n);
-        let lines = fft.lines();
-        let (n_in, n_out) = (inverse.n_in, inverse.n_out);
-        FixedFrfLaw {
-            inverse,
-            fft,
-            n_in,
-            n_out,
-            error: vec![0.0; n * n_out],
-            e_spec: vec![vec![Complex64::new(0.0, 0.0); lines]; n_out],
-            d_spec: vec![vec![Complex64::new(0.0, 0.0); lines]; n_in],
-        }
-    }
-
-    /// The inverse in use.
-    pub fn inverse(&self) -> &InverseFrf {
-        &self.inverse
-    }
-}
-
-impl CorrectionLaw for FixedFrfLaw {
-    fn step(&mut self, target: &[f64], _drive: &[f64], response: &[f64], step: &mut [f64]) {
-        for ((e, t), y) in self.error.iter_mut().zip(target).zip(response) {
-            *e = t - y;
-        }
-        for i in 0..self.n_out {
-            self.fft.forward_channel(&self.error, self.n_out, i, &mut self.e_spec[i]);
-        }
-        self.inverse.apply(&self.e_spec, &mut self.d_spec);
-        for j in 0..self.n_in {
-            self.fft.inverse_channel(&self.d_spec[j], step, self.n_in, j, false);
-        }
-    }
-}
-
 /// The outcome of a campaign.
 #[derive(Debug, Clone)]
 pub struct CampaignResult {
     /// How it ended.
     pub status: Status,
+    /// The correction law used.
+    pub law: LawKind,
     /// Drive cycles played after identification.
     pub iterations: u32,
     /// Iteration of the final (best) drive; 0 when no drive was played.
@@ -170,149 +98,336 @@ pub struct CampaignResult {
     pub clean_error_pct: Option<Vec<f64>>,
     /// Final drive against the true force (simulated targets).
     pub force_error_pct: Option<Vec<f64>>,
-    /// The identified FRF.
+    /// The identified FRF (all lines inactive when identification itself diverged).
     pub frf: FrfMatrix,
-    /// Its pseudo-inverse.
-    pub inverse: InverseFrf,
 }
 
-/// Runs a whole campaign on `rig`.
-pub fn run_campaign(
-    setup: &CampaignSetup,
-    rig: &mut dyn Rig,
-    observer: &mut dyn Observer,
-) -> Result<CampaignResult, RigError> {
-    let scn = &setup.scenario;
-    let n = setup.n;
-    let (n_in, n_out) = (setup.model.n_inputs(), setup.model.n_outputs());
-    let it = &scn.iteration;
-    let criterion = it.criterion;
-    let target = &setup.target.values;
+/// What happened when a play was completed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// Identification is over: [`Campaign::frf`] holds the FRF.
+    Identified,
+    /// A drive cycle was evaluated.
+    Iteration(IterationRecord),
+}
 
-    // Identification.
-    let plan = plan_identification(&scn.identification, n, setup.dt, n_in, scn.settle_cycles, scn.seed);
-    let total_hint = plan.plays.len() as u32 + it.max_iterations;
-    let mut responses = Vec::with_capacity(plan.plays.len());
-    for (req, drive) in &plan.plays {
-        observer.play_started(req, total_hint);
-        let mut resp = vec![0.0; req.measured as usize * n * n_out];
-        match rig.play(req, drive, &mut resp) {
-            Ok(()) => responses.push(resp),
-            Err(RigError::Diverged(_)) => {
-                // Identification itself blew up: nothing to invert, no drive played.
-                let frf = estimate_h1(&plan, &[], n_out);
-                let inverse = InverseFrf::new(&frf, it.regularisation);
-                return Ok(finish(
-                    setup,
-                    Status::Diverged,
-                    0,
-                    0,
-                    Vec::new(),
-                    vec![0.0; n * n_in],
-                    vec![0.0; n * n_out],
-                    frf,
-                    inverse,
-                ));
-            }
-            Err(e) => return Err(e),
+/// The next play: what to play and where its measured response goes.
+#[derive(Debug)]
+pub struct Play<'c> {
+    /// The request.
+    pub request: PlayRequest,
+    /// One cycle of drive, inputs interleaved.
+    pub drive: &'c [f64],
+    /// The measured repetitions' response, outputs interleaved, back to back.
+    pub response: &'c mut [f64],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    Identify(usize),
+    Iterate,
+    Done(Status),
+}
+
+/// A campaign in progress (see the module documentation).
+pub struct Campaign<'s> {
+    setup: &'s CampaignSetup,
+    planner: LawPlanner,
+    plan: IdentificationPlan,
+    stage: Stage,
+    pending: Option<PlayRequest>,
+    // identification
+    fft: Option<CycleFft>,
+    accumulator: Option<H1Accumulator>,
+    ident_drive: Vec<f64>,
+    ident_response: Vec<f64>,
+    frf: Option<FrfMatrix>,
+    // iteration
+    law: Option<Box<dyn CorrectionLaw>>,
+    drive: Vec<f64>,
+    step: Vec<f64>,
+    candidate: Vec<f64>,
+    response: Vec<f64>,
+    best_drive: Vec<f64>,
+    best_response: Vec<f64>,
+    best_crit: f64,
+    best_iteration: u32,
+    history: Vec<IterationRecord>,
+    growth_streak: u32,
+    last_crit: f64,
+    correction_ns: u64,
+    gain: f64,
+    gain_used: f64,
+    k: u32,
+}
+
+impl<'s> Campaign<'s> {
+    /// A campaign on `setup` whose law `planner` builds once the FRF is identified.
+    pub fn new(setup: &'s CampaignSetup, planner: LawPlanner) -> Campaign<'s> {
+        let scn = &setup.scenario;
+        let plan = plan_identification(&scn.identification, setup.n, setup.dt, setup.n_in, scn.settle_cycles, scn.seed);
+        let stage = if plan.requests.is_empty() { Stage::Done(Status::Diverged) } else { Stage::Identify(0) };
+        let (n, n_in, n_out) = (setup.n, setup.n_in, setup.n_out);
+        Campaign {
+            setup,
+            planner,
+            stage,
+            pending: None,
+            fft: Some(CycleFft::new(n)),
+            accumulator: Some(H1Accumulator::new(&plan, n_out)),
+            ident_drive: vec![0.0; n * n_in],
+            ident_response: vec![0.0; n * n_out * scn.identification.periods as usize],
+            plan,
+            frf: None,
+            law: None,
+            drive: vec![0.0; n * n_in],
+            step: vec![0.0; n * n_in],
+            candidate: vec![0.0; n * n_in],
+            response: vec![0.0; n * n_out],
+            best_drive: vec![0.0; n * n_in],
+            best_response: vec![0.0; n * n_out],
+            best_crit: f64::INFINITY,
+            best_iteration: 0,
+            history: Vec::new(),
+            growth_streak: 0,
+            last_crit: f64::NAN,
+            correction_ns: 0,
+            gain: scn.iteration.first_gain.unwrap_or(scn.iteration.gain),
+            gain_used: 0.0,
+            k: 0,
         }
     }
-    let frf = estimate_h1(&plan, &responses, n_out);
-    drop(responses);
-    let inverse = InverseFrf::new(&frf, it.regularisation);
-    observer.identified(&frf);
-    let mut law = FixedFrfLaw::new(inverse.clone(), n);
 
-    // Iteration.
-    let lead_in = setup.cycle_lead_in();
-    let first_gain = it.first_gain.unwrap_or(it.gain);
-    let zeros_out = vec![0.0; n * n_out];
-    let mut drive = vec![0.0; n * n_in];
-    let mut step = vec![0.0; n * n_in];
-    let mut candidate = vec![0.0; n * n_in];
-    let mut response = vec![0.0; n * n_out];
-    // The best played drive so far and its response, in buffers allocated once.
-    let mut best_crit = f64::INFINITY;
-    let mut best_iteration = 0u32;
-    let mut best_drive = vec![0.0; n * n_in];
-    let mut best_response = vec![0.0; n * n_out];
-    let mut history: Vec<IterationRecord> = Vec::new();
-    let mut growth_streak = 0;
-    let mut last_crit = f64::NAN;
-    let mut correction_ns = 0u64;
+    /// The most plays this campaign may take (identification plus the cycle budget).
+    pub fn plays_hint(&self) -> u32 {
+        self.plan.requests.len() as u32 + self.setup.scenario.iteration.max_iterations
+    }
 
-    let t0 = std::time::Instant::now();
-    law.step(target, &drive, &zeros_out, &mut step);
-    correction_ns += t0.elapsed().as_nanos() as u64;
-    let mut gain = first_gain;
-    let mut k: u32 = 0;
-    let status = loop {
-        // Respect the drive limit by halving the step, up to three times.
-        let Some(used) = limited_candidate(&drive, &step, gain, setup.drive_limit.as_deref(), n_in, &mut candidate)
-        else {
-            break Status::Aborted;
-        };
-        std::mem::swap(&mut drive, &mut candidate);
-        k += 1;
-        let req = PlayRequest { phase: Phase::Iteration, cycle: k, lead_in, measured: 1 };
-        observer.play_started(&req, total_hint);
-        let played = rig.play(&req, &drive, &mut response);
-        let finite = match played {
-            Ok(()) => response.iter().all(|x| x.is_finite()),
-            Err(RigError::Diverged(_)) => false,
+    /// The identified FRF, once identification is over.
+    pub fn frf(&self) -> Option<&FrfMatrix> {
+        self.frf.as_ref()
+    }
+
+    /// The iterations evaluated so far.
+    pub fn history(&self) -> &[IterationRecord] {
+        &self.history
+    }
+
+    /// The status, once the campaign has ended.
+    pub fn status(&self) -> Option<Status> {
+        match self.stage {
+            Stage::Done(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The next play, or `None` when the campaign has ended. Asking again before
+    /// [`Campaign::complete`] returns the same play.
+    pub fn next_play(&mut self) -> Option<Play<'_>> {
+        match self.stage {
+            Stage::Done(_) => None,
+            Stage::Identify(index) => {
+                let request = self.plan.requests[index];
+                if self.pending.is_none() {
+                    let fft = self.fft.as_mut().expect("identification keeps its FFT");
+                    self.plan.render(index, fft, &mut self.ident_drive);
+                    self.pending = Some(request);
+                }
+                let len = request.measured as usize * self.setup.n * self.setup.n_out;
+                Some(Play { request, drive: &self.ident_drive, response: &mut self.ident_response[..len] })
+            }
+            Stage::Iterate => {
+                if self.pending.is_none() {
+                    let limit = self.setup.drive_limit.as_deref();
+                    let Some(used) = limited_candidate(
+                        &self.drive,
+                        &self.step,
+                        self.gain,
+                        limit,
+                        self.setup.n_in,
+                        &mut self.candidate,
+                    ) else {
+                        self.stage = Stage::Done(Status::Aborted);
+                        return None;
+                    };
+                    std::mem::swap(&mut self.drive, &mut self.candidate);
+                    self.gain_used = used;
+                    self.k += 1;
+                    let lead_in = self.setup.cycle_lead_in();
+                    self.pending = Some(PlayRequest { phase: Phase::Iteration, cycle: self.k, lead_in, measured: 1 });
+                }
+                let request = self.pending.expect("set above");
+                Some(Play { request, drive: &self.drive, response: &mut self.response })
+            }
+        }
+    }
+
+    /// Takes the outcome of the play [`Campaign::next_play`] returned. A diverged plant is a
+    /// campaign outcome; any other rig failure is returned as it is and leaves the campaign
+    /// where it was (the play may be repeated).
+    pub fn complete(&mut self, outcome: Result<(), RigError>) -> Result<Option<Event>, RigError> {
+        let Some(request) = self.pending else { return Ok(None) };
+        let diverged = match outcome {
+            Ok(()) => false,
+            Err(RigError::Diverged { .. }) => true,
             Err(e) => return Err(e),
         };
+        self.pending = None;
+        match self.stage {
+            Stage::Done(_) => Ok(None),
+            Stage::Identify(index) => {
+                if diverged {
+                    // Identification itself blew up: nothing to invert, no drive played.
+                    let empty = H1Accumulator::new(&self.plan, self.setup.n_out);
+                    self.frf = Some(empty.finish(&self.plan));
+                    self.stage = Stage::Done(Status::Diverged);
+                    self.release_identification();
+                    return Ok(None);
+                }
+                let len = request.measured as usize * self.setup.n * self.setup.n_out;
+                let acc = self.accumulator.as_mut().expect("identification keeps its accumulator");
+                acc.add(&request, &self.ident_drive, &self.ident_response[..len]);
+                if index + 1 < self.plan.requests.len() {
+                    self.stage = Stage::Identify(index + 1);
+                    return Ok(None);
+                }
+                let frf = self.accumulator.take().expect("present").finish(&self.plan);
+                self.release_identification();
+                let mut law = self.planner.plan(&frf);
+                self.frf = Some(frf);
+                let t0 = std::time::Instant::now();
+                let first =
+                    PlayedCycle { iteration: 0, target: &self.setup.target.values, drive: &self.drive, response: None };
+                law.step(&first, &mut self.step);
+                self.correction_ns = t0.elapsed().as_nanos() as u64;
+                self.law = Some(law);
+                self.stage = Stage::Iterate;
+                Ok(Some(Event::Identified))
+            }
+            Stage::Iterate => Ok(Some(Event::Iteration(self.evaluate(diverged)))),
+        }
+    }
+
+    fn release_identification(&mut self) {
+        self.fft = None;
+        self.accumulator = None;
+        self.ident_drive = Vec::new();
+        self.ident_response = Vec::new();
+    }
+
+    /// Evaluates the cycle just played, decides whether the campaign goes on, and if so
+    /// computes the next step.
+    fn evaluate(&mut self, diverged: bool) -> IterationRecord {
+        let setup = self.setup;
+        let it = &setup.scenario.iteration;
+        let target = &setup.target.values;
+        let n_out = setup.n_out;
+        let finite = !diverged && self.response.iter().all(|x| x.is_finite());
         let (errors, united) = if finite {
-            (channel_errors_pct(target, &response, n_out), united_error_pct(target, &response))
+            (channel_errors_pct(target, &self.response, n_out), united_error_pct(target, &self.response))
         } else {
             (vec![f64::NAN; n_out], f64::NAN)
         };
-        let crit = criterion_error(criterion, &errors, united);
+        let crit = criterion_error(it.criterion, &errors, united);
         let record = IterationRecord {
-            iteration: k,
+            iteration: self.k,
             error_pct: errors,
             united_error_pct: united,
-            gain_used: used,
-            correction_ns,
+            gain_used: self.gain_used,
+            correction_ns: self.correction_ns,
         };
-        observer.iteration(&record);
-        history.push(record);
-        if !finite {
-            break Status::Diverged;
+        self.history.push(record.clone());
+        let k = self.k;
+        let status = (|| {
+            if !finite {
+                return Some(Status::Diverged);
+            }
+            let previous_best = self.best_crit;
+            if crit < self.best_crit {
+                self.best_crit = crit;
+                self.best_iteration = k;
+                self.best_drive.copy_from_slice(&self.drive);
+                self.best_response.copy_from_slice(&self.response);
+            }
+            if crit <= it.tolerance_pct {
+                return Some(Status::Converged);
+            }
+            if crit > 2.0 * previous_best {
+                return Some(Status::Diverged);
+            }
+            if self.last_crit.is_finite() && crit > 1.05 * self.last_crit {
+                self.growth_streak += 1;
+            } else {
+                self.growth_streak = 0;
+            }
+            if self.growth_streak >= 3 {
+                return Some(Status::Diverged);
+            }
+            self.last_crit = crit;
+            (k >= it.max_iterations).then_some(Status::MaxIterations)
+        })();
+        match status {
+            Some(s) => self.stage = Stage::Done(s),
+            None => {
+                let t0 = std::time::Instant::now();
+                let cycle = PlayedCycle { iteration: k, target, drive: &self.drive, response: Some(&self.response) };
+                self.law.as_mut().expect("iteration has a law").step(&cycle, &mut self.step);
+                self.correction_ns = t0.elapsed().as_nanos() as u64;
+                self.gain = it.gain;
+            }
         }
-        let previous_best = best_crit;
-        if crit < best_crit {
-            best_crit = crit;
-            best_iteration = k;
-            best_drive.copy_from_slice(&drive);
-            best_response.copy_from_slice(&response);
+        record
+    }
+
+    /// The campaign's result: the final drive is the best one played. A campaign stopped
+    /// before it ended on its own reports [`Status::Interrupted`].
+    pub fn finish(self) -> CampaignResult {
+        let setup = self.setup;
+        let status = self.status().unwrap_or(Status::Interrupted);
+        let (final_drive, final_response) =
+            if self.best_iteration > 0 { (self.best_drive, self.best_response) } else { (self.drive, self.response) };
+        let frf = self.frf.unwrap_or_else(|| H1Accumulator::new(&self.plan, setup.n_out).finish(&self.plan));
+        let target = &setup.target.values;
+        let error_pct = channel_errors_pct(target, &final_response, setup.n_out);
+        let united = united_error_pct(target, &final_response);
+        let clean_error_pct = setup.target.clean.as_ref().map(|c| channel_errors_pct(c, &final_response, setup.n_out));
+        let force_error_pct = setup.target.force.as_ref().map(|f| channel_errors_pct(f, &final_drive, setup.n_in));
+        CampaignResult {
+            status,
+            law: self.planner.kind(),
+            iterations: self.k,
+            best_iteration: self.best_iteration,
+            history: self.history,
+            final_drive,
+            final_response,
+            error_pct,
+            united_error_pct: united,
+            clean_error_pct,
+            force_error_pct,
+            frf,
         }
-        if crit <= it.tolerance_pct {
-            break Status::Converged;
+    }
+}
+
+/// Runs a whole campaign on `rig`, its law built by `planner`.
+pub fn run_campaign(
+    setup: &CampaignSetup,
+    planner: LawPlanner,
+    rig: &mut dyn Rig,
+    observer: &mut dyn Observer,
+) -> Result<CampaignResult, RigError> {
+    let mut campaign = Campaign::new(setup, planner);
+    let hint = campaign.plays_hint();
+    while let Some(play) = campaign.next_play() {
+        observer.play_started(&play.request, hint);
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        match campaign.complete(outcome)? {
+            Some(Event::Identified) => observer.identified(campaign.frf().expect("identified")),
+            Some(Event::Iteration(record)) => observer.iteration(&record),
+            None => {}
         }
-        if crit > 2.0 * previous_best {
-            break Status::Diverged;
-        }
-        if last_crit.is_finite() && crit > 1.05 * last_crit {
-            growth_streak += 1;
-        } else {
-            growth_streak = 0;
-        }
-        if growth_streak >= 3 {
-            break Status::Diverged;
-        }
-        last_crit = crit;
-        if k >= it.max_iterations {
-            break Status::MaxIterations;
-        }
-        let t0 = std::time::Instant::now();
-        law.step(target, &drive, &response, &mut step);
-        correction_ns = t0.elapsed().as_nanos() as u64;
-        gain = it.gain;
-    };
-    let (final_drive, final_response) =
-        if best_iteration > 0 { (best_drive, best_response) } else { (drive, response) };
-    Ok(finish(setup, status, k, best_iteration, history, final_drive, final_response, frf, inverse))
+    }
+    Ok(campaign.finish())
 }
 
 /// Writes `drive + g * step` into `out` for the first `g` in gain, gain/2, gain/4, gain/8 that
@@ -340,41 +455,6 @@ fn limited_candidate(
         g *= 0.5;
     }
     None
-}
-
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    setup: &CampaignSetup,
-    status: Status,
-    iterations: u32,
-    best_iteration: u32,
-    history: Vec<IterationRecord>,
-    final_drive: Vec<f64>,
-    final_response: Vec<f64>,
-    frf: FrfMatrix,
-    inverse: InverseFrf,
-) -> CampaignResult {
-    let n_out = setup.model.n_outputs();
-    let n_in = setup.model.n_inputs();
-    let target = &setup.target.values;
-    let error_pct = channel_errors_pct(target, &final_response, n_out);
-    let united = united_error_pct(target, &final_response);
-    let clean_error_pct = setup.target.clean.as_ref().map(|c| channel_errors_pct(c, &final_response, n_out));
-    let force_error_pct = setup.target.force.as_ref().map(|f| channel_errors_pct(f, &final_drive, n_in));
-    CampaignResult {
-        status,
-        iterations,
-        best_iteration,
-        history,
-        final_drive,
-        final_response,
-        error_pct,
-        united_error_pct: united,
-        clean_error_pct,
-        force_error_pct,
-        frf,
-        inverse,
-    }
 }
 
 /// True when a criterion error meets the tolerance.

@@ -6,9 +6,9 @@ use crate::cmat;
 use crate::signals::{band_lines, BandNoise, Chirp, Multisine, Pulse, Schroeder};
 use crate::spectrum::CycleFft;
 use num_complex::Complex64;
-use rigloop_shared::play::{Phase, PlayRequest};
-use rigloop_shared::rng::{stream, Purpose};
-use rigloop_shared::scenario::{IdentMode, IdentificationSpec, SignalKind};
+use rigloop_scenario::play::{Phase, PlayRequest};
+use rigloop_scenario::rng::{stream, Purpose};
+use rigloop_scenario::scenario::{IdentMode, IdentificationSpec, SignalKind};
 
 const ZERO: Complex64 = Complex64::new(0.0, 0.0);
 
@@ -25,9 +25,9 @@ pub struct FrfMatrix {
     pub dt: f64,
     /// `H` per line, row-major (output, input): index `(k * n_out + i) * n_in + j`.
     pub h: Vec<Complex64>,
-    /// Coherence per line and (output, input), same indexing: SIMO the ordinary coherence of
-    /// each pair over its play's periods, MIMO the multiple coherence of the output (repeated
-    /// across inputs).
+    /// Coherence per line and (output, input), same indexing: the multiple coherence of the
+    /// output over all identification plays and periods (for one input, the ordinary
+    /// coherence), repeated across the inputs of the row.
     pub coherence: Vec<f64>,
     /// Lines that were excited, in band and coherent enough to invert.
     pub active: Vec<bool>,
@@ -57,7 +57,9 @@ impl FrfMatrix {
     }
 }
 
-/// The identification plays: one request and drive cycle (channels interleaved) each.
+/// The identification plays: their requests, and how to render each play's drive on demand (so
+/// only the play being played is in memory, however long the cycle).
+#[derive(Debug, Clone)]
 pub struct IdentificationPlan {
     /// Samples per cycle.
     pub n: usize,
@@ -72,7 +74,9 @@ pub struct IdentificationPlan {
     /// Minimum coherence for a line to be inverted.
     pub min_coherence: f64,
     /// The plays, in order.
-    pub plays: Vec<(PlayRequest, Vec<f64>)>,
+    pub requests: Vec<PlayRequest>,
+    spec: IdentificationSpec,
+    seed: u64,
 }
 
 /// Builds the excitation plan for a cycle of `n` samples at `dt` on `n_in` inputs.
@@ -86,28 +90,51 @@ pub fn plan_identification(
 ) -> IdentificationPlan {
     let nyq = 0.5 / dt;
     let band = spec.band.unwrap_or([0.0, nyq]);
-    let mut fft = CycleFft::new(n);
-    let with_dc = band[0] <= 0.0;
     let lines = band_lines(n, dt, band, true);
-    let a = spec.amplitude;
-    let offset = spec.dc_offset.unwrap_or(if with_dc { 0.05 * a } else { 0.0 });
-    let request = |cycle: u32| PlayRequest {
-        phase: Phase::Identification,
-        cycle,
-        lead_in: settle_cycles,
-        measured: spec.periods,
+    let plays = match spec.mode {
+        IdentMode::Simo => n_in,
+        IdentMode::Mimo => spec.realisations.unwrap_or(n_in as u32).max(1) as usize,
     };
-    let mut plays = Vec::new();
-    match spec.mode {
-        IdentMode::Simo => {
-            for j in 0..n_in {
-                let mut rng = stream(seed, Purpose::IdentSignal, j as u32, 0);
+    let requests = (0..plays as u32)
+        .map(|cycle| PlayRequest {
+            phase: Phase::Identification,
+            cycle,
+            lead_in: settle_cycles,
+            measured: spec.periods,
+        })
+        .collect();
+    IdentificationPlan {
+        n,
+        dt,
+        n_in,
+        mode: spec.mode,
+        band_lines: lines,
+        min_coherence: spec.min_coherence,
+        requests,
+        spec: spec.clone(),
+        seed,
+    }
+}
+
+impl IdentificationPlan {
+    /// Renders the drive of play `index` (one cycle, inputs interleaved) into `drive`.
+    pub fn render(&self, index: usize, fft: &mut CycleFft, drive: &mut [f64]) {
+        let (n, dt, n_in) = (self.n, self.dt, self.n_in);
+        let spec = &self.spec;
+        let band = spec.band.unwrap_or([0.0, 0.5 / dt]);
+        let with_dc = band[0] <= 0.0;
+        let lines = &self.band_lines;
+        let a = spec.amplitude;
+        let offset = spec.dc_offset.unwrap_or(if with_dc { 0.05 * a } else { 0.0 });
+        drive.iter_mut().for_each(|x| *x = 0.0);
+        match spec.mode {
+            IdentMode::Simo => {
+                let j = index;
+                let mut rng = stream(self.seed, Purpose::IdentSignal, j as u32, 0);
                 let mut x = match spec.signal {
-                    SignalKind::Schroeder => Schroeder { amplitude: a, lines: lines.clone() }.render(&mut fft),
-                    SignalKind::Multisine => {
-                        Multisine { amplitude: a, lines: lines.clone() }.render(&mut fft, &mut rng)
-                    }
-                    SignalKind::Random => BandNoise { amplitude: a, lines: lines.clone() }.render(&mut fft, &mut rng),
+                    SignalKind::Schroeder => Schroeder { amplitude: a, lines: lines.clone() }.render(fft),
+                    SignalKind::Multisine => Multisine { amplitude: a, lines: lines.clone() }.render(fft, &mut rng),
+                    SignalKind::Random => BandNoise { amplitude: a, lines: lines.clone() }.render(fft, &mut rng),
                     SignalKind::Chirp => Chirp { amplitude: a, f0: band[0], f1: band[1] }.render(n, dt),
                     SignalKind::Pulse => Pulse { amplitude: a }.render(n),
                 };
@@ -115,37 +142,29 @@ pub fn plan_identification(
                 if spec.signal == SignalKind::Chirp || spec.dc_offset.is_some() {
                     x.iter_mut().for_each(|v| *v += offset);
                 }
-                let mut drive = vec![0.0; n * n_in];
                 for (i, v) in x.iter().enumerate() {
                     drive[i * n_in + j] = *v;
                 }
-                plays.push((request(j as u32), drive));
             }
-        }
-        IdentMode::Mimo => {
-            let r_count = spec.realisations.unwrap_or(n_in as u32).max(1) as usize;
-            let ac_lines: Vec<usize> = lines.iter().copied().filter(|&k| k != 0).collect();
-            // Orthogonal random-phase design: input j's phases are drawn once and rotated by
-            // 2 pi r j / R in realisation r, so the input cross-spectrum is well conditioned on
-            // every line; DC goes to one input per realisation in turn.
-            let base: Vec<Vec<f64>> = (0..n_in)
-                .map(|j| {
-                    let mut rng = stream(seed, Purpose::IdentSignal, 0, j as u32);
-                    Multisine { amplitude: a, lines: ac_lines.clone() }.phases(&mut rng)
-                })
-                .collect();
-            for r in 0..r_count {
-                let mut drive = vec![0.0; n * n_in];
+            IdentMode::Mimo => {
+                let r = index;
+                let r_count = self.requests.len();
+                let ac_lines: Vec<usize> = lines.iter().copied().filter(|&k| k != 0).collect();
+                // Orthogonal random-phase design: input j's phases are drawn once and rotated by
+                // 2 pi r j / R in realisation r, so the input cross-spectrum is well conditioned on
+                // every line; DC goes to one input per realisation in turn.
                 for j in 0..n_in {
                     let mut x = match spec.signal {
                         SignalKind::Random => {
-                            let mut rng = stream(seed, Purpose::IdentSignal, r as u32 + 1, j as u32);
-                            BandNoise { amplitude: a, lines: ac_lines.clone() }.render(&mut fft, &mut rng)
+                            let mut rng = stream(self.seed, Purpose::IdentSignal, r as u32 + 1, j as u32);
+                            BandNoise { amplitude: a, lines: ac_lines.clone() }.render(fft, &mut rng)
                         }
                         _ => {
+                            let mut rng = stream(self.seed, Purpose::IdentSignal, 0, j as u32);
+                            let ms = Multisine { amplitude: a, lines: ac_lines.clone() };
                             let rot = 2.0 * std::f64::consts::PI * (r * j) as f64 / r_count as f64;
-                            let phases: Vec<f64> = base[j].iter().map(|p| p + rot).collect();
-                            Multisine { amplitude: a, lines: ac_lines.clone() }.render_with_phases(&mut fft, &phases)
+                            let phases: Vec<f64> = ms.phases(&mut rng).iter().map(|p| p + rot).collect();
+                            ms.render_with_phases(fft, &phases)
                         }
                     };
                     if with_dc && r % n_in == j {
@@ -156,105 +175,138 @@ pub fn plan_identification(
                         drive[i * n_in + j] = *v;
                     }
                 }
-                plays.push((request(r as u32), drive));
             }
         }
     }
-    IdentificationPlan { n, dt, n_in, mode: spec.mode, band_lines: lines, min_coherence: spec.min_coherence, plays }
 }
 
-/// H1 estimate from the plan and the measured responses (one per play: `measured` periods of
-/// `n` samples with `n_out` channels interleaved, back to back).
-pub fn estimate_h1(plan: &IdentificationPlan, responses: &[Vec<f64>], n_out: usize) -> FrfMatrix {
-    let n = plan.n;
-    let n_in = plan.n_in;
-    let lines = n / 2 + 1;
-    let mut fft = CycleFft::new(n);
-    let m = n_out * n_in;
-    // Spectra of every play's input (per channel) and every measured period's output.
-    let mut suu = vec![ZERO; lines * n_in * n_in];
-    let mut syu = vec![ZERO; lines * n_out * n_in];
-    let mut syy = vec![0.0; lines * n_out];
-    // SIMO: output power per (line, output, excited input) for the ordinary coherence per pair.
-    let mut syy_pair = vec![0.0; lines * m];
-    let mut uspec = vec![vec![ZERO; lines]; n_in];
-    let mut yspec = vec![vec![ZERO; lines]; n_out];
-    for ((req, drive), resp) in plan.plays.iter().zip(responses) {
-        for (j, u) in uspec.iter_mut().enumerate() {
-            fft.forward_channel(drive, n_in, j, u);
+/// The H1 estimate built up play by play: input auto- and cross-spectra and output powers are
+/// accumulated as each identification play comes back, so no response is kept.
+pub struct H1Accumulator {
+    n: usize,
+    n_in: usize,
+    n_out: usize,
+    fft: CycleFft,
+    suu: Vec<Complex64>,
+    syu: Vec<Complex64>,
+    syy: Vec<f64>,
+    uspec: Vec<Vec<Complex64>>,
+    yspec: Vec<Vec<Complex64>>,
+}
+
+impl H1Accumulator {
+    /// Empty accumulators for `plan` with `n_out` outputs.
+    pub fn new(plan: &IdentificationPlan, n_out: usize) -> H1Accumulator {
+        let (n, n_in) = (plan.n, plan.n_in);
+        let lines = n / 2 + 1;
+        H1Accumulator {
+            n,
+            n_in,
+            n_out,
+            fft: CycleFft::new(n),
+            suu: vec![ZERO; lines * n_in * n_in],
+            syu: vec![ZERO; lines * n_out * n_in],
+            syy: vec![0.0; lines * n_out],
+            uspec: vec![vec![ZERO; lines]; n_in],
+            yspec: vec![vec![ZERO; lines]; n_out],
         }
-        for p in 0..req.measured as usize {
-            let period = &resp[p * n * n_out..(p + 1) * n * n_out];
-            for (i, y) in yspec.iter_mut().enumerate() {
-                fft.forward_channel(period, n_out, i, y);
+    }
+
+    /// Adds one play: its drive (one cycle) and its `measured` periods of response.
+    pub fn add(&mut self, request: &PlayRequest, drive: &[f64], response: &[f64]) {
+        let (n, n_in, n_out) = (self.n, self.n_in, self.n_out);
+        let lines = n / 2 + 1;
+        for (j, u) in self.uspec.iter_mut().enumerate() {
+            self.fft.forward_channel(drive, n_in, j, u);
+        }
+        for p in 0..request.measured as usize {
+            let period = &response[p * n * n_out..(p + 1) * n * n_out];
+            for (i, y) in self.yspec.iter_mut().enumerate() {
+                self.fft.forward_channel(period, n_out, i, y);
             }
             for k in 0..lines {
                 for a in 0..n_in {
                     for b in 0..n_in {
-                        suu[(k * n_in + a) * n_in + b] += uspec[a][k] * uspec[b][k].conj();
+                        self.suu[(k * n_in + a) * n_in + b] += self.uspec[a][k] * self.uspec[b][k].conj();
                     }
                 }
                 for i in 0..n_out {
-                    let y = yspec[i][k];
-                    syy[k * n_out + i] += y.norm_sqr();
-                    if plan.mode == IdentMode::Simo && (req.cycle as usize) < n_in {
-                        syy_pair[(k * n_out + i) * n_in + req.cycle as usize] += y.norm_sqr();
-                    }
+                    let y = self.yspec[i][k];
+                    self.syy[k * n_out + i] += y.norm_sqr();
                     for j in 0..n_in {
-                        syu[(k * n_out + i) * n_in + j] += y * uspec[j][k].conj();
+                        self.syu[(k * n_out + i) * n_in + j] += y * self.uspec[j][k].conj();
                     }
                 }
             }
         }
     }
-    let mut h = vec![ZERO; lines * m];
-    let mut coherence = vec![0.0; lines * m];
-    let mut active = vec![false; lines];
-    let in_band: Vec<bool> = {
-        let mut v = vec![false; lines];
+
+    /// The FRF and coherence of everything added, on the plan's lines.
+    pub fn finish(self, plan: &IdentificationPlan) -> FrfMatrix {
+        let (n, n_in, n_out) = (self.n, self.n_in, self.n_out);
+        let (suu, syu, syy) = (&self.suu, &self.syu, &self.syy);
+        let lines = n / 2 + 1;
+        let m = n_out * n_in;
+        let mut h = vec![ZERO; lines * m];
+        let mut coherence = vec![0.0; lines * m];
+        let mut active = vec![false; lines];
+        let mut in_band = vec![false; lines];
         for &k in &plan.band_lines {
-            v[k] = true;
+            in_band[k] = true;
         }
-        v
-    };
-    let max_power = (0..lines)
-        .map(|k| (0..n_in).map(|j| suu[(k * n_in + j) * n_in + j].re).fold(f64::INFINITY, f64::min))
-        .fold(0.0, f64::max);
-    let mut inv = vec![ZERO; n_in * n_in];
-    let mut work = vec![ZERO; n_in * n_in];
-    for k in 0..lines {
-        if !in_band[k] {
-            continue;
-        }
-        let suu_k = &suu[k * n_in * n_in..(k + 1) * n_in * n_in];
-        // Every input must be excited on this line.
-        let excited = (0..n_in).all(|j| suu_k[j * n_in + j].re > 1e-12 * max_power);
-        if !excited {
-            continue;
-        }
-        inv.copy_from_slice(suu_k);
-        if !cmat::invert(&mut inv, n_in, &mut work) {
-            continue;
-        }
-        let hk = &mut h[k * m..(k + 1) * m];
-        for i in 0..n_out {
-            for j in 0..n_in {
-                hk[i * n_in + j] = (0..n_in).map(|l| syu[(k * n_out + i) * n_in + l] * inv[l * n_in + j]).sum();
+        let max_power = (0..lines)
+            .map(|k| (0..n_in).map(|j| suu[(k * n_in + j) * n_in + j].re).fold(f64::INFINITY, f64::min))
+            .fold(0.0, f64::max);
+        let mut inv = vec![ZERO; n_in * n_in];
+        let mut work = vec![ZERO; n_in * n_in];
+        for k in 0..lines {
+            if !in_band[k] {
+                continue;
             }
-        }
-        let mut min_coh: f64 = 1.0;
-        for i in 0..n_out {
-            let yy = syy[k * n_out + i];
-            // Multiple coherence: (H Suy)_ii / Syy_ii; for one input the ordinary coherence.
-            let explained: f64 =
-                (0..n_in).map(|j| (hk[i * n_in + j] * syu[(k * n_out + i) * n_in + j].conj()).re).sum();
-            let g = if yy > 0.0 { (explained / yy).clamp(0.0, 1.0) } else { 0.0 };
-            for j in 0..n_in {
-                coherence[k * m + i * n_in + j] = g;
+            let suu_k = &suu[k * n_in * n_in..(k + 1) * n_in * n_in];
+            // Every input must be excited on this line.
+            let excited = (0..n_in).all(|j| suu_k[j * n_in + j].re > 1e-12 * max_power);
+            if !excited {
+                continue;
             }
-            min_coh = min_coh.min(g);
+            inv.copy_from_slice(suu_k);
+            if !cmat::invert(&mut inv, n_in, &mut work) {
+                continue;
+            }
+            let hk = &mut h[k * m..(k + 1) * m];
+            for i in 0..n_out {
+                for j in 0..n_in {
+                    hk[i * n_in + j] = (0..n_in).map(|l| syu[(k * n_out + i) * n_in + l] * inv[l * n_in + j]).sum();
+                }
+            }
+            let mut min_coh: f64 = 1.0;
+            for i in 0..n_out {
+                let yy = syy[k * n_out + i];
+                // Multiple coherence of the output: (H Suy)_ii / Syy_ii; for one input the
+                // ordinary coherence. Repeated across the inputs of the row.
+                let explained: f64 =
+                    (0..n_in).map(|j| (hk[i * n_in + j] * syu[(k * n_out + i) * n_in + j].conj()).re).sum();
+                let g = if yy > 0.0 { (explained / yy).clamp(0.0, 1.0) } else { 0.0 };
+                for j in 0..n_in {
+                    coherence[k * m + i * n_in + j] = g;
+                }
+                min_coh = min_coh.min(g);
+            }
+            active[k] = min_coh >= plan.min_coherence && hk.iter().all(|x| x.re.is_finite() && x.im.is_finite());
         }
-        active[k] = min_coh >= plan.min_coherence && hk.iter().all(|x| x.re.is_finite() && x.im.is_finite());
+        FrfMatrix { n_out, n_in, n, dt: plan.dt, h, coherence, active }
     }
-    FrfMatrix { n_out, n_in, n, dt: plan.dt, h, coherence, active }
+}
+
+/// H1 estimate from the plan and the measured responses of all its plays (one per play:
+/// `measured` periods of `n` samples with `n_out` channels interleaved, back to back).
+pub fn estimate_h1(plan: &IdentificationPlan, responses: &[Vec<f64>], n_out: usize) -> FrfMatrix {
+    let mut acc = H1Accumulator::new(plan, n_out);
+    let mut fft = CycleFft::new(plan.n);
+    let mut drive = vec![0.0; plan.n * plan.n_in];
+    for (i, (req, resp)) in plan.requests.iter().zip(responses).enumerate() {
+        plan.render(i, &mut fft, &mut drive);
+        acc.add(req, &drive, resp);
+    }
+    acc.finish(plan)
 }

@@ -1,7 +1,7 @@
-//! The error metric of DESIGN 1.5 (contract): `100 * ||t_c - y_c|| / ||t_c||` per channel over the
+//! The error metric (contract, `docs/method.md`): `100 * ||t_c - y_c|| / ||t_c||` per channel over the
 //! whole cycle, the united error of all channels as one vector, and the criterion value.
 
-use rigloop_shared::scenario::Criterion;
+use rigloop_scenario::scenario::Criterion;
 
 /// Relative error per channel, percent (`channels` interleaved in both slices).
 pub fn channel_errors_pct(target: &[f64], response: &[f64], channels: usize) -> Vec<f64> {

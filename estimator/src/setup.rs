@@ -1,39 +1,25 @@
-//! From a scenario to everything a campaign needs: the checked model, the target (simulated from
-//! a road force, or measured), the rig's sensor noise and the iteration settings.
+//! What a campaign needs, checked: the resolved scenario, the channel counts of the rig, the
+//! target (simulated or measured, handed over by whoever ran the simulation or read the file) and
+//! the drive limit per input. The rig is a black box here: the estimator never sees the model.
 
 use crate::signals::{band_lines, Chirp, Cosine, Multisine};
 use crate::spectrum::CycleFft;
-use rigloop_plant::noise::{noise_sigma, NoiseStream};
-use rigloop_plant::stability::{check_step, StepError};
-use rigloop_plant::{Model, ModelError, SensorNoise, SimulatedRig, Simulator};
-use rigloop_shared::play::{Phase, PlayRequest};
-use rigloop_shared::rng::{stream, Purpose};
-use rigloop_shared::scenario::{CycleKind, ForceKind, NoiseOn, Scenario, TargetSource};
+use crate::MAX_CHANNELS;
+use rigloop_scenario::rng::{stream, Purpose};
+use rigloop_scenario::scenario::{CycleKind, ForceKind, IdentMode, Scenario};
 
-/// Why a scenario cannot be set up: one sentence naming the key.
-#[derive(Debug, thiserror::Error)]
-pub enum SetupError {
-    /// The model section is invalid.
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    /// The step is unstable for the model.
-    #[error(transparent)]
-    Step(#[from] StepError),
-    /// Some other key is inconsistent with the model or the target.
-    #[error("{key}: {message}")]
-    Invalid {
-        /// The dotted key.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// The simulated target itself diverged (the road force is too large for the model).
-    #[error("target.force: the simulated vehicle diverged under this road force ({0})")]
-    TargetDiverged(rigloop_plant::Diverged),
+/// Why a campaign cannot be set up: one sentence naming the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct SetupError {
+    /// The dotted scenario key (or `target`) at fault.
+    pub key: String,
+    /// What is wrong.
+    pub message: String,
 }
 
 fn invalid(key: &str, message: String) -> SetupError {
-    SetupError::Invalid { key: key.to_string(), message }
+    SetupError { key: key.to_string(), message }
 }
 
 /// The target responses, and for simulated targets the truths behind them.
@@ -50,34 +36,49 @@ pub struct Target {
 /// Everything a campaign needs, checked.
 #[derive(Debug, Clone)]
 pub struct CampaignSetup {
-    /// The scenario (as resolved).
+    /// The scenario (as resolved: `dt` and `samples` set).
     pub scenario: Scenario,
-    /// The checked model.
-    pub model: Model,
+    /// Names of the rig's drive channels (labels only).
+    pub inputs: Vec<String>,
+    /// Names of the rig's response channels (labels only).
+    pub outputs: Vec<String>,
+    /// Drive channels of the rig.
+    pub n_in: usize,
+    /// Response channels of the rig.
+    pub n_out: usize,
     /// Sample interval.
     pub dt: f64,
     /// Samples per cycle.
     pub n: usize,
     /// The target.
     pub target: Target,
-    /// Noise the rig's sensors add (`noise.on = "all"`).
-    pub sensor_noise: Option<SensorNoise>,
     /// Peak drive per input, if limited.
     pub drive_limit: Option<Vec<f64>>,
 }
 
 impl CampaignSetup {
-    /// Checks `scenario` and builds its target. `measured` is a file target's values (`n`
-    /// samples, one channel per model output, interleaved) when `target.source = "file"`.
-    pub fn new(scenario: &Scenario, measured: Option<Vec<f64>>) -> Result<CampaignSetup, SetupError> {
-        let model = Model::from_spec(&scenario.model)?;
+    /// Checks `scenario` against a rig with the named `inputs` and `outputs` and the `target`
+    /// (`samples` samples, every channel finite and not all zero).
+    pub fn new(
+        scenario: &Scenario,
+        inputs: Vec<String>,
+        outputs: Vec<String>,
+        target: Target,
+    ) -> Result<CampaignSetup, SetupError> {
+        let (n_in, n_out) = (inputs.len(), outputs.len());
         let dt = scenario.dt();
         let n = scenario.samples();
-        check_step(&model, dt)?;
-        let (n_in, n_out) = (model.n_inputs(), model.n_outputs());
+        for (what, count) in [("input", n_in), ("output", n_out)] {
+            if count == 0 || count > MAX_CHANNELS {
+                return Err(invalid(
+                    "model",
+                    format!("has {count} {what}s; between 1 and {MAX_CHANNELS} are supported"),
+                ));
+            }
+        }
         let id = &scenario.identification;
         if let Some(r) = id.realisations {
-            if id.mode == rigloop_shared::scenario::IdentMode::Mimo && (r as usize) < n_in {
+            if id.mode == IdentMode::Mimo && (r as usize) < n_in {
                 return Err(invalid(
                     "identification.realisations",
                     format!("must be at least the number of inputs ({n_in}) for mode = \"mimo\", not {r}"),
@@ -95,37 +96,35 @@ impl CampaignSetup {
                 ))
             }
         };
-        let (target, sensor_noise) = match scenario.target.source {
-            TargetSource::File => {
-                let values = measured.ok_or_else(|| invalid("target.file", "was not loaded".into()))?;
-                if values.len() != n * n_out {
-                    return Err(invalid(
-                        "target.file",
-                        format!("holds {} values, expected {n} samples x {n_out} channels", values.len()),
-                    ));
-                }
-                (Target { values, clean: None, force: None }, None)
+        let shape = |key: &str, v: &[f64], channels: usize| {
+            if v.len() != n * channels {
+                return Err(invalid(
+                    key,
+                    format!("holds {} values, expected {n} samples x {channels} channels", v.len()),
+                ));
             }
-            TargetSource::Simulated => simulate_target(scenario, &model, n, dt)?,
+            Ok(())
         };
-        for (c, o) in model.outputs.iter().enumerate() {
+        shape("target", &target.values, n_out)?;
+        if let Some(c) = &target.clean {
+            shape("target", c, n_out)?;
+        }
+        if let Some(f) = &target.force {
+            shape("target.force", f, n_in)?;
+        }
+        for (c, name) in outputs.iter().enumerate() {
             let ss: f64 = target.values.iter().skip(c).step_by(n_out).map(|x| x * x).sum();
             if !ss.is_finite() {
-                return Err(invalid("target", format!("channel '{}' holds a non-finite value", o.name)));
+                return Err(invalid("target", format!("channel '{name}' holds a non-finite value")));
             }
             if ss == 0.0 {
                 return Err(invalid(
                     "target",
-                    format!("channel '{}' is all zeros: its relative error is undefined", o.name),
+                    format!("channel '{name}' is all zeros: its relative error is undefined"),
                 ));
             }
         }
-        Ok(CampaignSetup { scenario: scenario.clone(), model, dt, n, target, sensor_noise, drive_limit })
-    }
-
-    /// A fresh simulated rig for this setup (with its sensor noise).
-    pub fn rig(&self) -> SimulatedRig {
-        SimulatedRig::new(Simulator::new(&self.model, self.dt), self.sensor_noise.clone())
+        Ok(CampaignSetup { scenario: scenario.clone(), inputs, outputs, n_in, n_out, dt, n, target, drive_limit })
     }
 
     /// Lead-in repetitions of every drive cycle.
@@ -137,7 +136,8 @@ impl CampaignSetup {
     }
 }
 
-/// The road forces of a simulated target, one cycle, inputs interleaved.
+/// The road forces of a simulated target, one cycle of `n` samples at `dt`, inputs interleaved
+/// (`target.force`: one entry per input, or one for all).
 pub fn road_force(scenario: &Scenario, n_in: usize, n: usize, dt: f64) -> Result<Vec<f64>, SetupError> {
     let forces = &scenario.target.force;
     if forces.len() != 1 && forces.len() != n_in {
@@ -172,33 +172,4 @@ pub fn road_force(scenario: &Scenario, n_in: usize, n: usize, dt: f64) -> Result
         }
     }
     Ok(out)
-}
-
-fn simulate_target(
-    scenario: &Scenario,
-    model: &Model,
-    n: usize,
-    dt: f64,
-) -> Result<(Target, Option<SensorNoise>), SetupError> {
-    let (n_in, n_out) = (model.n_inputs(), model.n_outputs());
-    let force = road_force(scenario, n_in, n, dt)?;
-    let mut vehicle = SimulatedRig::new(Simulator::new(model, dt), None);
-    let lead_in = match scenario.cycle {
-        CycleKind::Transient => 0,
-        CycleKind::Periodic => scenario.settle_cycles,
-    };
-    let request = PlayRequest { phase: Phase::Target, cycle: 0, lead_in, measured: 1 };
-    let mut clean = vec![0.0; n * n_out];
-    vehicle.play(&request, &force, &mut clean).map_err(SetupError::TargetDiverged)?;
-    let (values, sensor) = match &scenario.target.noise {
-        None => (clean.clone(), None),
-        Some(noise) => {
-            let sigma = noise_sigma(&clean, n_out, noise.snr_db);
-            let mut values = clean.clone();
-            NoiseStream::new(scenario.seed, Purpose::TargetNoise, 0, &sigma).add_to(&mut values);
-            let sensor = (noise.on == NoiseOn::All).then_some(SensorNoise { seed: scenario.seed, sigma });
-            (values, sensor)
-        }
-    };
-    Ok((Target { values, clean: Some(clean), force: Some(force) }, sensor))
 }

@@ -6,7 +6,7 @@ use crate::spectrum::CycleFft;
 use num_complex::Complex64;
 use rand::Rng;
 use rand_distr::StandardNormal;
-use rigloop_shared::rng::Stream;
+use rigloop_scenario::rng::Stream;
 use std::f64::consts::PI;
 
 /// Which FFT lines of an `n`-sample cycle at step `dt` lie in `band` (Hz). DC is included when

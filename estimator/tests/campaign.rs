@@ -1,19 +1,15 @@
 //! The drive iteration: one-step convergence of linear periodic cases at gain 1, the thesis
 //! cases' iteration counts, determinism, drive limits and divergence.
 
-use rigloop_estimator::campaign::NoObserver;
-use rigloop_estimator::{run_campaign, CampaignResult, CampaignSetup, Status};
-use rigloop_shared::builtin::load_builtin;
-use rigloop_shared::scenario::{Override, Scenario};
+mod common;
+
+use common::run;
+use rigloop_estimator::Status;
+use rigloop_scenario::builtin::load_builtin;
+use rigloop_scenario::scenario::{Override, Scenario};
 
 fn set(key: &str, value: &str) -> Override {
     Override::parse_set(&format!("{key}={value}")).unwrap()
-}
-
-fn run(scenario: &Scenario) -> CampaignResult {
-    let setup = CampaignSetup::new(scenario, None).unwrap();
-    let mut rig = setup.rig();
-    run_campaign(&setup, &mut rig, &mut NoObserver).unwrap()
 }
 
 fn builtin(name: &str, overrides: &[Override]) -> Scenario {

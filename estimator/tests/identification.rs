@@ -3,12 +3,13 @@
 
 use num_complex::Complex64;
 use rigloop_estimator::cmat;
-use rigloop_estimator::frf::{estimate_h1, plan_identification, FrfMatrix};
+use rigloop_estimator::frf::{estimate_h1, plan_identification, FrfMatrix, IdentificationPlan};
 use rigloop_estimator::inverse::InverseFrf;
 use rigloop_estimator::signals::{band_lines, Schroeder};
 use rigloop_estimator::spectrum::CycleFft;
 use rigloop_plant::{presets, Model, SimulatedRig, Simulator};
-use rigloop_shared::scenario::{IdentMode, IdentificationSpec, SignalKind};
+use rigloop_scenario::play::Rig;
+use rigloop_scenario::scenario::{IdentMode, IdentificationSpec, SignalKind};
 use std::collections::BTreeMap;
 
 /// Analytic output FRF `S (-w^2 M + i w C + K)^-1 B` at `f` Hz (row-major n_out x n_in).
@@ -42,18 +43,26 @@ fn analytic(model: &Model, f: f64) -> Vec<Complex64> {
     h
 }
 
+/// Plays every identification play of `plan` on `rig` and returns the measured responses.
+fn play_plan(plan: &IdentificationPlan, rig: &mut SimulatedRig, n_out: usize) -> Vec<Vec<f64>> {
+    let mut fft = CycleFft::new(plan.n);
+    let mut drive = vec![0.0; plan.n * plan.n_in];
+    plan.requests
+        .iter()
+        .enumerate()
+        .map(|(i, req)| {
+            plan.render(i, &mut fft, &mut drive);
+            let mut r = vec![0.0; req.measured as usize * plan.n * n_out];
+            rig.play(req, &drive, &mut r).unwrap();
+            r
+        })
+        .collect()
+}
+
 fn identify(model: &Model, spec: &IdentificationSpec, n: usize, dt: f64, settle: u32) -> FrfMatrix {
     let plan = plan_identification(spec, n, dt, model.n_inputs(), settle, 7);
     let mut rig = SimulatedRig::new(Simulator::new(model, dt), None);
-    let responses: Vec<Vec<f64>> = plan
-        .plays
-        .iter()
-        .map(|(req, drive)| {
-            let mut r = vec![0.0; req.measured as usize * n * model.n_outputs()];
-            rig.play(req, drive, &mut r).unwrap();
-            r
-        })
-        .collect();
+    let responses = play_plan(&plan, &mut rig, model.n_outputs());
     estimate_h1(&plan, &responses, model.n_outputs())
 }
 
@@ -207,15 +216,7 @@ fn coherence_is_one_without_noise_and_drops_with_sensor_noise() {
     let plan = plan_identification(&s, n, dt, 1, 2, 7);
     let sensor = rigloop_plant::SensorNoise { seed: 3, sigma: vec![1e-4, 1e-4] };
     let mut rig = SimulatedRig::new(Simulator::new(&model, dt), Some(sensor));
-    let responses: Vec<Vec<f64>> = plan
-        .plays
-        .iter()
-        .map(|(req, drive)| {
-            let mut r = vec![0.0; req.measured as usize * n * 2];
-            rig.play(req, drive, &mut r).unwrap();
-            r
-        })
-        .collect();
+    let responses = play_plan(&plan, &mut rig, 2);
     let noisy = estimate_h1(&plan, &responses, 2);
     let low = noisy.coherence_at(5)[0];
     let high = noisy.coherence_at(450)[0];

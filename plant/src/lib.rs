@@ -1,15 +1,19 @@
-//! rigloop's rig: the generic lumped-parameter model, its presets, the RK4 integrator with its
-//! step check, measurement noise and the simulated rig: pure library code, no IPC, except [`pipeline`], the
-//! plant process's block loop over iceoryx2 (behind the `rigloop-plant` binary).
+//! rigloop's rig model: the generic lumped-parameter model (`model`), built from a scenario
+//! (`spec`) or a preset (`presets`), the RK4 integrator (`simulator`) with its step check
+//! (`stability`), sensor noise (`noise`), the simulated rig that plays drive cycles (`rig`) and
+//! the simulated road target (`target`). Pure library code: no IPC, no files; the plant process
+//! (`plant/process`) runs it behind shared memory.
 
 pub mod model;
 pub mod noise;
-pub mod pipeline;
 pub mod presets;
 pub mod rig;
 pub mod simulator;
+pub mod spec;
 pub mod stability;
+pub mod target;
 
 pub use model::{Model, ModelError};
 pub use rig::{SensorNoise, SimulatedRig};
 pub use simulator::{Diverged, Simulator};
+pub use target::SimulatedTarget;

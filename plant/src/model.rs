@@ -1,7 +1,5 @@
-//! The generic lumped-parameter model of DESIGN section 2: coordinates with diagonal masses,
+//! The generic lumped-parameter model (`docs/method.md`, plant models): coordinates with diagonal masses,
 //! spring-damper elements along coupling vectors, force inputs and displacement outputs.
-
-use rigloop_shared::scenario::ModelSpec;
 
 /// A model that does not make sense: one sentence naming the scenario key.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -14,7 +12,8 @@ pub struct ModelError {
 }
 
 impl ModelError {
-    pub(crate) fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+    /// An error naming `key`.
+    pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
         ModelError { key: key.into(), message: message.into() }
     }
 }
@@ -73,60 +72,6 @@ pub struct Model {
 }
 
 impl Model {
-    /// Builds a model from its scenario section: a preset (with parameter overrides) or a
-    /// custom model.
-    pub fn from_spec(spec: &ModelSpec) -> Result<Model, ModelError> {
-        let model = match &spec.preset {
-            Some(name) => {
-                let custom = spec.dofs.is_some() || spec.mass.is_some() || !spec.element.is_empty();
-                if custom || !spec.input.is_empty() || !spec.output.is_empty() {
-                    return Err(ModelError::new(
-                        "model.preset",
-                        "a preset cannot be combined with dofs, mass, element, input or output keys",
-                    ));
-                }
-                crate::presets::build(name, &spec.params)?
-            }
-            None => {
-                if !spec.params.is_empty() {
-                    return Err(ModelError::new("model.params", "applies only to a preset model"));
-                }
-                let dofs = spec.dofs.clone().ok_or_else(|| {
-                    ModelError::new("model", "needs either preset or dofs, mass, element, input and output")
-                })?;
-                let mass =
-                    spec.mass.clone().ok_or_else(|| ModelError::new("model.mass", "is required for a custom model"))?;
-                Model {
-                    dofs,
-                    mass,
-                    elements: spec
-                        .element
-                        .iter()
-                        .map(|e| Element {
-                            name: e.name.clone(),
-                            coupling: e.coupling.clone(),
-                            k: e.k,
-                            k_cubic: e.k_cubic,
-                            c: e.c,
-                        })
-                        .collect(),
-                    inputs: spec
-                        .input
-                        .iter()
-                        .map(|i| Input { name: i.name.clone(), vector: i.vector.clone() })
-                        .collect(),
-                    outputs: spec
-                        .output
-                        .iter()
-                        .map(|o| Output { name: o.name.clone(), vector: o.vector.clone(), unit: o.unit.clone() })
-                        .collect(),
-                }
-            }
-        };
-        model.validate()?;
-        Ok(model)
-    }
-
     /// Number of generalised coordinates.
     pub fn n_dofs(&self) -> usize {
         self.dofs.len()

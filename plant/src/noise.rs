@@ -4,7 +4,7 @@
 
 use rand::Rng;
 use rand_distr::StandardNormal;
-use rigloop_shared::rng::{stream, Purpose, Stream};
+use rigloop_scenario::rng::{stream, Purpose, Stream};
 
 /// Noise for one play: one generator per channel, consumed in sample order.
 #[derive(Debug, Clone)]
@@ -34,7 +34,7 @@ impl NoiseStream {
     }
 }
 
-/// Per-channel noise level `rms(clean channel) * 10^(-snr_db/20)` (DESIGN section 5).
+/// Per-channel noise level `rms(clean channel) * 10^(-snr_db/20)` (`docs/scenario.md`).
 pub fn noise_sigma(clean: &[f64], channels: usize, snr_db: f64) -> Vec<f64> {
     let samples = clean.len() / channels.max(1);
     (0..channels)

@@ -1,4 +1,4 @@
-//! Preset models (thesis-cases.md and beyond): each is a [`Model`] of the generic form, built from
+//! Preset models (`docs/thesis-cases.md` and beyond): each is a [`Model`] of the generic form, built from
 //! a named parameter set whose defaults are the thesis' linear values.
 
 use crate::model::{Element, Input, Model, ModelError, Output};

@@ -3,8 +3,8 @@
 
 use crate::noise::NoiseStream;
 use crate::simulator::{Diverged, Simulator};
-use rigloop_shared::play::{Phase, PlayRequest};
-use rigloop_shared::rng::Purpose;
+use rigloop_scenario::play::{Phase, PlayRequest, Rig, RigError};
+use rigloop_scenario::rng::Purpose;
 
 /// Noise the rig's sensors add to every measured response (`noise.on = "all"`).
 #[derive(Debug, Clone, PartialEq)]
@@ -57,25 +57,23 @@ impl SimulatedRig {
         }
         Ok(())
     }
+}
 
+impl Rig for SimulatedRig {
     /// Plays a whole request: `drive` is one cycle (channels interleaved), `response` receives
     /// the `measured` repetitions back to back.
-    pub fn play(&mut self, request: &PlayRequest, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
+    fn play(&mut self, request: &PlayRequest, drive: &[f64], response: &mut [f64]) -> Result<(), RigError> {
         let cycle_out = drive.len() / self.sim.n_inputs() * self.sim.n_outputs();
         debug_assert_eq!(response.len(), cycle_out * request.measured as usize);
         self.begin(request);
-        let mut scratch_needed = request.lead_in > 0;
-        let mut scratch = Vec::new();
+        let mut scratch = if request.lead_in > 0 { vec![0.0; cycle_out] } else { Vec::new() };
+        let diverged = |d: Diverged| RigError::Diverged { sample: Some(d.sample) };
         for rep in 0..request.repetitions() {
             if rep < request.lead_in {
-                if scratch_needed {
-                    scratch = vec![0.0; cycle_out];
-                    scratch_needed = false;
-                }
-                self.process_block(drive, &mut scratch, false)?;
+                self.process_block(drive, &mut scratch, false).map_err(diverged)?;
             } else {
                 let m = (rep - request.lead_in) as usize;
-                self.process_block(drive, &mut response[m * cycle_out..(m + 1) * cycle_out], true)?;
+                self.process_block(drive, &mut response[m * cycle_out..(m + 1) * cycle_out], true).map_err(diverged)?;
             }
         }
         Ok(())

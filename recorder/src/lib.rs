@@ -12,17 +12,14 @@
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::Histogram;
-use rigloop_plant::Model;
-use rigloop_shared::ipc::stats::{
-    stats_spec, ESTIMATOR_STATS, KIND_CONVERGENCE, KIND_PLANT_BLOCK, KIND_RESPONSE, PLANT_STATS, STATS_COLUMNS,
-};
-use rigloop_shared::ipc::{wait_any, BlockHeader, IpcError, RunIpc, WaitMode};
-use rigloop_shared::pipeline::{check_peers, load_run_scenario, Mode, ProcessArgs, LIVENESS_PERIOD};
-use serde::{Deserialize, Serialize};
+use rigloop_ipc::process::{check_peers, LIVENESS_PERIOD};
+use rigloop_ipc::{wait_any, IpcError, RunIpc};
+use rigloop_protocol::record::RECORD_COLUMNS;
+use rigloop_protocol::{BlockKind, Channel, Mode, ProcessArgs, RecordKind, ServiceSpec};
+use rigloop_rundir::{ConvergenceWriter, RunDir, RunDirError, TimingReport, TimingStats};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The timing histograms (contract names), in index order.
 pub const HISTOGRAMS: [&str; 5] =
@@ -39,13 +36,13 @@ pub const HIGHEST_NS: u64 = 3_600_000_000_000;
 /// Why the recorder failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RecorderError {
-    /// The run directory's scenario could not be read (exit 2).
-    #[error("{0}")]
-    Scenario(String),
+    /// The run directory could not be read or written (exit 3; the supervisor checked it).
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
     /// The transport failed, a peer died or a sequence gap was seen (exit 3).
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    /// Writing the run directory failed (exit 3).
+    /// Writing a histogram file failed (exit 3).
     #[error("{path}: cannot write: {source}")]
     Io {
         /// The file.
@@ -60,24 +57,10 @@ pub enum RecorderError {
 }
 
 impl RecorderError {
-    /// Exit code of DESIGN 4: 2 for bad input, 3 for runtime failures.
+    /// The process's exit code: every recorder failure is a runtime failure (3).
     pub fn exit_code(&self) -> u8 {
-        match self {
-            RecorderError::Scenario(_) => 2,
-            _ => 3,
-        }
+        3
     }
-}
-
-pub use rigloop_shared::pipeline::TimingStats;
-
-/// What the recorder leaves for the supervisor in `pipeline/timing.json`.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct TimingReport {
-    /// Histograms of the run's mode by name.
-    pub timing: BTreeMap<String, TimingStats>,
-    /// Drive blocks late for the rig (paced mode only).
-    pub deadline_misses: Option<u64>,
 }
 
 /// A fresh histogram: 1 ns .. [`HIGHEST_NS`], 3 significant digits, fully preallocated.
@@ -122,6 +105,7 @@ pub fn percentile_text(h: &Histogram<u64>) -> String {
 
 enum Msg {
     Convergence { iteration: u32, channel: usize, error_pct: f64 },
+    Flush,
     Finish { histograms: Vec<Histogram<u64>>, mode: Mode, deadline_misses: u64 },
 }
 
@@ -130,21 +114,17 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RecorderError + '_ {
 }
 
 fn writer_thread(
-    run_dir: PathBuf,
+    run_dir: RunDir,
     channels: Vec<String>,
     rx: crossbeam::channel::Receiver<Msg>,
 ) -> Result<(), RecorderError> {
-    let conv = run_dir.join("convergence.csv");
-    let mut csv = std::io::BufWriter::new(std::fs::File::create(&conv).map_err(io_err(&conv))?);
-    writeln!(csv, "iteration,channel,error_pct").map_err(io_err(&conv))?;
+    let mut csv = ConvergenceWriter::create(&run_dir, channels)?;
     for msg in rx {
         match msg {
-            Msg::Convergence { iteration, channel, error_pct } => {
-                let name = channels.get(channel).map(String::as_str).unwrap_or("?");
-                writeln!(csv, "{iteration},{name},{error_pct}").map_err(io_err(&conv))?;
-            }
+            Msg::Convergence { iteration, channel, error_pct } => csv.push(iteration, channel, error_pct)?,
+            Msg::Flush => csv.flush()?,
             Msg::Finish { histograms, mode, deadline_misses } => {
-                csv.flush().map_err(io_err(&conv))?;
+                csv.flush()?;
                 return write_histograms(&run_dir, &histograms, mode, deadline_misses);
             }
         }
@@ -153,12 +133,12 @@ fn writer_thread(
 }
 
 fn write_histograms(
-    run_dir: &Path,
+    run_dir: &RunDir,
     hs: &[Histogram<u64>],
     mode: Mode,
     deadline_misses: u64,
 ) -> Result<(), RecorderError> {
-    let dir = run_dir.join("histograms");
+    let dir = run_dir.histograms_dir();
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     let used: Vec<usize> = match mode {
         Mode::Free => vec![DRIVE, RESPONSE, COMPUTE, CORRECTION],
@@ -184,21 +164,17 @@ fn write_histograms(
     }
     std::fs::write(&log_path, log).map_err(io_err(&log_path))?;
     let report = TimingReport { timing, deadline_misses: (mode == Mode::Paced).then_some(deadline_misses) };
-    let path = rigloop_shared::pipeline::pipeline_dir(run_dir).join("timing.json");
-    let text = serde_json::to_string_pretty(&report).map_err(|e| RecorderError::Writer(e.to_string()))?;
-    std::fs::write(&path, text).map_err(io_err(&path))
+    Ok(run_dir.write_timing(&report)?)
 }
 
-/// The recorder process: records until both senders sent their end-of-run marker.
+/// The recorder process: records until both senders ended their streams.
 pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
-    let (scenario, _) = load_run_scenario(&args.run_dir).map_err(RecorderError::Scenario)?;
-    let model = Model::from_spec(&scenario.model).map_err(|e| RecorderError::Scenario(e.to_string()))?;
-    let channels: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
+    let dir = RunDir::new(&args.run_dir);
+    let channels = dir.read_channels()?.output_names();
     let run = RunIpc::new(args.run_id, "recorder")?;
-    let mut plant = run.subscriber(PLANT_STATS, stats_spec(), WaitMode::Event)?;
-    let mut estimator = run.subscriber(ESTIMATOR_STATS, stats_spec(), WaitMode::Event)?;
+    let mut plant = run.subscriber(Channel::PlantStats, ServiceSpec::records())?;
+    let mut estimator = run.subscriber(Channel::EstimatorStats, ServiceSpec::records())?;
     let (tx, rx) = crossbeam::channel::unbounded();
-    let dir = args.run_dir.clone();
     let writer = std::thread::spawn(move || writer_thread(dir, channels, rx));
     let mut hs: Vec<Histogram<u64>> = (0..HISTOGRAMS.len()).map(|_| new_histogram()).collect();
     let mut misses = 0u64;
@@ -210,12 +186,25 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
                 while let Some(b) = sub.try_receive()? {
                     got = true;
                     let h = *b.header();
-                    if h.has_flag(BlockHeader::FLAG_END_OF_RUN) {
-                        ended[k] = true;
-                    }
-                    for row in b.valid().chunks_exact(STATS_COLUMNS) {
-                        match h.phase {
-                            KIND_PLANT_BLOCK => {
+                    let bad = |source| IpcError::Header { service: sub.service().to_string(), source };
+                    let kind = match h.kind().map_err(bad)? {
+                        BlockKind::EndOfStream => {
+                            ended[k] = true;
+                            continue;
+                        }
+                        BlockKind::Signal => {
+                            return Err(IpcError::Protocol {
+                                service: sub.service().to_string(),
+                                reason: "a signal block arrived on a statistics service".into(),
+                            }
+                            .into())
+                        }
+                        BlockKind::Records => h.record_kind().map_err(bad)?,
+                    };
+                    let mut convergence = false;
+                    for row in b.valid().chunks_exact(RECORD_COLUMNS) {
+                        match kind {
+                            RecordKind::PlantBlock => {
                                 hs[DRIVE].saturating_record(row[0] as u64);
                                 hs[COMPUTE].saturating_record(row[1] as u64);
                                 if row[2] >= 0.0 {
@@ -225,19 +214,22 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
                                     misses += 1;
                                 }
                             }
-                            KIND_RESPONSE => hs[RESPONSE].saturating_record(row[0] as u64),
-                            KIND_CONVERGENCE => {
+                            RecordKind::Response => hs[RESPONSE].saturating_record(row[0] as u64),
+                            RecordKind::Convergence => {
                                 if row[1] == 0.0 {
                                     hs[CORRECTION].saturating_record(row[3] as u64);
                                 }
+                                convergence = true;
                                 let _ = tx.send(Msg::Convergence {
                                     iteration: row[0] as u32,
                                     channel: row[1] as usize,
                                     error_pct: row[2],
                                 });
                             }
-                            _ => {}
                         }
+                    }
+                    if convergence {
+                        let _ = tx.send(Msg::Flush);
                     }
                 }
             }
@@ -247,7 +239,7 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
             if !got {
                 check_peers(&run, "the recorder waited for statistics")?;
             }
-            wait_any(&mut [&mut plant, &mut estimator], LIVENESS_PERIOD)?;
+            wait_any(&[&plant, &estimator], LIVENESS_PERIOD)?;
         }
         Ok(())
     })();

@@ -1,5 +1,10 @@
 //! `rigloop-recorder`: the recorder process of `rigloop run` (started by the supervisor).
 
+use rigloop_recorder::{run_recorder, RecorderError};
+use rigloop_rundir::RunDir;
+
 fn main() -> std::process::ExitCode {
-    rigloop_shared::pipeline::process_main("recorder", rigloop_recorder::run_recorder, |e| e.exit_code())
+    rigloop_ipc::process::process_main("recorder", run_recorder, RecorderError::exit_code, |args, message| {
+        RunDir::new(&args.run_dir).write_process_error("recorder", message)
+    })
 }

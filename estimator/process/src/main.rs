@@ -1,0 +1,110 @@
+//! `rigloop-estimator`: the estimator process of `rigloop run` (started by the supervisor). It
+//! runs the same [`Campaign`] as `rigloop solo`, with the plant process as its rig
+//! ([`ipc_rig::IpcRig`]), sends every cycle's errors to the recorder, and writes the campaign's
+//! results into the run directory (its summary, without timing, to `pipeline/estimator.json`).
+
+mod ipc_rig;
+
+use ipc_rig::IpcRig;
+use rigloop_estimator::{Campaign, CampaignSetup, Event, LawPlanner, SetupError};
+use rigloop_ipc::process::{handshake, pin_for_spin, process_main, SpinRole};
+use rigloop_ipc::runtime::PlayStreamer;
+use rigloop_ipc::stats::StatsWriter;
+use rigloop_ipc::{IpcError, RunIpc};
+use rigloop_protocol::{Channel, Mode, ProcessArgs, ServiceSpec, WaitMode, PACED_AHEAD};
+use rigloop_rundir::{Convergence, RunDir, RunDirError, Summary};
+use rigloop_scenario::play::{Phase, Rig, RigError};
+use std::time::Duration;
+
+/// Why the estimator process failed.
+#[derive(Debug, thiserror::Error)]
+enum EstimatorError {
+    /// The run directory could not be read or written (exit 2 when reading, 3 when writing).
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// The scenario could not be set up (bad input, exit 2).
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The transport failed or a peer died (exit 3).
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The rig failed (exit 3).
+    #[error(transparent)]
+    Rig(#[from] RigError),
+}
+
+impl EstimatorError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            EstimatorError::Setup(_) | EstimatorError::RunDir(RunDirError::Scenario(_)) => 2,
+            _ => 3,
+        }
+    }
+}
+
+fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
+    if args.wait == WaitMode::Spin {
+        pin_for_spin(SpinRole::Estimator);
+    }
+    let dir = RunDir::new(&args.run_dir);
+    let scenario = dir.read_scenario()?;
+    let handover = dir.read_handover()?;
+    let channels = handover.channels;
+    let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), handover.target)?;
+    let block = scenario.block;
+
+    let run = RunIpc::new(args.run_id, "estimator")?;
+    let drive = run.publisher(Channel::Drive, ServiceSpec::signal(block, setup.n_in))?;
+    let response = run.subscriber(Channel::Response, ServiceSpec::signal(block, setup.n_out))?;
+    let mut stats = StatsWriter::new(&run, Channel::EstimatorStats)?;
+    handshake(&run, drive.service(), 1, |t| drive.wait_for_peers(1, t))?;
+    let publisher = stats.publisher();
+    handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
+    handshake(&run, response.service(), 1, |t| response.wait_for_peers(1, t))?;
+    let window = match args.mode {
+        Mode::Free => 1,
+        Mode::Paced => PACED_AHEAD,
+    };
+    let mut rig = IpcRig::new(run, PlayStreamer::new(drive, response, args.wait, window), stats);
+
+    let name = &scenario.name;
+    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&scenario.iteration));
+    while let Some(play) = campaign.next_play() {
+        if !args.quiet && play.request.phase == Phase::Identification {
+            eprintln!("{name}: identification play {}", play.request.cycle + 1);
+        }
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        match campaign.complete(outcome)? {
+            Some(Event::Identified) if !args.quiet => {
+                let frf = campaign.frf().expect("identified");
+                let active = frf.active.iter().filter(|a| **a).count();
+                eprintln!("{name}: FRF identified on {active} of {} lines", frf.lines());
+            }
+            Some(Event::Iteration(r)) => {
+                if !args.quiet {
+                    let errs: Vec<String> = r.error_pct.iter().map(|e| format!("{e:.4}")).collect();
+                    eprintln!(
+                        "{name}: iteration {:>3}: error % [{}] united {:.4}",
+                        r.iteration,
+                        errs.join(", "),
+                        r.united_error_pct
+                    );
+                }
+                rig.record_iteration(&r)?;
+            }
+            _ => {}
+        }
+    }
+    let result = campaign.finish();
+    rig.finish(Duration::from_secs(5))?;
+    dir.write_results(&setup, &result, &channels, Convergence::Recorded)?;
+    let summary = Summary::new(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
+    rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    process_main("estimator", run_estimator, EstimatorError::exit_code, |args, message| {
+        RunDir::new(&args.run_dir).write_process_error("estimator", message)
+    })
+}

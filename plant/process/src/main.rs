@@ -1,0 +1,76 @@
+//! `rigloop-plant`: the plant process of `rigloop run` (started by the supervisor). It builds
+//! the rig from the run directory's scenario and hand-over, then serves the [`task::PlantTask`]
+//! on every drive block until the estimator ends its stream.
+
+mod task;
+
+use rigloop_ipc::process::{handshake, pin_for_spin, process_main, wait_until_unsubscribed, SpinRole};
+use rigloop_ipc::runtime::{serve, Schedule, ServeError};
+use rigloop_ipc::stats::StatsWriter;
+use rigloop_ipc::{IpcError, RunIpc};
+use rigloop_plant::{Model, ModelError, SensorNoise, SimulatedRig, Simulator};
+use rigloop_protocol::{Channel, ProcessArgs, ServiceSpec, WaitMode};
+use rigloop_rundir::{RunDir, RunDirError};
+use std::time::Duration;
+
+/// Why the plant process failed.
+#[derive(Debug, thiserror::Error)]
+enum PlantError {
+    /// The run directory could not be read (bad input, exit 2).
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// The model is invalid (bad input, exit 2).
+    #[error("model: {0}")]
+    Model(#[from] ModelError),
+    /// The transport failed, a peer died or the protocol was broken (exit 3).
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+impl PlantError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            PlantError::Ipc(_) => 3,
+            _ => 2,
+        }
+    }
+}
+
+fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
+    if args.wait == WaitMode::Spin {
+        pin_for_spin(SpinRole::Plant);
+    }
+    let dir = RunDir::new(&args.run_dir);
+    let scenario = dir.read_scenario()?;
+    let handover = dir.read_handover()?;
+    let model = Model::from_spec(&scenario.model)?;
+    let (dt, block) = (scenario.dt(), scenario.block);
+    let noise = handover.sensor_sigma.map(|sigma| SensorNoise { seed: scenario.seed, sigma });
+    let mut task = task::PlantTask::new(SimulatedRig::new(Simulator::new(&model, dt), noise));
+
+    let run = RunIpc::new(args.run_id, "plant")?;
+    let mut drive = run.subscriber(Channel::Drive, ServiceSpec::signal(block, model.n_inputs()))?;
+    let mut response = run.publisher(Channel::Response, ServiceSpec::signal(block, model.n_outputs()))?;
+    let mut stats = StatsWriter::new(&run, Channel::PlantStats)?;
+    response.skip_sequence(args.skip_sequence);
+    handshake(&run, response.service(), 1, |t| response.wait_for_peers(1, t))?;
+    let publisher = stats.publisher();
+    handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
+    handshake(&run, drive.service(), 1, |t| drive.wait_for_peers(1, t))?;
+
+    let period_ns = (block as f64 * dt / args.pace * 1e9) as u64;
+    let schedule = Schedule { mode: args.mode, wait: args.wait, period_ns };
+    serve(&run, &mut drive, &mut response, &mut stats, schedule, &mut task).map_err(|e| match e {
+        ServeError::Ipc(e) => PlantError::Ipc(e),
+        ServeError::Task(never) => match never {},
+    })?;
+    stats.finish()?;
+    wait_until_unsubscribed(stats.publisher(), Duration::from_secs(5));
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    process_main("plant", run_plant, PlantError::exit_code, |args, message| {
+        RunDir::new(&args.run_dir).write_process_error("plant", message)
+    })
+}

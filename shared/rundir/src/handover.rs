@@ -1,0 +1,133 @@
+//! What the supervisor hands to the pipeline processes besides `scenario.toml`: the rig's
+//! channel names and units (`pipeline/channels.json`), the target and, for simulated targets,
+//! the truths behind it (`pipeline/*.f64`, little-endian f64, so nothing is rounded), and the
+//! sensors' noise levels. The estimator never sees the model; the recorder learns channel names
+//! here.
+
+use crate::{read_json, write_json, RunDir, RunDirError};
+use rigloop_estimator::Target;
+use rigloop_formats::raw::{read_f64_file, write_f64_file};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// A channel's name and unit.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChannelLabel {
+    /// Name.
+    pub name: String,
+    /// Physical unit.
+    pub unit: String,
+}
+
+/// The rig's drive and response channels.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Channels {
+    /// Drive channels (the model's inputs).
+    pub inputs: Vec<ChannelLabel>,
+    /// Response channels (the model's outputs).
+    pub outputs: Vec<ChannelLabel>,
+}
+
+impl Channels {
+    /// The input names.
+    pub fn input_names(&self) -> Vec<String> {
+        self.inputs.iter().map(|c| c.name.clone()).collect()
+    }
+
+    /// The output names.
+    pub fn output_names(&self) -> Vec<String> {
+        self.outputs.iter().map(|c| c.name.clone()).collect()
+    }
+}
+
+/// Everything handed over.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Handover {
+    /// The rig's channels.
+    pub channels: Channels,
+    /// The target, with its truths when simulated.
+    pub target: Target,
+    /// Standard deviation per output of the sensors' noise (`noise.on = "all"`).
+    pub sensor_sigma: Option<Vec<f64>>,
+}
+
+impl RunDir {
+    fn handover_path(&self, name: &str) -> PathBuf {
+        self.pipeline_dir().join(name)
+    }
+
+    /// `pipeline/channels.json`.
+    pub fn channels_json(&self) -> PathBuf {
+        self.handover_path("channels.json")
+    }
+
+    /// Writes the hand-over files.
+    pub fn write_handover(&self, h: &Handover) -> crate::Result<()> {
+        write_json(&self.channels_json(), &h.channels)?;
+        let f64s = |name: &str, v: &Option<Vec<f64>>| -> crate::Result<()> {
+            let path = self.handover_path(name);
+            match v {
+                Some(v) => write_f64_file(&path, v).map_err(|source| RunDirError::Io { op: "write", path, source }),
+                None => match std::fs::remove_file(&path) {
+                    Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                        Err(RunDirError::Io { op: "remove", path, source: e })
+                    }
+                    _ => Ok(()),
+                },
+            }
+        };
+        f64s("target.f64", &Some(h.target.values.clone()))?;
+        f64s("clean_target.f64", &h.target.clean)?;
+        f64s("force.f64", &h.target.force)?;
+        f64s("sensor_noise.f64", &h.sensor_sigma)
+    }
+
+    /// Reads the rig's channels only (what the recorder needs).
+    pub fn read_channels(&self) -> crate::Result<Channels> {
+        read_json(&self.channels_json())
+    }
+
+    /// Reads the hand-over files, checking that their lengths agree with the channels.
+    pub fn read_handover(&self) -> crate::Result<Handover> {
+        let channels = self.read_channels()?;
+        let read = |name: &str| -> crate::Result<Option<Vec<f64>>> {
+            let path = self.handover_path(name);
+            if !path.exists() {
+                return Ok(None);
+            }
+            read_f64_file(&path).map(Some).map_err(|source| RunDirError::Io { op: "read", path, source })
+        };
+        let values = read("target.f64")?.ok_or_else(|| RunDirError::Handover {
+            path: self.handover_path("target.f64"),
+            message: "the target is missing".into(),
+        })?;
+        let target = Target { values, clean: read("clean_target.f64")?, force: read("force.f64")? };
+        let sensor_sigma = read("sensor_noise.f64")?;
+        let (n_in, n_out) = (channels.inputs.len(), channels.outputs.len());
+        let check = |name: &str, len: usize, per: usize| {
+            if per == 0 || !len.is_multiple_of(per) {
+                return Err(RunDirError::Handover {
+                    path: self.handover_path(name),
+                    message: format!("{len} values are not whole samples of {per} channels"),
+                });
+            }
+            Ok(())
+        };
+        check("target.f64", target.values.len(), n_out)?;
+        if let Some(c) = &target.clean {
+            check("clean_target.f64", c.len(), n_out)?;
+        }
+        if let Some(f) = &target.force {
+            check("force.f64", f.len(), n_in)?;
+        }
+        if let Some(s) = &sensor_sigma {
+            if s.len() != n_out {
+                return Err(RunDirError::Handover {
+                    path: self.handover_path("sensor_noise.f64"),
+                    message: format!("{} noise levels for {n_out} outputs", s.len()),
+                });
+            }
+        }
+        Ok(Handover { channels, target, sensor_sigma })
+    }
+}

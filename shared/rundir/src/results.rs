@@ -1,0 +1,59 @@
+//! A finished campaign into its run directory: the resolved scenario, the FRF table, the
+//! target, final response and final drive as RPC-III files (32-bit float) and, for simulated
+//! targets, the true force and the clean target; `convergence.csv` too unless the recorder
+//! writes it (a pipeline run). The summary is written separately, last.
+
+use crate::convergence::ConvergenceTable;
+use crate::frf_table::FrfTable;
+use crate::handover::Channels;
+use crate::{Result, RunDir};
+use rigloop_estimator::{CampaignResult, CampaignSetup};
+use rigloop_formats::rpc3::{write_rpc3, DataType, Rpc3WriteOptions};
+use rigloop_formats::{ChannelInfo, TimeHistory, TimeType};
+use std::path::Path;
+
+/// Whether `convergence.csv` is written here or streamed by the recorder.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Convergence {
+    /// Written here, whole.
+    Write,
+    /// The recorder streams it.
+    Recorded,
+}
+
+fn write_history(path: &Path, dt: f64, channels: Vec<ChannelInfo>, values: &[f64], tt: TimeType) -> Result<()> {
+    let th = TimeHistory::from_interleaved(dt, channels, values, tt);
+    let opts = Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Rpc3WriteOptions::default() };
+    Ok(write_rpc3(path, &th, &opts)?)
+}
+
+impl RunDir {
+    /// Writes everything of a finished campaign but the plots and the summary.
+    pub fn write_results(
+        &self,
+        setup: &CampaignSetup,
+        result: &CampaignResult,
+        channels: &Channels,
+        convergence: Convergence,
+    ) -> Result<()> {
+        let (outputs, inputs) = (channels.output_names(), channels.input_names());
+        if convergence == Convergence::Write {
+            self.write_convergence(&ConvergenceTable::from_records(&outputs, &result.history))?;
+        }
+        self.write_scenario(&setup.scenario)?;
+        self.write_frf(&FrfTable::from_frf(&result.frf, &outputs, &inputs))?;
+        let info = |v: &[crate::ChannelLabel]| v.iter().map(|c| ChannelInfo::new(&c.name, &c.unit)).collect::<Vec<_>>();
+        let (outs, ins) = (info(&channels.outputs), info(&channels.inputs));
+        let dt = setup.dt;
+        write_history(&self.target_rsp(), dt, outs.clone(), &setup.target.values, TimeType::Response)?;
+        write_history(&self.response_rsp(), dt, outs.clone(), &result.final_response, TimeType::Response)?;
+        write_history(&self.drive_drv(), dt, ins.clone(), &result.final_drive, TimeType::Drive)?;
+        if let Some(f) = &setup.target.force {
+            write_history(&self.force_drv(), dt, ins, f, TimeType::Drive)?;
+        }
+        if let Some(c) = &setup.target.clean {
+            write_history(&self.clean_target_rsp(), dt, outs, c, TimeType::Response)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,153 @@
+//! The summary object (contract, `docs/cli.md`): printed by `--json`, written as
+//! `summary.json`, identical in shape for `solo` and `run`.
+
+use crate::timing::TimingStats;
+use rigloop_estimator::{CampaignResult, CampaignSetup, Status};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+
+/// One history entry.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct HistoryEntry {
+    /// Drive cycle number.
+    pub iteration: u32,
+    /// Error per channel, percent.
+    #[serde(deserialize_with = "nan::vec")]
+    pub error_pct: Vec<f64>,
+    /// United error, percent.
+    #[serde(deserialize_with = "nan::scalar")]
+    pub united_error_pct: f64,
+}
+
+/// The summary of one campaign.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// rigloop's version.
+    pub rigloop_version: String,
+    /// Schema version of this object.
+    pub schema: u32,
+    /// converged | max-iterations | diverged | aborted | interrupted.
+    pub status: String,
+    /// The correction law (`iteration.law`).
+    pub law: String,
+    /// True when status is converged.
+    pub converged: bool,
+    /// Drive cycles played after identification.
+    pub iterations: u32,
+    /// Tolerance, percent.
+    pub tolerance_pct: f64,
+    /// per-channel | united.
+    pub criterion: String,
+    /// Iteration of the final drive.
+    pub best_iteration: u32,
+    /// Final drive's error per output channel, percent.
+    #[serde(deserialize_with = "nan::vec")]
+    pub error_pct: Vec<f64>,
+    /// Final drive's united error, percent.
+    #[serde(deserialize_with = "nan::scalar")]
+    pub united_error_pct: f64,
+    /// Against the noise-free target (simulated targets only).
+    #[serde(deserialize_with = "nan::opt_vec")]
+    pub clean_error_pct: Option<Vec<f64>>,
+    /// Final drive against the true force (simulated targets only).
+    #[serde(deserialize_with = "nan::opt_vec")]
+    pub force_error_pct: Option<Vec<f64>>,
+    /// Per-iteration errors.
+    pub history: Vec<HistoryEntry>,
+    /// SHA-256 of the final drive (time order, channels interleaved, f64 little-endian).
+    pub drive_digest: String,
+    /// Wall time of the command, seconds.
+    pub wall_s: f64,
+    /// Processes that ran the campaign (1 for solo, 3 for run).
+    pub processes: u32,
+    /// The run directory.
+    pub run_dir: String,
+    /// Timing histograms (run only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<BTreeMap<String, TimingStats>>,
+    /// Drive blocks late for the rig (run, paced mode only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deadline_misses: Option<u64>,
+}
+
+/// Hex SHA-256 of a drive: samples in time order, channels interleaved, f64 little-endian.
+pub fn drive_digest(drive: &[f64]) -> String {
+    let mut h = Sha256::new();
+    for x in drive {
+        h.update(x.to_le_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl Summary {
+    /// The summary of `result` for the campaign `setup`.
+    pub fn new(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, processes: u32, run_dir: &str) -> Summary {
+        let scenario = &setup.scenario;
+        Summary {
+            scenario: scenario.name.clone(),
+            rigloop_version: env!("CARGO_PKG_VERSION").to_string(),
+            schema: 1,
+            status: result.status.as_str().to_string(),
+            law: result.law.as_str().to_string(),
+            converged: result.status == Status::Converged,
+            iterations: result.iterations,
+            tolerance_pct: scenario.iteration.tolerance_pct,
+            criterion: scenario.iteration.criterion.as_str().to_string(),
+            best_iteration: result.best_iteration,
+            error_pct: result.error_pct.clone(),
+            united_error_pct: result.united_error_pct,
+            clean_error_pct: result.clean_error_pct.clone(),
+            force_error_pct: result.force_error_pct.clone(),
+            history: result
+                .history
+                .iter()
+                .map(|h| HistoryEntry {
+                    iteration: h.iteration,
+                    error_pct: h.error_pct.clone(),
+                    united_error_pct: h.united_error_pct,
+                })
+                .collect(),
+            drive_digest: drive_digest(&result.final_drive),
+            wall_s,
+            processes,
+            run_dir: run_dir.to_string(),
+            timing: None,
+            deadline_misses: None,
+        }
+    }
+
+    /// The exit code (`docs/cli.md`): 0 converged, 1 finished without converging.
+    pub fn exit_code(&self) -> u8 {
+        if self.converged {
+            0
+        } else {
+            1
+        }
+    }
+
+    /// The summary as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".into())
+    }
+}
+
+/// Errors of a diverged cycle are NaN, which JSON writes as `null`; these read `null` back as NaN
+/// so that a summary always round-trips.
+mod nan {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn scalar<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+    }
+
+    pub fn opt_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+        Ok(Option::<Vec<Option<f64>>>::deserialize(d)?.map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
+    }
+}

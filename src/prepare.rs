@@ -1,0 +1,74 @@
+//! From a loaded scenario to a campaign ready to run: the model built and its step checked, the
+//! target simulated under the road force (or the measured one taken as it is), the campaign set
+//! up, and what the pipeline processes are handed. The same for `solo`, `run` and `thesis`.
+
+use crate::error::CliError;
+use crate::load::Loaded;
+use rigloop_estimator::{road_force, CampaignSetup, Target};
+use rigloop_plant::target::simulate_target;
+use rigloop_plant::{Model, SensorNoise, SimulatedRig, Simulator};
+use rigloop_rundir::{ChannelLabel, Channels, Handover};
+use rigloop_scenario::scenario::TargetSource;
+
+/// A campaign ready to run, with the rig model it runs on.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The checked campaign.
+    pub setup: CampaignSetup,
+    /// The rig's model (the simulated rig and the plant process build it).
+    pub model: Model,
+    /// The rig's channel names and units.
+    pub channels: Channels,
+    /// The noise the rig's sensors add (`noise.on = "all"`).
+    pub sensor_noise: Option<SensorNoise>,
+}
+
+impl Prepared {
+    /// A fresh simulated rig (with its sensor noise).
+    pub fn rig(&self) -> SimulatedRig {
+        SimulatedRig::new(Simulator::new(&self.model, self.setup.dt), self.sensor_noise.clone())
+    }
+
+    /// What the supervisor hands to the pipeline processes.
+    pub fn handover(&self) -> Handover {
+        Handover {
+            channels: self.channels.clone(),
+            target: self.setup.target.clone(),
+            sensor_sigma: self.sensor_noise.as_ref().map(|n| n.sigma.clone()),
+        }
+    }
+}
+
+/// Builds and checks the model, simulates the target when it is not measured, and sets up the
+/// campaign; every failure is bad input (exit 2) naming the key.
+pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
+    let scenario = loaded.scenario;
+    let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("model: {e}")))?;
+    let (dt, n) = (scenario.dt(), scenario.samples());
+    rigloop_plant::stability::check_step(&model, dt).map_err(CliError::input)?;
+    let (target, sensor_noise) = match scenario.target.source {
+        TargetSource::File => {
+            let values = loaded.measured.ok_or_else(|| CliError::input("target.file: was not loaded"))?;
+            (Target { values, clean: None, force: None }, None)
+        }
+        TargetSource::Simulated => {
+            let force = road_force(&scenario, model.n_inputs(), n, dt).map_err(CliError::input)?;
+            let lead_in = match scenario.cycle {
+                rigloop_scenario::scenario::CycleKind::Transient => 0,
+                rigloop_scenario::scenario::CycleKind::Periodic => scenario.settle_cycles,
+            };
+            let t = simulate_target(&model, dt, lead_in, force, scenario.seed, scenario.target.noise.as_ref())
+                .map_err(|e| {
+                    CliError::input(format!("target.force: the simulated vehicle diverged under this road force ({e})"))
+                })?;
+            (Target { values: t.values, clean: Some(t.clean), force: Some(t.force) }, t.sensor_noise)
+        }
+    };
+    let channels = Channels {
+        inputs: model.inputs.iter().map(|i| ChannelLabel { name: i.name.clone(), unit: "N".into() }).collect(),
+        outputs: model.outputs.iter().map(|o| ChannelLabel { name: o.name.clone(), unit: o.unit.clone() }).collect(),
+    };
+    let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)
+        .map_err(CliError::input)?;
+    Ok(Prepared { setup, model, channels, sensor_noise })
+}

@@ -1,0 +1,269 @@
+//! `rigloop run`: the campaign as three supervised processes over iceoryx2.
+//!
+//! The supervisor loads the scenario exactly as `solo` does, writes the resolved scenario (and a
+//! measured target) into the run directory, cleans stale runs, starts `rigloop-recorder`,
+//! `rigloop-plant` and `rigloop-estimator` from the directory of its own executable, and then
+//! blocks in `waitpid` (never spins). SIGINT/SIGTERM are forwarded to the children; when a child
+//! fails or dies the others are killed and the run fails (exit 3, or 2 for bad input). Whatever
+//! happens, the run's shared memory and iceoryx2 root path are removed at the end. On success it
+//! merges the estimator's results and the recorder's timing into `summary.json`.
+
+use crate::error::CliError;
+use crate::load::{load, ScenarioArgs};
+use crate::prepare::prepare;
+use rigloop_ipc::{cleanup, cleanup_stale_runs, RunIpc};
+use rigloop_protocol::{Mode, ProcessArgs, WaitMode};
+use rigloop_rundir::{RunDir, Summary};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::time::Instant;
+
+/// Pipeline options of `rigloop run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PipelineArgs {
+    /// free: lock-step, one block in flight; paced: blocks on an absolute real-time schedule.
+    #[arg(long, default_value = "free", value_parser = ["free", "paced"])]
+    pub mode: String,
+    /// Paced mode: multiple of real time (block period = block * dt / pace).
+    #[arg(long, default_value_t = 1.0)]
+    pub pace: f64,
+    /// spin: busy polling (plant and estimator only); event: iceoryx2 events and WaitSet.
+    #[arg(long, default_value = "spin", value_parser = ["spin", "event"])]
+    pub wait: String,
+    /// Diagnostics: use this run id (16 hex digits) instead of a fresh one, so the run's
+    /// shared-memory prefix is known in advance.
+    #[arg(long, hide = true, value_name = "HEX")]
+    pub run_id: Option<String>,
+    /// Fault injection for tests: the plant skips this response sequence number, which the
+    /// estimator must report as lost blocks.
+    #[arg(long, hide = true, value_name = "N")]
+    pub test_skip_sequence: Option<u64>,
+}
+
+/// The pipeline binaries, in start order (the recorder first: the others wait for it).
+pub const PROCESSES: [&str; 3] = ["rigloop-recorder", "rigloop-plant", "rigloop-estimator"];
+
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_signal(sig: libc::c_int) {
+    SIGNAL.store(sig, Ordering::SeqCst);
+}
+
+/// Installs SIGINT/SIGTERM handlers that note the signal, for one that arrives before the
+/// supervisor blocks them (see `supervise`).
+fn install_signal_handlers() {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: a zeroed sigaction is valid; the handler only stores to an atomic, which is
+        // async-signal-safe.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = on_signal as *const () as libc::sighandler_t;
+            libc::sigemptyset(&mut sa.sa_mask);
+            sa.sa_flags = 0;
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
+}
+
+/// The directory holding the pipeline binaries: that of the running executable.
+pub fn binary_dir() -> Result<PathBuf, CliError> {
+    let exe =
+        std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot locate the rigloop executable: {e}")))?;
+    Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
+}
+
+struct Child {
+    name: &'static str,
+    pid: libc::pid_t,
+    status: Option<libc::c_int>,
+}
+
+fn describe(status: libc::c_int) -> String {
+    if libc::WIFSIGNALED(status) {
+        format!("was killed by signal {}", libc::WTERMSIG(status))
+    } else {
+        format!("exited with code {}", libc::WEXITSTATUS(status))
+    }
+}
+
+fn ok(status: libc::c_int) -> bool {
+    libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0
+}
+
+fn kill_all(children: &[Child], sig: libc::c_int) {
+    for c in children.iter().filter(|c| c.status.is_none()) {
+        // SAFETY: kill has no memory-safety preconditions; the pid is our unreaped child.
+        unsafe {
+            libc::kill(c.pid, sig);
+        }
+    }
+}
+
+/// Blocks until every child exited; forwards signals; kills the rest after a failure. Returns
+/// the first failing child (index) and the signal that interrupted the run, if any.
+///
+/// SIGINT, SIGTERM and SIGCHLD are blocked and taken with `sigtimedwait`, so a signal that
+/// arrives at any moment is seen (a plain blocking `waitpid` could miss one that lands just
+/// before it is entered); the timeout only bounds how long a missed SIGCHLD could go unnoticed.
+fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
+    let mut failed = None;
+    let mut interrupted = None;
+    // SAFETY: plain signal-set manipulation on a zeroed sigset_t owned here.
+    let set = unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGCHLD] {
+            libc::sigaddset(&mut set, sig);
+        }
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+        set
+    };
+    let forward = |children: &[Child], sig: i32, interrupted: &mut Option<i32>| {
+        interrupted.get_or_insert(sig);
+        kill_all(children, sig);
+    };
+    while children.iter().any(|c| c.status.is_none()) {
+        // A signal caught by the handler before the mask took effect.
+        let early = SIGNAL.swap(0, Ordering::SeqCst);
+        if early != 0 {
+            forward(children, early, &mut interrupted);
+        }
+        // Reap whatever has exited.
+        loop {
+            let mut status: libc::c_int = 0;
+            // SAFETY: status is a valid out pointer; -1 with WNOHANG polls any child.
+            let pid = unsafe { libc::waitpid(-1, &mut status, libc::WNOHANG) };
+            if pid == 0 {
+                break;
+            }
+            if pid < 0 {
+                // ECHILD: nothing left to wait for.
+                for c in children.iter_mut().filter(|c| c.status.is_none()) {
+                    c.status = Some(0);
+                }
+                break;
+            }
+            if let Some(i) = children.iter().position(|c| c.pid == pid) {
+                children[i].status = Some(status);
+                if !ok(status) && failed.is_none() && interrupted.is_none() {
+                    failed = Some(i);
+                    kill_all(children, libc::SIGKILL);
+                }
+            }
+        }
+        if children.iter().all(|c| c.status.is_some()) {
+            break;
+        }
+        let timeout = libc::timespec { tv_sec: 0, tv_nsec: 200_000_000 };
+        // SAFETY: set and timeout are valid; a null info pointer is allowed.
+        let sig = unsafe { libc::sigtimedwait(&set, std::ptr::null_mut(), &timeout) };
+        if sig == libc::SIGINT || sig == libc::SIGTERM {
+            forward(children, sig, &mut interrupted);
+        }
+    }
+    // SAFETY: restores the mask set above.
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+    }
+    (failed, interrupted)
+}
+
+/// Runs the campaign as three processes and returns the merged summary (also in `summary.json`).
+pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, CliError> {
+    let t0 = Instant::now();
+    if !(pipeline.pace.is_finite() && pipeline.pace > 0.0) {
+        return Err(CliError::input(format!("--pace {} is not a positive number", pipeline.pace)));
+    }
+    let mode = if pipeline.mode == "paced" { Mode::Paced } else { Mode::Free };
+    let wait = if pipeline.wait == "event" { WaitMode::Event } else { WaitMode::Spin };
+    let bin_dir = binary_dir()?;
+    let bins: Vec<PathBuf> = PROCESSES.iter().map(|n| bin_dir.join(n)).collect();
+    if let Some(missing) = bins.iter().find(|b| !b.is_file()) {
+        return Err(CliError::runtime(format!(
+            "{} is missing: build the pipeline binaries with `cargo build --release --workspace --bins`",
+            missing.display()
+        )));
+    }
+    let prepared = prepare(load(scenario)?)?;
+    let name = prepared.setup.scenario.name.clone();
+    let dir = RunDir::new(scenario.out.clone().unwrap_or_else(|| crate::default_run_dir(&name)));
+    dir.create().map_err(CliError::runtime)?;
+    let pdir = dir.pipeline_dir();
+    let _ = std::fs::remove_dir_all(&pdir);
+    std::fs::create_dir_all(&pdir).map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", pdir.display())))?;
+    dir.write_scenario(&prepared.setup.scenario).map_err(CliError::runtime)?;
+    dir.write_handover(&prepared.handover()).map_err(CliError::runtime)?;
+    drop(prepared);
+    if let Err(e) = cleanup_stale_runs() {
+        eprintln!("warning: stale runs not cleaned: {e}");
+    }
+    let run_id = match &pipeline.run_id {
+        Some(v) => u64::from_str_radix(v.trim(), 16)
+            .map_err(|_| CliError::input(format!("--run-id {v} is not a hexadecimal run id")))?,
+        None => RunIpc::fresh_run_id(),
+    };
+    let args = ProcessArgs {
+        run_id,
+        run_dir: dir.path().to_path_buf(),
+        mode,
+        pace: pipeline.pace,
+        wait,
+        quiet: scenario.quiet,
+        skip_sequence: pipeline.test_skip_sequence,
+    }
+    .to_args();
+    install_signal_handlers();
+    let mut children = Vec::new();
+    let mut spawn_error = None;
+    for (name, bin) in PROCESSES.iter().zip(&bins) {
+        match std::process::Command::new(bin)
+            .args(&args)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+        {
+            Ok(c) => children.push(Child { name, pid: c.id() as libc::pid_t, status: None }),
+            Err(e) => {
+                spawn_error = Some(CliError::runtime(format!("cannot start {}: {e}", bin.display())));
+                kill_all(&children, libc::SIGKILL);
+                break;
+            }
+        }
+    }
+    let (failed, interrupted) = supervise(&mut children);
+    let cleaned = cleanup(run_id);
+    if let Some(e) = spawn_error {
+        return Err(e);
+    }
+    if let Some(sig) = interrupted {
+        let name = if sig == libc::SIGINT { "SIGINT" } else { "SIGTERM" };
+        return Err(CliError::runtime(format!(
+            "rigloop run was interrupted by {name}; its processes were stopped and its shared memory removed"
+        )));
+    }
+    if let Some(i) = failed {
+        let c = &children[i];
+        let status = c.status.unwrap_or(0);
+        let detail = dir.read_process_error(c.name.trim_start_matches("rigloop-"));
+        let code = if libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 2 { 2 } else { 3 };
+        let message = match detail {
+            Some(d) => format!("the {} process failed: {d}", c.name),
+            None => format!("the {} process {}; the run was stopped", c.name, describe(status)),
+        };
+        return Err(CliError { code, message });
+    }
+    if let Err(e) = cleaned {
+        eprintln!("warning: shared memory of run {run_id:016x} not fully removed: {e}");
+    }
+    let mut summary: Summary = rigloop_rundir::read_json(&dir.estimator_summary()).map_err(CliError::runtime)?;
+    let timing = dir.read_timing().map_err(CliError::runtime)?;
+    summary.timing = Some(timing.timing);
+    summary.deadline_misses = timing.deadline_misses;
+    summary.processes = 3;
+    summary.run_dir = dir.path().display().to_string();
+    summary.wall_s = t0.elapsed().as_secs_f64();
+    dir.write_summary(&summary).map_err(CliError::runtime)?;
+    let _ = std::fs::remove_dir_all(&pdir);
+    crate::report::render_or_warn(dir.path());
+    Ok(summary)
+}
