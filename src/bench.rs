@@ -15,6 +15,7 @@ pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<
     opts.iterations = iterations as _;
     opts.touch = touch.parse().map_err(CliError::input)?;
     let exe = std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
+    install_stop_handlers();
     let results = bench::latency(&opts, &|| {
         let mut c = Command::new(&exe);
         c.arg("bench-pong");
@@ -40,6 +41,26 @@ pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<
         }
     }
     Ok(())
+}
+
+extern "C" fn on_stop(_sig: libc::c_int) {
+    bench::request_stop();
+}
+
+/// SIGINT/SIGTERM stop the benchmark at its next round trip, so that it kills its pong child
+/// and removes its shared memory instead of leaving both behind.
+fn install_stop_handlers() {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: a zeroed sigaction is valid; the handler only stores to an atomic, which is
+        // async-signal-safe.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = on_stop as *const () as libc::sighandler_t;
+            libc::sigemptyset(&mut sa.sa_mask);
+            sa.sa_flags = 0;
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
 }
 
 /// The pong side.

@@ -3,8 +3,10 @@
 //! and the supervisor of the process pipeline).
 
 pub mod bench;
+pub mod channels;
 pub mod error;
 pub mod load;
+pub mod outdir;
 pub mod prepare;
 pub mod progress;
 pub mod report;
@@ -22,14 +24,23 @@ pub fn default_run_dir(scenario: &str) -> PathBuf {
     PathBuf::from("runs").join(format!("{scenario}-{stamp}-{}", std::process::id()))
 }
 
+/// `1 iteration`, `2 iterations`.
+pub fn plural(n: u64, word: &str) -> String {
+    if n == 1 {
+        format!("1 {word}")
+    } else {
+        format!("{n} {word}s")
+    }
+}
+
 /// A short human-readable summary (what `run`/`solo` print without `--json`).
 pub fn summary_text(s: &Summary) -> String {
     let errs: Vec<String> = s.error_pct.iter().map(|e| format!("{e:.4}")).collect();
     let mut out = format!(
-        "{}: {} after {} iterations (best {}, law {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
+        "{}: {} after {} (best {}, law {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
         s.scenario,
         s.status,
-        s.iterations,
+        plural(s.iterations as u64, "iteration"),
         s.best_iteration,
         s.law,
         errs.join(", "),
@@ -37,6 +48,12 @@ pub fn summary_text(s: &Summary) -> String {
         s.tolerance_pct,
         s.criterion
     );
+    if let Some(a) = &s.abort {
+        out += &format!(
+            "  aborted by the drive limit: input '{}' would reach {} at sample {} (limit {}) even at gain {}\n",
+            a.input, a.peak, a.sample, a.limit, a.gain
+        );
+    }
     if let Some(c) = &s.clean_error_pct {
         let v: Vec<String> = c.iter().map(|e| format!("{e:.4}")).collect();
         out += &format!("  against the clean target: [{}] %\n", v.join(", "));

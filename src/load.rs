@@ -4,6 +4,7 @@
 use crate::error::CliError;
 use rigloop_formats::convert::read_time_history;
 use rigloop_plant::Model;
+use rigloop_rundir::TargetChannels;
 use rigloop_scenario::builtin::{load_builtin, DEFAULT_SCENARIO};
 use rigloop_scenario::scenario::{Override, Scenario, TargetSource};
 use std::path::{Path, PathBuf};
@@ -18,7 +19,8 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
     /// Measured target (RPC-III .rsp/.tim or .csv): sets target.source = "file"; dt and samples
-    /// come from the file; channels match the model's outputs by name, else by order.
+    /// come from the file (a later --set samples=N takes the first N); channels match the
+    /// model's outputs by name when every output is named, by order when none is.
     #[arg(long, value_name = "FILE")]
     pub target: Option<PathBuf>,
     /// Run directory (default runs/<scenario>-<UTC time>-<pid>/).
@@ -34,8 +36,50 @@ pub struct ScenarioArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Remove a scenario key so the product default applies, e.g. --unset iteration.first_gain.
+    /// `--set` and `--unset` apply in command-line order.
     #[arg(long = "unset", value_name = "KEY")]
     pub unset: Vec<String>,
+    /// Sample interval in seconds of a CSV target without a time column.
+    #[arg(long, value_name = "SECONDS")]
+    pub dt: Option<f64>,
+    /// Empty a non-empty --out directory before the run (without it, a non-empty --out is
+    /// refused).
+    #[arg(long)]
+    pub force: bool,
+    /// The `--set`/`--unset` arguments in command-line order (filled from the parsed command
+    /// line by [`ScenarioArgs::order_overrides`]; when empty, sets apply before unsets).
+    #[arg(skip)]
+    pub ordered: Vec<OverrideArg>,
+}
+
+/// One `--set` or `--unset` argument, as given.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OverrideArg {
+    /// `--set KEY=VALUE`.
+    Set(String),
+    /// `--unset KEY`.
+    Unset(String),
+}
+
+impl ScenarioArgs {
+    /// Records the command-line order of `--set` and `--unset` from the parsed `matches` of
+    /// the subcommand, so that a later argument wins whichever kind it is.
+    pub fn order_overrides(&mut self, matches: &clap::ArgMatches) {
+        let indexed = |id: &str| -> Vec<usize> { matches.indices_of(id).map(|i| i.collect()).unwrap_or_default() };
+        let mut all: Vec<(usize, OverrideArg)> = Vec::new();
+        all.extend(indexed("set").into_iter().zip(&self.set).map(|(i, v)| (i, OverrideArg::Set(v.clone()))));
+        all.extend(indexed("unset").into_iter().zip(&self.unset).map(|(i, v)| (i, OverrideArg::Unset(v.clone()))));
+        all.sort_by_key(|(i, _)| *i);
+        self.ordered = all.into_iter().map(|(_, o)| o).collect();
+    }
+
+    fn overrides(&self) -> Vec<OverrideArg> {
+        if self.ordered.len() == self.set.len() + self.unset.len() {
+            return self.ordered.clone();
+        }
+        let sets = self.set.iter().map(|s| OverrideArg::Set(s.clone()));
+        sets.chain(self.unset.iter().map(|u| OverrideArg::Unset(u.clone()))).collect()
+    }
 }
 
 /// A scenario ready to set up, with its measured target (model outputs' order, interleaved).
@@ -45,25 +89,34 @@ pub struct Loaded {
     pub scenario: Scenario,
     /// Measured target values for `target.source = "file"`.
     pub measured: Option<Vec<f64>>,
+    /// How the measured target's columns were matched to the outputs.
+    pub target_channels: Option<TargetChannels>,
+    /// What was not applied as written (also printed on stderr).
+    pub warnings: Vec<String>,
 }
 
-/// Loads the scenario the options name and, for a file target, its data.
+/// Loads the scenario the options name and, for a file target, its data. Warnings are printed
+/// on stderr as they are found (and kept in [`Loaded::warnings`]); the channel mapping is
+/// printed unless `--quiet`.
 pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
     let mut overrides = Vec::new();
-    for s in &args.set {
-        overrides.push(Override::parse_set(s).map_err(CliError::input)?);
-    }
-    for u in &args.unset {
-        overrides.push(Override::parse_unset(u).map_err(CliError::input)?);
-    }
+    let mut warnings = Vec::new();
     let mut target_th = None;
     if let Some(t) = &args.target {
-        let th = read_time_history(t, None).map_err(CliError::input)?;
+        let th = read_time_history(t, args.dt).map_err(CliError::input)?;
+        let abs = std::path::absolute(t).unwrap_or_else(|_| t.clone());
+        // The file's facts come first, so that a later --set (samples) is applied over them.
         overrides.push(Override::Set("target.source".into(), toml::Value::String("file".into())));
-        overrides.push(Override::Set("target.file".into(), toml::Value::String(t.display().to_string())));
+        overrides.push(Override::Set("target.file".into(), toml::Value::String(abs.display().to_string())));
         overrides.push(Override::Set("dt".into(), toml::Value::Float(th.dt)));
         overrides.push(Override::Set("samples".into(), toml::Value::Integer(th.samples() as i64)));
         target_th = Some(th);
+    }
+    for o in args.overrides() {
+        overrides.push(match o {
+            OverrideArg::Set(s) => Override::parse_set(&s).map_err(CliError::input)?,
+            OverrideArg::Unset(u) => Override::parse_unset(&u).map_err(CliError::input)?,
+        });
     }
     let (mut scenario, base_dir) = match &args.config {
         Some(path) => {
@@ -75,30 +128,35 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
             (load_builtin(name, &overrides).map_err(CliError::input)?, PathBuf::new())
         }
     };
+    let mut warn = |w: String| {
+        eprintln!("warning: {w}");
+        warnings.push(w);
+    };
+    let mut target_channels = None;
     let measured = if scenario.target.source == TargetSource::File {
         let file = scenario.target.file.clone().unwrap_or_default();
+        let path = if file.is_absolute() { file.clone() } else { base_dir.join(&file) };
         let th = match target_th {
             Some(th) => th,
-            None => {
-                let path = if file.is_absolute() { file.clone() } else { base_dir.join(&file) };
-                let th = read_time_history(&path, scenario.dt).map_err(CliError::input)?;
-                if let Some(dt) = scenario.dt {
-                    if (dt - th.dt).abs() > 1e-9 * dt.abs() {
-                        return Err(CliError::input(format!(
-                            "{}: DELTA_T is {} s but the scenario sets dt = {dt} s",
-                            path.display(),
-                            th.dt
-                        )));
-                    }
-                }
-                th
-            }
+            None => read_time_history(&path, args.dt.or(scenario.dt)).map_err(CliError::input)?,
         };
-        let name = file.display().to_string();
+        let name = path.display().to_string();
         if !(th.dt.is_finite() && th.dt > 0.0) {
             return Err(CliError::input(format!("{name}: sample interval {} s is not a positive number", th.dt)));
         }
+        for (what, dt) in [("the scenario sets dt =", scenario.dt), ("--dt is", args.dt)] {
+            if let Some(dt) = dt {
+                if (dt - th.dt).abs() > 1e-9 * dt.abs() {
+                    return Err(CliError::input(format!(
+                        "{name}: DELTA_T is {} s but {what} {dt} s",
+                        th.dt
+                    )));
+                }
+            }
+        }
         scenario.dt = Some(th.dt);
+        // The run's scenario.toml must find the file from anywhere: keep it by absolute path.
+        scenario.target.file = Some(std::path::absolute(&path).unwrap_or(path.clone()));
         let samples = scenario.samples.unwrap_or(th.samples());
         if samples > th.samples() {
             return Err(CliError::input(format!(
@@ -106,41 +164,51 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
                 th.samples()
             )));
         }
+        if samples < th.samples() {
+            warn(format!(
+                "samples = {samples}: only the first {samples} of the {} samples in {name} are the target",
+                th.samples()
+            ));
+        }
+        if scenario.target.noise.is_some() {
+            warn(format!(
+                "target.noise is ignored: noise is added only to simulated targets, and {name} is measured"
+            ));
+        }
         scenario.samples = Some(samples);
         scenario.validate("scenario").map_err(CliError::input)?;
         let model = Model::from_spec(&scenario.model).map_err(CliError::input)?;
-        Some(match_channels(&model, &th, &name, samples)?)
+        let (values, map) = match_channels(&model, &th, &name, samples)?;
+        if !args.quiet {
+            let outputs: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+            eprintln!("{}", crate::channels::describe_mapping(&name, &outputs, &map));
+        }
+        target_channels = Some(map);
+        Some(values)
     } else {
+        if let Some(dt) = args.dt {
+            return Err(CliError::input(format!(
+                "--dt {dt}: applies only to a measured CSV target (--target or target.file); set the simulated sample interval with --set dt={dt}"
+            )));
+        }
         scenario.dt = Some(scenario.dt());
         scenario.samples = Some(scenario.samples());
         None
     };
-    Ok(Loaded { scenario, measured })
+    Ok(Loaded { scenario, measured, target_channels, warnings })
 }
 
-/// The file's channels in the model's output order: by name when the file names every output,
-/// else by order when the counts agree.
+/// The file's channels in the model's output order (`crate::channels` says how they are
+/// matched), with the mapping used.
 fn match_channels(
     model: &Model,
     th: &rigloop_formats::TimeHistory,
     file: &str,
     samples: usize,
-) -> Result<Vec<f64>, CliError> {
+) -> Result<(Vec<f64>, TargetChannels), CliError> {
     let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
-    let by_name: Option<Vec<usize>> =
-        names.iter().map(|n| th.channels.iter().position(|c| c.name.trim().eq_ignore_ascii_case(n))).collect();
-    let order: Vec<usize> = match by_name {
-        Some(idx) => idx,
-        None if th.n_channels() == names.len() => (0..names.len()).collect(),
-        None => {
-            return Err(CliError::input(format!(
-            "{file}: holds {} channels but the model has {} outputs ({}), and its channel names do not name them all",
-            th.n_channels(),
-            names.len(),
-            names.join(", ")
-        )))
-        }
-    };
+    let columns: Vec<&str> = th.channels.iter().map(|c| c.name.as_str()).collect();
+    let (order, map) = crate::channels::map_channels(&names, &columns, file).map_err(CliError::input)?;
     let mut out = Vec::with_capacity(samples * names.len());
     for i in 0..samples {
         for &c in &order {
@@ -154,5 +222,5 @@ fn match_channels(
             out.push(v);
         }
     }
-    Ok(out)
+    Ok((out, map))
 }

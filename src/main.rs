@@ -1,6 +1,6 @@
 //! `rigloop`: time waveform replication for servo-hydraulic test rigs. The orchestrator CLI.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use rigloop::error::CliError;
 use rigloop::load::ScenarioArgs;
 use std::path::PathBuf;
@@ -117,11 +117,27 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    // --set and --unset apply in command-line order, which only the matches know.
+    let json = match (&mut cli.command, matches.subcommand()) {
+        (Command::Run { scenario, .. } | Command::Solo { scenario }, Some((_, sub))) => {
+            scenario.order_overrides(sub);
+            scenario.json
+        }
+        (Command::Thesis { json, .. }, _) => *json,
+        (Command::Bench { which: BenchCommand::Latency { json, .. } }, _) => *json,
+        _ => false,
+    };
     match dispatch(cli.command) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("rigloop: {e}");
+            if json {
+                // --json promises one object on stdout, failures included.
+                let o = serde_json::json!({ "status": "error", "exit_code": e.code, "message": e.message });
+                println!("{o}");
+            }
             ExitCode::from(e.code)
         }
     }

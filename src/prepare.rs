@@ -7,7 +7,7 @@ use crate::load::Loaded;
 use rigloop_estimator::{road_force, CampaignSetup, Target};
 use rigloop_plant::target::simulate_target;
 use rigloop_plant::{Model, SensorNoise, SimulatedRig, Simulator};
-use rigloop_rundir::{ChannelLabel, Channels, Handover};
+use rigloop_rundir::{ChannelLabel, Channels, Handover, TargetChannels};
 use rigloop_scenario::scenario::TargetSource;
 
 /// A campaign ready to run, with the rig model it runs on.
@@ -21,6 +21,10 @@ pub struct Prepared {
     pub channels: Channels,
     /// The noise the rig's sensors add (`noise.on = "all"`).
     pub sensor_noise: Option<SensorNoise>,
+    /// How a measured target's columns were matched to the outputs.
+    pub target_channels: Option<TargetChannels>,
+    /// What the loader did not apply as written.
+    pub warnings: Vec<String>,
 }
 
 impl Prepared {
@@ -37,12 +41,18 @@ impl Prepared {
             sensor_sigma: self.sensor_noise.as_ref().map(|n| n.sigma.clone()),
         }
     }
+
+    /// Adds what the loader found (channel mapping, warnings) to a campaign's summary.
+    pub fn annotate(&self, summary: &mut rigloop_rundir::Summary) {
+        summary.target_channels = self.target_channels.clone();
+        summary.warnings.extend(self.warnings.iter().cloned());
+    }
 }
 
 /// Builds and checks the model, simulates the target when it is not measured, and sets up the
 /// campaign; every failure is bad input (exit 2) naming the key.
 pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
-    let scenario = loaded.scenario;
+    let (scenario, target_channels, warnings) = (loaded.scenario, loaded.target_channels, loaded.warnings);
     let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("model: {e}")))?;
     let (dt, n) = (scenario.dt(), scenario.samples());
     rigloop_plant::stability::check_step(&model, dt).map_err(CliError::input)?;
@@ -70,5 +80,5 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
     };
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)
         .map_err(CliError::input)?;
-    Ok(Prepared { setup, model, channels, sensor_noise })
+    Ok(Prepared { setup, model, channels, sensor_noise, target_channels, warnings })
 }

@@ -29,6 +29,13 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
         return Err(CliError::input(format!("{}: not a run directory", dir.display())));
     }
     let run = RunDir::new(dir);
+    let inputs = [run.summary_json(), run.convergence_csv(), run.frf_csv(), run.target_rsp(), run.response_rsp()];
+    if !inputs.iter().any(|p| p.is_file()) {
+        return Err(CliError::input(format!(
+            "{}: not a run directory (it holds none of summary.json, convergence.csv, frf.csv, target.rsp, response.rsp)",
+            dir.display()
+        )));
+    }
     let summary: Option<Summary> = run.read_summary().map_err(CliError::input)?;
     let name = summary.as_ref().map(|s| s.scenario.clone()).unwrap_or_else(|| dir.display().to_string());
     let plots_dir = dir.join("plots");

@@ -48,11 +48,13 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let prepared = prepare(load(args)?)?;
     let scenario = &prepared.setup.scenario;
     let mut progress = Progress::new(&scenario.name, scenario.iteration.tolerance_pct, args.quiet);
-    let dir = RunDir::new(args.out.clone().unwrap_or_else(|| crate::default_run_dir(&scenario.name)));
+    let dir = crate::outdir::choose(args.out.as_deref(), args.force, &scenario.name)?;
     let outcome = run_prepared(prepared, &mut progress)?;
     progress.finish();
     let run_dir = dir.path().display().to_string();
     write_run_dir(&dir, &outcome, || {
-        Summary::new(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir)
+        let mut s = Summary::new(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir);
+        outcome.prepared.annotate(&mut s);
+        s
     })
 }

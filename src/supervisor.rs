@@ -13,7 +13,7 @@ use crate::load::{load, ScenarioArgs};
 use crate::prepare::prepare;
 use rigloop_ipc::{cleanup, cleanup_stale_runs, RunIpc};
 use rigloop_protocol::{Mode, ProcessArgs, WaitMode};
-use rigloop_rundir::{RunDir, Summary};
+use rigloop_rundir::Summary;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::Instant;
@@ -186,7 +186,13 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     }
     let prepared = prepare(load(scenario)?)?;
     let name = prepared.setup.scenario.name.clone();
-    let dir = RunDir::new(scenario.out.clone().unwrap_or_else(|| crate::default_run_dir(&name)));
+    let dir = crate::outdir::choose(scenario.out.as_deref(), scenario.force, &name)?;
+    let (target_channels, mut warnings) = (prepared.target_channels.clone(), prepared.warnings.clone());
+    if mode == Mode::Free && pipeline.pace != 1.0 {
+        let w = format!("--pace {} is ignored: it applies only with --mode paced", pipeline.pace);
+        eprintln!("warning: {w}");
+        warnings.push(w);
+    }
     dir.create().map_err(CliError::runtime)?;
     let pdir = dir.pipeline_dir();
     let _ = std::fs::remove_dir_all(&pdir);
@@ -261,6 +267,8 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     summary.deadline_misses = timing.deadline_misses;
     summary.processes = 3;
     summary.run_dir = dir.path().display().to_string();
+    summary.target_channels = target_channels;
+    summary.warnings.extend(warnings);
     summary.wall_s = t0.elapsed().as_secs_f64();
     dir.write_summary(&summary).map_err(CliError::runtime)?;
     let _ = std::fs::remove_dir_all(&pdir);

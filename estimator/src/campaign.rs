@@ -11,7 +11,7 @@
 use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPlan};
 use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
-use crate::setup::CampaignSetup;
+use crate::setup::{limit_excess, CampaignSetup, DriveAbort};
 use crate::spectrum::CycleFft;
 use rigloop_scenario::play::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::scenario::{Criterion, LawKind};
@@ -100,6 +100,8 @@ pub struct CampaignResult {
     pub force_error_pct: Option<Vec<f64>>,
     /// The identified FRF (all lines inactive when identification itself diverged).
     pub frf: FrfMatrix,
+    /// What stopped an aborted campaign: the worst sample of the smallest step tried.
+    pub abort: Option<DriveAbort>,
 }
 
 /// What happened when a play was completed.
@@ -159,6 +161,7 @@ pub struct Campaign<'s> {
     gain: f64,
     gain_used: f64,
     k: u32,
+    abort: Option<DriveAbort>,
 }
 
 impl<'s> Campaign<'s> {
@@ -195,6 +198,7 @@ impl<'s> Campaign<'s> {
             gain: scn.iteration.first_gain.unwrap_or(scn.iteration.gain),
             gain_used: 0.0,
             k: 0,
+            abort: None,
         }
     }
 
@@ -239,16 +243,20 @@ impl<'s> Campaign<'s> {
             Stage::Iterate => {
                 if self.pending.is_none() {
                     let limit = self.setup.drive_limit.as_deref();
-                    let Some(used) = limited_candidate(
+                    let used = match limited_candidate(
                         &self.drive,
                         &self.step,
                         self.gain,
                         limit,
                         self.setup.n_in,
                         &mut self.candidate,
-                    ) else {
-                        self.stage = Stage::Done(Status::Aborted);
-                        return None;
+                    ) {
+                        Ok(used) => used,
+                        Err(abort) => {
+                            self.abort = Some(abort);
+                            self.stage = Stage::Done(Status::Aborted);
+                            return None;
+                        }
                     };
                     std::mem::swap(&mut self.drive, &mut self.candidate);
                     self.gain_used = used;
@@ -405,6 +413,7 @@ impl<'s> Campaign<'s> {
             clean_error_pct,
             force_error_pct,
             frf,
+            abort: self.abort,
         }
     }
 }
@@ -431,7 +440,7 @@ pub fn run_campaign(
 }
 
 /// Writes `drive + g * step` into `out` for the first `g` in gain, gain/2, gain/4, gain/8 that
-/// respects the limit; `None` when none does.
+/// respects the limit; when none does, the worst sample of the gain/8 candidate.
 fn limited_candidate(
     drive: &[f64],
     step: &[f64],
@@ -439,22 +448,20 @@ fn limited_candidate(
     limit: Option<&[f64]>,
     n_in: usize,
     out: &mut [f64],
-) -> Option<f64> {
+) -> Result<f64, DriveAbort> {
     let mut g = gain;
+    let mut worst = None;
     for _ in 0..4 {
         for ((o, d), s) in out.iter_mut().zip(drive).zip(step) {
             *o = d + g * s;
         }
-        let ok = match limit {
-            None => true,
-            Some(l) => out.chunks_exact(n_in).all(|frame| frame.iter().zip(l).all(|(x, lim)| x.abs() <= *lim)),
-        };
-        if ok {
-            return Some(g);
+        worst = limit.and_then(|l| limit_excess(out, l, n_in)).map(|a| DriveAbort { gain: g, ..a });
+        if worst.is_none() {
+            return Ok(g);
         }
         g *= 0.5;
     }
-    None
+    Err(worst.expect("set by the last attempt"))
 }
 
 /// True when a criterion error meets the tolerance.

@@ -21,7 +21,7 @@ pub use campaign::{
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;
 pub use law::{CorrectionLaw, FixedFrfLaw, LawPlanner, PlayedCycle};
-pub use setup::{road_force, CampaignSetup, SetupError, Target};
+pub use setup::{limit_excess, road_force, CampaignSetup, DriveAbort, SetupError, Target};
 
 /// Largest input or output count of the per-line algebra.
 pub const MAX_CHANNELS: usize = 16;

@@ -96,6 +96,9 @@ impl CampaignSetup {
                 ))
             }
         };
+        if let Some(limit) = &drive_limit {
+            check_identification_limit(scenario, &inputs, limit, n, dt)?;
+        }
         let shape = |key: &str, v: &[f64], channels: usize| {
             if v.len() != n * channels {
                 return Err(invalid(
@@ -134,6 +137,68 @@ impl CampaignSetup {
             CycleKind::Periodic => self.scenario.settle_cycles,
         }
     }
+}
+
+/// The drive sample that breaks a limit most: where `|x| / limit` is largest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveAbort {
+    /// Input (drive channel) index.
+    pub input: usize,
+    /// Sample of the cycle.
+    pub sample: usize,
+    /// The drive value there.
+    pub peak: f64,
+    /// That input's limit.
+    pub limit: f64,
+    /// The gain of the step that produced the drive (0 for identification).
+    pub gain: f64,
+}
+
+/// The worst sample of `drive` (`n_in` inputs interleaved) over `limit`, `None` when every
+/// sample respects it. Allocates nothing: it runs before every drive cycle.
+pub fn limit_excess(drive: &[f64], limit: &[f64], n_in: usize) -> Option<DriveAbort> {
+    let mut worst: Option<DriveAbort> = None;
+    let mut worst_ratio = 1.0;
+    for (i, frame) in drive.chunks_exact(n_in).enumerate() {
+        for (j, (x, lim)) in frame.iter().zip(limit).enumerate() {
+            // NaN never compares within the limit.
+            let within = x.abs() <= *lim;
+            let ratio = if x.is_nan() { f64::INFINITY } else { x.abs() / lim };
+            if !within && (worst.is_none() || ratio > worst_ratio) {
+                worst_ratio = ratio;
+                worst = Some(DriveAbort { input: j, sample: i, peak: *x, limit: *lim, gain: 0.0 });
+            }
+        }
+    }
+    worst
+}
+
+/// Renders every identification play and refuses a scenario whose identification signal
+/// would drive an input over its limit: the check happens before anything is played.
+fn check_identification_limit(
+    scenario: &Scenario,
+    inputs: &[String],
+    limit: &[f64],
+    n: usize,
+    dt: f64,
+) -> Result<(), SetupError> {
+    let id = &scenario.identification;
+    let plan = crate::frf::plan_identification(id, n, dt, inputs.len(), scenario.settle_cycles, scenario.seed);
+    let mut fft = CycleFft::new(n);
+    let mut drive = vec![0.0; n * inputs.len()];
+    for index in 0..plan.requests.len() {
+        plan.render(index, &mut fft, &mut drive);
+        if let Some(a) = limit_excess(&drive, limit, inputs.len()) {
+            return Err(invalid(
+                "iteration.drive_limit",
+                format!(
+                    "input '{}' would be driven to {} at sample {} by identification play {} (identification.amplitude = {}), over its drive limit {}; nothing was played: lower identification.amplitude or raise the limit",
+                    inputs[a.input], a.peak, a.sample, index + 1, id.amplitude, a.limit
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The road forces of a simulated target, one cycle of `n` samples at `dt`, inputs interleaved

@@ -3,7 +3,8 @@
 
 mod common;
 
-use common::run;
+use common::{run, run_recorded};
+use rigloop_scenario::play::Phase;
 use rigloop_estimator::Status;
 use rigloop_scenario::builtin::load_builtin;
 use rigloop_scenario::scenario::{Override, Scenario};
@@ -47,11 +48,13 @@ fn linear_sdof_thesis_cases_converge_in_one_iteration() {
 }
 
 #[test]
-fn half_car_thesis_cases_need_no_more_iterations_than_the_thesis() {
-    for (name, thesis) in [("thesis-4dof-lin", 13), ("thesis-4dof-nl", 29)] {
+fn half_car_thesis_cases_converge_in_the_products_iteration_counts() {
+    // The thesis needed 13 and 29; the product's (deterministic) counts are far lower, and a
+    // bound at the thesis' figures would let a large regression pass unnoticed.
+    for (name, ours) in [("thesis-4dof-lin", 5), ("thesis-4dof-nl", 6)] {
         let r = run(&builtin(name, &[]));
         assert_eq!(r.status, Status::Converged, "{name}");
-        assert!(r.iterations <= thesis, "{name}: {} iterations", r.iterations);
+        assert_eq!(r.iterations, ours, "{name}: {} iterations", r.iterations);
         assert!(r.error_pct.iter().all(|e| *e <= 1.5), "{name}: {:?}", r.error_pct);
     }
 }
@@ -86,24 +89,90 @@ fn same_scenario_gives_bit_identical_drives_and_seed_changes_them() {
 }
 
 #[test]
-fn final_drive_is_the_best_played_one() {
-    let r = run(&builtin("thesis-2dof-nl-snr12", &[]));
-    let best = r.history.iter().min_by(|a, b| a.united_error_pct.partial_cmp(&b.united_error_pct).unwrap()).unwrap();
+fn final_drive_is_the_best_played_one_not_the_last() {
+    // A diverging campaign's last cycle is its worst: the best is an earlier one.
+    let r = run(&builtin("thesis-1dof-nl-cosine", &[]));
+    assert_eq!(r.status, Status::Diverged);
+    assert!(r.best_iteration >= 1 && r.best_iteration < r.iterations, "best {} of {}", r.best_iteration, r.iterations);
+    let finite = r.history.iter().filter(|h| h.united_error_pct.is_finite());
+    let best = finite.min_by(|a, b| a.united_error_pct.partial_cmp(&b.united_error_pct).unwrap()).unwrap();
     assert_eq!(r.best_iteration, best.iteration);
-    assert!((r.united_error_pct - best.united_error_pct).abs() < 1e-12);
+    let last = r.history.last().unwrap();
+    assert!(!(last.united_error_pct <= best.united_error_pct), "the last cycle must be worse than the best");
+    // The reported errors are those of the best cycle's drive, recomputed from its response.
+    assert_eq!(r.united_error_pct.to_bits(), best.united_error_pct.to_bits());
+    assert_eq!(r.error_pct, best.error_pct);
+}
+
+/// The true road force's peak of a simulated scenario.
+fn force_peak(s: &Scenario) -> f64 {
+    let (setup, _) = common::prepare(s).unwrap();
+    setup.target.force.unwrap().iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 #[test]
-fn drive_limit_is_never_exceeded_and_aborts_when_halving_cannot_help() {
-    // A generous limit: every played drive respects it.
-    let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", "[14000.0]")]);
-    let r = run(&s);
-    assert!(r.final_drive.iter().all(|x| x.abs() <= 14000.0));
-    // A limit under the true force's peak cannot be met: the campaign aborts.
-    let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", "[100.0]")]);
-    let r = run(&s);
+fn drive_limit_below_the_force_peak_binds_halves_the_step_and_is_never_exceeded() {
+    let base = builtin("thesis-2dof-lin", &[]);
+    let peak = force_peak(&base);
+    let gain = base.iteration.gain;
+    // Without a limit the drive goes past each of these limits: the limit is what holds it back.
+    let (_, free) = run_recorded(&base);
+    let mut halved = 0;
+    for fraction in [0.999, 0.995, 0.99, 0.98, 0.97] {
+        let limit = fraction * peak;
+        assert!(free.peak[0] > limit, "unlimited peak {} never reaches the limit {limit}", free.peak[0]);
+        let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", &format!("[{limit}]"))]);
+        let (r, rig) = run_recorded(&s);
+        // Whatever the outcome, no sample any play sent to the rig exceeds the limit.
+        assert!(rig.peak[0] <= limit, "{fraction}: a played sample reached {} over {limit}", rig.peak[0]);
+        assert!(rig.phases.first() == Some(&Phase::Identification) && rig.ident_peak[0] > 0.0);
+        assert!(r.final_drive.iter().all(|x| x.abs() <= limit));
+        let gains: Vec<f64> = r.history.iter().map(|h| h.gain_used).collect();
+        assert!(gains.iter().all(|g| [gain, gain / 2.0, gain / 4.0, gain / 8.0].contains(g)), "{gains:?}");
+        // A halved step that was played (and so was within the limit).
+        if gains.iter().any(|g| *g < gain) {
+            halved += 1;
+        }
+    }
+    assert!(halved > 0, "no limit under the force peak ever halved the step");
+}
+
+#[test]
+fn drive_limit_that_halving_cannot_meet_aborts_naming_input_sample_peak_and_limit() {
+    let base = builtin("thesis-2dof-lin", &[]);
+    let limit = 0.5 * force_peak(&base);
+    let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", &format!("[{limit}]"))]);
+    let (r, rig) = run_recorded(&s);
     assert_eq!(r.status, Status::Aborted);
-    assert!(r.final_drive.iter().all(|x| x.abs() <= 100.0));
+    assert!(rig.peak[0] <= limit, "played {} over the limit {limit}", rig.peak[0]);
+    let a = r.abort.expect("an aborted campaign says why");
+    assert_eq!((a.input, a.limit), (0, limit));
+    assert!(a.peak.abs() > limit && a.sample < s.samples(), "{a:?}");
+    // The record is of the smallest step tried: an eighth of the gain in force.
+    let it = &s.iteration;
+    let gain = if r.iterations == 0 { it.first_gain.unwrap_or(it.gain) } else { it.gain };
+    assert_eq!(a.gain, gain / 8.0, "{a:?}");
+    // The final drive is one that was played, so within the limit too.
+    assert!(r.final_drive.iter().all(|x| x.abs() <= limit));
+    // A campaign that is not aborted has no abort record.
+    assert!(common::run(&base).abort.is_none());
+}
+
+#[test]
+fn identification_over_the_limit_is_refused_before_anything_plays() {
+    // The default identification amplitude is 1000 N: a 500 N limit cannot be met by it.
+    let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", "[500.0]")]);
+    let e = common::prepare(&s).err().expect("refused at set-up, before any play");
+    assert!(e.contains("iteration.drive_limit") && e.contains("input 'f'"), "{e}");
+    assert!(e.contains("identification.amplitude = 1000") && e.contains("limit 500"), "{e}");
+    // Lower the amplitude and the same limit is accepted; no identification sample exceeds it.
+    let s = builtin(
+        "thesis-2dof-lin",
+        &[set("iteration.drive_limit", "[500.0]"), set("identification.amplitude", "400.0")],
+    );
+    let (_, rig) = run_recorded(&s);
+    assert!(rig.ident_peak[0] > 0.0 && rig.ident_peak[0] <= 500.0, "{}", rig.ident_peak[0]);
+    assert!(rig.peak[0] <= 500.0);
 }
 
 #[test]
@@ -116,6 +185,8 @@ fn strongly_nonlinear_sdof_diverges_and_is_reported() {
 
 #[test]
 fn mimo_identification_converges_like_simo_on_the_half_car() {
+    let simo = run(&builtin("thesis-4dof-lin", &[]));
+    assert_eq!(simo.status, Status::Converged);
     let s = builtin(
         "thesis-4dof-lin",
         &[
@@ -126,7 +197,10 @@ fn mimo_identification_converges_like_simo_on_the_half_car() {
     );
     let r = run(&s);
     assert_eq!(r.status, Status::Converged);
-    assert!(r.iterations <= 13);
+    // Like SIMO: within one iteration of it, to a final error of the same size.
+    assert!(r.iterations.abs_diff(simo.iterations) <= 1, "mimo {} simo {}", r.iterations, simo.iterations);
+    let ratio = r.united_error_pct / simo.united_error_pct;
+    assert!((0.5..2.0).contains(&ratio), "mimo {} % simo {} %", r.united_error_pct, simo.united_error_pct);
 }
 
 #[test]

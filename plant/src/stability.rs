@@ -32,6 +32,12 @@ pub enum StepError {
         /// Imaginary part.
         im: f64,
     },
+    /// The stiffness matrix is singular: the model can move without deforming any spring.
+    #[error("model: the stiffness matrix is singular, so the model has a rigid-body mode (it can move along {mode} without deforming any spring); add an element that grounds it, e.g. one whose coupling selects a single coordinate")]
+    RigidBody {
+        /// The free motion, as coordinate weights.
+        mode: String,
+    },
     /// The eigenvalue decomposition failed.
     #[error("model: the eigenvalues of the linearised model could not be computed")]
     Eigen,
@@ -75,6 +81,16 @@ pub fn eigenvalues(model: &Model) -> Result<Vec<Complex64>, StepError> {
 
 /// Checks that RK4 with step `dt` is stable on every mode of the linearised model.
 pub fn check_step(model: &Model, dt: f64) -> Result<(), StepError> {
+    if let Some(mode) = rigid_body_mode(&model.stiffness_matrix(), model.n_dofs()) {
+        let parts: Vec<String> = model
+            .dofs
+            .iter()
+            .zip(&mode)
+            .filter(|(_, w)| w.abs() > 1e-9)
+            .map(|(d, w)| format!("{w:.3} {d}"))
+            .collect();
+        return Err(StepError::RigidBody { mode: parts.join(" + ") });
+    }
     let eig = eigenvalues(model)?;
     let scale = eig.iter().map(|l| l.norm()).fold(0.0, f64::max).max(1.0);
     for l in &eig {
@@ -101,6 +117,64 @@ pub fn check_step(model: &Model, dt: f64) -> Result<(), StepError> {
         }
     }
     Ok(())
+}
+
+/// A null vector of the `n` x `n` stiffness matrix `k` (row-major), normalised to a largest
+/// weight of 1, when the matrix is singular to within rounding; `None` when it is regular.
+/// Gaussian elimination with full pivoting: the models are small.
+pub fn rigid_body_mode(k: &[f64], n: usize) -> Option<Vec<f64>> {
+    let scale = k.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    if n == 0 {
+        return None;
+    }
+    if scale == 0.0 {
+        let mut v = vec![0.0; n];
+        v[0] = 1.0;
+        return Some(v);
+    }
+    let tol = 1e-10 * scale * n as f64;
+    let mut a = k.to_vec();
+    let mut cols: Vec<usize> = (0..n).collect();
+    for r in 0..n {
+        // Largest remaining entry as the pivot.
+        let (mut pr, mut pc, mut best) = (r, r, 0.0);
+        for i in r..n {
+            for j in r..n {
+                if a[i * n + j].abs() > best {
+                    (pr, pc, best) = (i, j, a[i * n + j].abs());
+                }
+            }
+        }
+        if best <= tol {
+            // Rank r: back-substitute a null vector with the free column r set to 1.
+            let mut y = vec![0.0; n];
+            y[r] = 1.0;
+            for i in (0..r).rev() {
+                let s: f64 = (i + 1..n).map(|j| a[i * n + j] * y[j]).sum();
+                y[i] = -s / a[i * n + i];
+            }
+            let mut v = vec![0.0; n];
+            for (j, c) in cols.iter().enumerate() {
+                v[*c] = y[j];
+            }
+            let m = v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            return Some(v.iter().map(|x| x / m).collect());
+        }
+        for j in 0..n {
+            a.swap(r * n + j, pr * n + j);
+        }
+        for i in 0..n {
+            a.swap(i * n + r, i * n + pc);
+        }
+        cols.swap(r, pc);
+        for i in r + 1..n {
+            let f = a[i * n + r] / a[r * n + r];
+            for j in r..n {
+                a[i * n + j] -= f * a[r * n + j];
+            }
+        }
+    }
+    None
 }
 
 /// The largest step `h` with `lambda * h` inside the stability region (bisection along the ray).

@@ -115,6 +115,33 @@ fn first_sample_after_reset_is_rest() {
     sim.run_block(&[5000.0, 5000.0, 5000.0], &mut y).unwrap();
     assert_eq!(y[0], 0.0);
     assert!(y[1] > 0.0);
+    // Moved away from rest, then reset: the state is rest again and the next block starts
+    // exactly as a fresh simulator's does, bit for bit.
+    let mut more = [0.0; 50];
+    sim.run_block(&[5000.0; 50], &mut more).unwrap();
+    assert!(sim.positions().iter().any(|q| *q != 0.0) && sim.velocities().iter().any(|v| *v != 0.0));
+    sim.reset();
+    assert!(sim.positions().iter().all(|q| *q == 0.0) && sim.velocities().iter().all(|v| *v == 0.0));
+    let mut after = [1.0; 3];
+    sim.run_block(&[5000.0, 5000.0, 5000.0], &mut after).unwrap();
+    assert_eq!(after[0], 0.0, "the first sample after reset is at rest");
+    assert_eq!(after.map(f64::to_bits), y.map(f64::to_bits), "a reset simulator replays a fresh one");
+}
+
+#[test]
+fn a_model_without_a_ground_is_a_rigid_body_mode_not_unstable() {
+    use rigloop_plant::stability::rigid_body_mode;
+    // Two masses joined by one spring: they can translate together.
+    let k = [100.0, -100.0, -100.0, 100.0];
+    let mode = rigid_body_mode(&k, 2).expect("singular");
+    assert!((mode[0] - mode[1]).abs() < 1e-12 && mode[0].abs() == 1.0, "{mode:?}");
+    // Ground one of them and the matrix is regular.
+    assert_eq!(rigid_body_mode(&[200.0, -100.0, -100.0, 100.0], 2), None);
+    // Every preset is grounded.
+    for p in ["sdof", "quarter-car", "half-car", "full-car"] {
+        let m = presets::build(p, &BTreeMap::new()).unwrap();
+        assert_eq!(rigid_body_mode(&m.stiffness_matrix(), m.n_dofs()), None, "{p}");
+    }
 }
 
 #[test]

@@ -29,6 +29,27 @@ pub enum BenchError {
     /// A bad option, a pong process failure or a protocol error.
     #[error("latency benchmark failed: {0}")]
     Failed(String),
+    /// [`request_stop`] was called (a signal): the pong side was stopped and the shared memory
+    /// removed.
+    #[error("latency benchmark interrupted; its pong process was stopped and its shared memory removed")]
+    Interrupted,
+}
+
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Asks a running benchmark to stop at its next round trip (async-signal-safe: one atomic
+/// store), so that it kills its pong side and removes its shared memory before returning
+/// [`BenchError::Interrupted`].
+pub fn request_stop() {
+    STOP.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+fn check_stop() -> Result<()> {
+    if STOP.load(std::sync::atomic::Ordering::Relaxed) {
+        Err(BenchError::Interrupted)
+    } else {
+        Ok(())
+    }
 }
 
 /// Shorthand for this crate's results.
@@ -393,6 +414,7 @@ fn ping_iceoryx2(
             let mut hist = new_histogram()?;
             let mut sink = 0.0;
             for i in 0..total {
+                check_stop()?;
                 let t0 = Instant::now();
                 publisher.publish_with(|h, s| {
                     h.block_index = i as u32;
@@ -464,6 +486,7 @@ fn ping_uds(
                 match listener.accept() {
                     Ok((s, _)) => break s,
                     Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                        check_stop()?;
                         if t_accept.elapsed() >= PEER_TIMEOUT {
                             return Err(BenchError::Failed("pong never connected".into()));
                         }
@@ -478,6 +501,7 @@ fn ping_uds(
             let mut hist = new_histogram()?;
             let mut sink = 0.0;
             for i in 0..total {
+                check_stop()?;
                 let t0 = Instant::now();
                 buf[0] = i as f64; // the header slot: always touched
                 if opts.touch == Touch::Full {
@@ -518,6 +542,7 @@ fn run_all(opts: &BenchOptions, start: &mut dyn FnMut(PongArgs) -> Result<Pong>)
     }
     let mut out = Vec::with_capacity(opts.sizes.len() * 2);
     for &size in &opts.sizes {
+        check_stop()?;
         out.push(ping_iceoryx2(opts, size, start)?);
         out.push(ping_uds(opts, size, start)?);
     }

@@ -27,3 +27,60 @@ pub fn run(s: &Scenario) -> CampaignResult {
     let (setup, mut rig) = prepare(s).unwrap();
     run_campaign(&setup, LawPlanner::from_spec(&s.iteration), &mut rig, &mut NoObserver).unwrap()
 }
+
+/// A rig that plays on the simulated rig and records every drive it is asked to play: the
+/// largest |drive| per input over all plays, and each play's phase. It sees exactly what a real
+/// actuator would be sent, so it proves limits, not the campaign's own account of them.
+#[allow(dead_code)]
+pub struct RecordingRig {
+    /// The rig that really plays.
+    pub inner: SimulatedRig,
+    /// Inputs.
+    pub n_in: usize,
+    /// Largest |drive| seen per input, over every play (identification included).
+    pub peak: Vec<f64>,
+    /// Largest |drive| per input over identification plays only.
+    pub ident_peak: Vec<f64>,
+    /// The phase of every play, in order.
+    pub phases: Vec<rigloop_scenario::play::Phase>,
+}
+
+#[allow(dead_code)]
+impl RecordingRig {
+    /// Records around `inner`, a rig with `n_in` inputs.
+    pub fn new(inner: SimulatedRig, n_in: usize) -> RecordingRig {
+        RecordingRig { inner, n_in, peak: vec![0.0; n_in], ident_peak: vec![0.0; n_in], phases: Vec::new() }
+    }
+}
+
+impl rigloop_scenario::play::Rig for RecordingRig {
+    fn play(
+        &mut self,
+        request: &rigloop_scenario::play::PlayRequest,
+        drive: &[f64],
+        response: &mut [f64],
+    ) -> Result<(), rigloop_scenario::play::RigError> {
+        let ident = request.phase == rigloop_scenario::play::Phase::Identification;
+        for frame in drive.chunks_exact(self.n_in) {
+            for (j, x) in frame.iter().enumerate() {
+                // NaN must count as over any limit.
+                let a = if x.is_nan() { f64::INFINITY } else { x.abs() };
+                self.peak[j] = self.peak[j].max(a);
+                if ident {
+                    self.ident_peak[j] = self.ident_peak[j].max(a);
+                }
+            }
+        }
+        self.phases.push(request.phase);
+        self.inner.play(request, drive, response)
+    }
+}
+
+/// Runs `s` on a [`RecordingRig`]; returns the result and the rig.
+#[allow(dead_code)]
+pub fn run_recorded(s: &Scenario) -> (CampaignResult, RecordingRig) {
+    let (setup, rig) = prepare(s).unwrap();
+    let mut rig = RecordingRig::new(rig, setup.n_in);
+    let r = run_campaign(&setup, LawPlanner::from_spec(&s.iteration), &mut rig, &mut NoObserver).unwrap();
+    (r, rig)
+}

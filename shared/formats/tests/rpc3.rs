@@ -604,6 +604,17 @@ fn write_rpc3_is_atomic() {
     assert_eq!(std::fs::read(&p).unwrap(), before);
     let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names, vec![std::ffi::OsString::from("out.rsp")]);
+    // A failure after the bytes were written (the final rename cannot replace a non-empty
+    // directory of that name): the error names the file, the directory is untouched, and the
+    // temporary file that was fully written is removed, not left beside it.
+    let blocked = dir.path().join("blocked.rsp");
+    std::fs::create_dir_all(blocked.join("inside")).unwrap();
+    let e = write_rpc3(&blocked, &th, &Default::default()).unwrap_err().to_string();
+    assert!(e.starts_with(&blocked.display().to_string()) && e.contains("rename"), "{e}");
+    assert!(blocked.join("inside").is_dir());
+    let mut names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    names.sort();
+    assert_eq!(names, vec![std::ffi::OsString::from("blocked.rsp"), std::ffi::OsString::from("out.rsp")]);
     // A directory that does not exist is an I/O error naming the file.
     let q = dir.path().join("no/such/dir/x.rsp");
     let e = write_rpc3(&q, &th, &Default::default()).unwrap_err().to_string();

@@ -15,7 +15,7 @@ pub mod timing;
 pub use convergence::{ConvergenceTable, ConvergenceWriter};
 pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover};
-pub use summary::{drive_digest, HistoryEntry, Summary};
+pub use summary::{drive_digest, AbortSummary, HistoryEntry, Summary, TargetChannels};
 pub use timing::{TimingReport, TimingStats};
 
 use std::path::{Path, PathBuf};

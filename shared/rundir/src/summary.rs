@@ -71,6 +71,43 @@ pub struct Summary {
     /// Drive blocks late for the rig (run, paced mode only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deadline_misses: Option<u64>,
+    /// Which file column fed which output (measured targets only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_channels: Option<TargetChannels>,
+    /// Why the drive limit stopped the campaign (status `aborted` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub abort: Option<AbortSummary>,
+    /// Everything the command line or scenario asked for that was not applied as written.
+    #[serde(default)]
+    pub warnings: Vec<String>,
+}
+
+/// How a measured target's columns were matched to the model's outputs (`docs/cli.md`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct TargetChannels {
+    /// `name` (every output named by a column) or `order` (no column names an output).
+    pub mapped_by: String,
+    /// The file column that is the target of each output, in output order.
+    pub columns: Vec<String>,
+    /// File columns no output uses.
+    #[serde(default)]
+    pub unused: Vec<String>,
+}
+
+/// The drive sample that stopped a campaign: even the smallest step would have driven `input`
+/// to `peak` at `sample`, above its `limit`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct AbortSummary {
+    /// The input (drive channel) name.
+    pub input: String,
+    /// Sample of the cycle (0-based) where the excess is largest.
+    pub sample: usize,
+    /// The drive value there (signed).
+    pub peak: f64,
+    /// The input's drive limit.
+    pub limit: f64,
+    /// The smallest gain tried.
+    pub gain: f64,
 }
 
 /// Hex SHA-256 of a drive: samples in time order, channels interleaved, f64 little-endian.
@@ -116,6 +153,15 @@ impl Summary {
             run_dir: run_dir.to_string(),
             timing: None,
             deadline_misses: None,
+            target_channels: None,
+            abort: result.abort.as_ref().map(|a| AbortSummary {
+                input: setup.inputs.get(a.input).cloned().unwrap_or_else(|| format!("input {}", a.input)),
+                sample: a.sample,
+                peak: a.peak,
+                limit: a.limit,
+                gain: a.gain,
+            }),
+            warnings: Vec::new(),
         }
     }
 

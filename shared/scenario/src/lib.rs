@@ -6,6 +6,7 @@
 //! The keys are documented in `docs/scenario.md`.
 
 pub mod builtin;
+pub mod keys;
 pub mod play;
 pub mod rng;
 pub mod scenario;

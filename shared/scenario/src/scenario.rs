@@ -505,6 +505,19 @@ impl Scenario {
         let bad = |key: &str, message: String| {
             Err(ScenarioError::Invalid { file: file.to_string(), key: key.to_string(), message })
         };
+        let plain = !self.name.trim().is_empty()
+            && self.name != "."
+            && self.name != ".."
+            && !self.name.chars().any(|c| c == '/' || c == '\\' || c.is_control());
+        if !plain {
+            return bad(
+                "name",
+                format!(
+                    "must be a non-empty plain file name (no '/', '\\', '..' or control characters): it names the run directory, not {:?}",
+                    self.name
+                ),
+            );
+        }
         if let Some(dt) = self.dt {
             if !(dt.is_finite() && dt > 0.0) {
                 return bad("dt", format!("must be a positive number of seconds, not {dt}"));
@@ -610,10 +623,13 @@ impl Scenario {
                 return bad("iteration.first_gain", format!("must be in (0, 2], not {g}"));
             }
         }
-        if !(it.tolerance_pct.is_finite() && it.tolerance_pct >= 0.0) {
+        if !(it.tolerance_pct.is_finite() && it.tolerance_pct > 0.0) {
             return bad(
                 "iteration.tolerance_pct",
-                format!("must be a non-negative percentage, not {}", it.tolerance_pct),
+                format!(
+                    "must be a positive percentage (an error of exactly 0 is never reached in floating point), not {}",
+                    it.tolerance_pct
+                ),
             );
         }
         if it.max_iterations == 0 || it.max_iterations > 100_000 {
@@ -674,6 +690,11 @@ impl Override {
         check_key(key, "--set")?;
         let value = value.trim();
         let parsed: Result<toml::Table, _> = format!("v = {value}").parse::<toml::Table>();
+        if value.parse::<f64>().is_ok_and(|x| x.is_infinite()) && !value.to_ascii_lowercase().contains("inf") {
+            return Err(ScenarioError::Override(format!(
+                "--set {key}: {value} is out of the range of a 64-bit floating-point number"
+            )));
+        }
         let v = match parsed {
             Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_string())),
             Err(_) if !value.is_empty() && value.chars().all(|c| c.is_ascii_alphanumeric() || "-_./".contains(c)) => {
@@ -689,10 +710,22 @@ impl Override {
         Ok(Override::Set(key.to_string(), v))
     }
 
-    /// Parses `KEY` of `--unset KEY`.
+    /// Parses `KEY` of `--unset KEY`; the key must be one the schema knows.
     pub fn parse_unset(arg: &str) -> Result<Override, ScenarioError> {
-        check_key(arg.trim(), "--unset")?;
-        Ok(Override::Unset(arg.trim().to_string()))
+        let key = arg.trim();
+        if let Some((k, _)) = key.split_once('=') {
+            return Err(ScenarioError::Override(format!(
+                "--unset {key}: takes a key only, not KEY=VALUE (to give {} a value use --set {key})",
+                k.trim()
+            )));
+        }
+        check_key(key, "--unset")?;
+        if !crate::keys::is_known(key) {
+            return Err(ScenarioError::Override(format!(
+                "--unset {key}: no such scenario key (docs/scenario.md lists them)"
+            )));
+        }
+        Ok(Override::Unset(key.to_string()))
     }
 }
 

@@ -29,7 +29,70 @@ fn set_and_unset_apply_in_order() {
     .unwrap();
     assert_eq!(s.iteration.gain, 0.8);
     assert_eq!(s.iteration.first_gain, None);
-    assert!(s.target.noise.is_none() || s.target.noise.as_ref().unwrap().snr_db == 20.0);
+    // The set of a key the scenario does not have creates it: it must not be dropped.
+    let noise = s.target.noise.as_ref().expect("--set target.noise.snr_db creates the noise table");
+    assert_eq!(noise.snr_db, 20.0);
+    // Order matters both ways: the later of a set and an unset of one key wins.
+    let set = |a: &str| Override::parse_set(a).unwrap();
+    let unset = |a: &str| Override::parse_unset(a).unwrap();
+    let s = load_builtin("thesis-2dof-lin", &[unset("iteration.gain"), set("iteration.gain=1.0")]).unwrap();
+    assert_eq!(s.iteration.gain, 1.0);
+    let s = load_builtin("thesis-2dof-lin", &[set("iteration.gain=1.0"), unset("iteration.gain")]).unwrap();
+    assert_eq!(s.iteration.gain, 0.6, "the product default after the unset");
+}
+
+#[test]
+fn unset_knows_the_schema_and_takes_no_value() {
+    let e = Override::parse_unset("iteration.nope").unwrap_err().to_string();
+    assert!(e.contains("iteration.nope") && e.contains("no such scenario key"), "{e}");
+    let e = Override::parse_unset("iteration.gain=0.5").unwrap_err().to_string();
+    assert!(e.contains("--set iteration.gain=0.5"), "{e}");
+    assert!(Override::parse_unset("model.params.kt").is_ok());
+    assert!(Override::parse_unset("identification.dc_offset").is_ok());
+    // Out-of-range numbers are named as such, not taken as strings.
+    let e = Override::parse_set("model.params.ks=1e400").unwrap_err().to_string();
+    assert!(e.contains("out of the range"), "{e}");
+}
+
+/// Every dotted key a fully populated scenario serialises to, tables and leaves alike.
+fn keys_of(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+    for (k, v) in t {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        if let toml::Value::Table(inner) = v {
+            if key != "model.params" {
+                keys_of(&key, inner, out);
+            }
+        }
+        out.push(key);
+    }
+}
+
+#[test]
+fn the_unset_key_list_is_the_schema() {
+    // A scenario with every optional key present (custom-model keys via a second one).
+    let full = load_builtin(
+        "thesis-2dof-nl-snr12",
+        &[
+            Override::parse_set("description=\"d\"").unwrap(),
+            Override::parse_set("identification.band=[0.0, 40.0]").unwrap(),
+            Override::parse_set("identification.realisations=2").unwrap(),
+            Override::parse_set("identification.dc_offset=1.0").unwrap(),
+            Override::parse_set("iteration.first_gain=0.5").unwrap(),
+            Override::parse_set("iteration.drive_limit=[1.0e5]").unwrap(),
+            Override::parse_set("target.file=\"x.rsp\"").unwrap(),
+            Override::parse_set("model.params.ks=1.0").unwrap(),
+        ],
+    )
+    .unwrap();
+    let mut keys = Vec::new();
+    keys_of("", &toml::from_str(&full.to_toml().unwrap()).unwrap(), &mut keys);
+    for k in ["model.dofs", "model.mass", "model.element", "model.input", "model.output"] {
+        keys.push(k.to_string());
+    }
+    keys.sort();
+    let mut known: Vec<String> = rigloop_scenario::keys::KEYS.iter().map(|k| k.to_string()).collect();
+    known.sort();
+    assert_eq!(keys, known);
 }
 
 #[test]
@@ -59,6 +122,30 @@ proptest! {
     fn arbitrary_overrides_never_panic(key in "[a-z_.]{1,30}", value in "\\PC{0,30}") {
         if let Ok(o) = Override::parse_set(&format!("{key}={value}")) {
             let _ = load_builtin("thesis-2dof-lin", &[o]);
+        }
+    }
+
+    /// Keys the schema knows with values of every shape: validation itself is reached (the
+    /// arbitrary keys above almost never name one), and never panics; an unset always loads or
+    /// names its key.
+    #[test]
+    fn overrides_of_real_keys_reach_validation_and_never_panic(
+        key in proptest::sample::select(rigloop_scenario::keys::KEYS),
+        value in "(-?[0-9]{1,4}(\\.[0-9]{1,3})?(e[0-9]{1,3})?|nan|inf|-inf|true|\"[a-z-]{0,10}\"|\\[[0-9., ]{0,12}\\])",
+        unset in proptest::bool::ANY,
+    ) {
+        let o = if unset { Override::parse_unset(key) } else { Override::parse_set(&format!("{key}={value}")) };
+        let o = match o {
+            Ok(o) => o,
+            Err(e) => {
+                // Only an out-of-range number is refused at parse time, naming the key.
+                prop_assert!(e.to_string().contains(key) && e.to_string().contains("out of the range"), "{}", e);
+                return Ok(());
+            }
+        };
+        match load_builtin("thesis-2dof-lin", &[o]) {
+            Ok(s) => prop_assert!(s.validate("again").is_ok()),
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
         }
     }
 }
