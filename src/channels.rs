@@ -18,7 +18,11 @@ fn quoted(names: &[&str]) -> String {
 
 /// The file column (index into `columns`) for each of `outputs`, and how it was chosen.
 /// `file` names the file in errors.
-pub fn map_channels(outputs: &[&str], columns: &[&str], file: &str) -> Result<(Vec<usize>, TargetChannels), MappingError> {
+pub fn map_channels(
+    outputs: &[&str],
+    columns: &[&str],
+    file: &str,
+) -> Result<(Vec<usize>, TargetChannels), MappingError> {
     let same = |a: &str, b: &str| a.trim().eq_ignore_ascii_case(b.trim());
     let describe = || format!("its columns are {} and the model's outputs are {}", quoted(columns), quoted(outputs));
     let mut by_name = Vec::with_capacity(outputs.len());

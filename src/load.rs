@@ -147,10 +147,7 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
         for (what, dt) in [("the scenario sets dt =", scenario.dt), ("--dt is", args.dt)] {
             if let Some(dt) = dt {
                 if (dt - th.dt).abs() > 1e-9 * dt.abs() {
-                    return Err(CliError::input(format!(
-                        "{name}: DELTA_T is {} s but {what} {dt} s",
-                        th.dt
-                    )));
+                    return Err(CliError::input(format!("{name}: DELTA_T is {} s but {what} {dt} s", th.dt)));
                 }
             }
         }
@@ -171,9 +168,7 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
             ));
         }
         if scenario.target.noise.is_some() {
-            warn(format!(
-                "target.noise is ignored: noise is added only to simulated targets, and {name} is measured"
-            ));
+            warn(format!("target.noise is ignored: noise is added only to simulated targets, and {name} is measured"));
         }
         scenario.samples = Some(samples);
         scenario.validate("scenario").map_err(CliError::input)?;
@@ -195,6 +190,14 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
         scenario.samples = Some(scenario.samples());
         None
     };
+    // The model and its step, checked here where the file is known, so the sentence names it.
+    let label = match &args.config {
+        Some(p) => p.display().to_string(),
+        None => format!("scenario {}", args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)),
+    };
+    let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    rigloop_plant::stability::check_step(&model, scenario.dt())
+        .map_err(|e| CliError::input(format!("{label}: {e}")))?;
     Ok(Loaded { scenario, measured, target_channels, warnings })
 }
 

@@ -21,7 +21,8 @@ pub fn choose(out: Option<&Path>, force: bool, name: &str) -> Result<RunDir, Cli
 }
 
 fn entries(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let read = std::fs::read_dir(dir).map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", dir.display())))?;
+    let read =
+        std::fs::read_dir(dir).map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", dir.display())))?;
     let mut v: Vec<PathBuf> = read.filter_map(|e| e.ok()).map(|e| e.path()).collect();
     v.sort();
     Ok(v)
@@ -52,7 +53,8 @@ fn prepare(dir: &Path, force: bool) -> Result<(), CliError> {
         return Err(CliError::input(format!("--out {}: refusing to empty a file-system root", dir.display())));
     }
     for p in found {
-        let removed = if p.is_dir() && !p.is_symlink() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+        let removed =
+            if p.is_dir() && !p.is_symlink() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
         removed.map_err(|e| CliError::runtime(format!("--force: cannot remove {}: {e}", p.display())))?;
     }
     Ok(())

@@ -117,7 +117,13 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
             wall_s: wall,
         };
         if !quiet {
-            eprintln!("{}: {} after {} ({:.2} s)", row.scenario, row.status, crate::plural(row.iterations as u64, "iteration"), wall);
+            eprintln!(
+                "{}: {} after {} ({:.2} s)",
+                row.scenario,
+                row.status,
+                crate::plural(row.iterations as u64, "iteration"),
+                wall
+            );
         }
         rows.push(row);
     }

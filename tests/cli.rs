@@ -119,23 +119,46 @@ fn bad_input_exits_2_naming_the_key() {
     };
     let base = "name=\"b\"\ndt=0.01\nsamples=1000\nblock=100\nseed=1\n[model]\npreset=\"quarter-car\"\n";
     let unknown = write("unknown.toml", &format!("{base}[iteration]\ngane=0.5\n"));
-    expect_bad(&["validate", &unknown], "gane");
-    expect_bad(&["solo", "--config", &unknown, "--json"], "gane");
+    // Each sentence names the file and the full dotted key, as the README promises.
+    expect_bad(&["validate", &unknown], &format!("{unknown}: iteration.gane: unknown field"));
+    expect_bad(&["solo", "--config", &unknown, "--json"], &format!("{unknown}: iteration.gane"));
     let gain = write("gain.toml", &format!("{base}[iteration]\ngain=-1.0\n"));
-    expect_bad(&["validate", &gain], "iteration.gain");
+    expect_bad(&["validate", &gain], &format!("{gain}: iteration.gain: must be in (0, 2], not -1"));
     let typ = write("type.toml", &format!("{base}[iteration]\ngain=\"fast\"\n"));
-    expect_bad(&["validate", &typ], "iteration.gain");
+    expect_bad(&["validate", &typ], &format!("{typ}: iteration.gain: invalid type"));
     let syntax = write("syntax.toml", "name = \n");
-    expect_bad(&["validate", &syntax], "line 1");
+    expect_bad(&["validate", &syntax], &format!("{syntax}: line 1"));
     let dt = write("dt.toml", &base.replace("dt=0.01", "dt=0.05"));
-    expect_bad(&["validate", &dt], "dt");
+    expect_bad(&["validate", &dt], &format!("{dt}: dt: 0.05 s is too large"));
     let param = write("param.toml", &format!("{base}params = {{ kz = 1.0 }}\n"));
-    expect_bad(&["validate", &param], "model.params.kz");
+    expect_bad(&["validate", &param], &format!("{param}: model.params.kz"));
     let shape = write(
         "shape.toml",
         "dt=0.01\nsamples=256\n[model]\ndofs=[\"a\",\"b\"]\nmass=[1.0,1.0]\n[[model.element]]\nname=\"s\"\ncoupling=[1.0]\nk=100.0\n[[model.input]]\nname=\"f\"\nvector=[1.0,0.0]\n[[model.output]]\nname=\"a\"\nvector=[1.0,0.0]\n",
     );
-    expect_bad(&["validate", &shape], "model.element[0].coupling");
+    expect_bad(&["validate", &shape], &format!("{shape}: model.element[0].coupling"));
+    // More validation branches, each naming its key.
+    for (key, value) in [
+        ("samples", "8"),
+        ("block", "0"),
+        ("settle_cycles", "5000"),
+        ("identification.amplitude", "-1.0"),
+        ("identification.periods", "0"),
+        ("identification.min_coherence", "1.5"),
+        ("identification.realisations", "0"),
+        ("identification.band", "[30.0, 10.0]"),
+        ("iteration.first_gain", "3.0"),
+        ("iteration.max_iterations", "0"),
+        ("iteration.regularisation", "-1.0"),
+        ("target.noise.snr_db", "nan"),
+        ("iteration.criterion", "\"best\""),
+        ("cycle", "\"sometimes\""),
+    ] {
+        expect_bad(
+            &["solo", "--scenario", "thesis-2dof-lin", "--set", &format!("{key}={value}")],
+            &format!("scenario thesis-2dof-lin: {key}:"),
+        );
+    }
     expect_bad(
         &["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.drive_limit=[1.0, 2.0]"],
         "iteration.drive_limit",

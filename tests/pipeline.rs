@@ -36,7 +36,7 @@ fn leftovers(id: u64) -> Vec<String> {
                 .filter(|n| n.starts_with(&prefix))
                 .collect()
         })
-        .unwrap_or_default();
+        .unwrap_or_else(|e| panic!("/dev/shm cannot be read ({e}): an unreadable one would pass as clean"));
     let root = std::env::temp_dir().join("rigloop-ipc").join(format!("rl{id:016x}"));
     if root.exists() {
         left.push(root.display().to_string());
@@ -127,6 +127,14 @@ fn half_car_run_equals_solo_in_every_mode() {
 }
 
 #[test]
+fn pace_without_paced_mode_is_a_warning_not_silence() {
+    let j = run_ok("thesis-2dof-lin", &["--pace", "10"]);
+    let w = j["warnings"].as_array().expect("a warnings list");
+    assert!(w.iter().any(|w| w.as_str().unwrap().contains("--pace 10 is ignored")), "{w:?}");
+    assert!(j["run_dir"].as_str().is_some_and(|d| Path::new(d).is_absolute()), "{}", j["run_dir"]);
+}
+
+#[test]
 fn two_concurrent_runs_both_succeed() {
     let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let (i1, i2) = (run_id(), run_id());
@@ -159,7 +167,8 @@ fn sequence_gap_is_reported() {
         err.contains("sequence gap") && err.contains("expected block 3, got 4"),
         "stderr does not name the gap: {err}"
     );
-    assert!(o.stdout.is_empty(), "stdout should be empty on failure");
+    let j = json(&o);
+    assert_eq!((j["status"].as_str(), j["exit_code"].as_u64()), (Some("error"), Some(3)), "--json failure: {j}");
     assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the failed run");
 }
 
@@ -192,6 +201,9 @@ fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(300));
+    // The run's shared memory exists now, so the clean-up checks after it cannot pass vacuously
+    // (say, because the prefix they look for is not the run's).
+    assert!(!leftovers(id).is_empty(), "no shared memory of run {id:016x} mid-run: the leftover check is blind");
     (c, plant)
 }
 
@@ -230,7 +242,10 @@ fn sigint_stops_the_run_cleanly() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
     assert!(err.contains("SIGINT"), "the message does not say it was interrupted: {err}");
-    assert!(o.stdout.is_empty(), "no result may be printed for an interrupted run");
+    // No result, only the error object --json promises.
+    let j = json(&o);
+    assert_eq!(j["status"], "error", "an interrupted run prints no result: {j}");
+    assert!(j["message"].as_str().unwrap().contains("SIGINT"), "{j}");
     assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after Ctrl-C");
     // No process of this run is left: none has the run directory on its command line.
     let out = dir.path().to_string_lossy().into_owned();

@@ -73,7 +73,8 @@ fn quarter_car_csv(dir: &Path, file: &str, names: [&str; 2], time: bool) -> Path
     let mut lines = text.lines();
     let header = lines.next().unwrap();
     assert_eq!(header.split(',').count(), 3, "{header}");
-    let mut out = if time { format!("time,{},{}\n", names[0], names[1]) } else { format!("{},{}\n", names[0], names[1]) };
+    let mut out =
+        if time { format!("time,{},{}\n", names[0], names[1]) } else { format!("{},{}\n", names[0], names[1]) };
     for l in lines {
         let c: Vec<&str> = l.split(',').collect();
         out += &if time { format!("{},{},{}\n", c[0], c[1], c[2]) } else { format!("{},{}\n", c[1], c[2]) };
@@ -98,11 +99,13 @@ fn channel_mapping_by_name_by_order_or_refused() {
     expect_bad(&o, &["partial.csv", "'zu', 'z_body'", "'z', 'zu'"]);
     // No column names an output: by order, which here is the right order, so the same drive.
     let anon = quarter_car_csv(&d, "anon.csv", ["a", "b"], true);
-    let o = rigloop(&["solo", "--json", "--scenario", "thesis-2dof-lin", "--target", anon.to_str().unwrap(), "--out"]
-        .iter()
-        .copied()
-        .chain([d.join("b").to_str().unwrap()])
-        .collect::<Vec<_>>());
+    let o = rigloop(
+        &["solo", "--json", "--scenario", "thesis-2dof-lin", "--target", anon.to_str().unwrap(), "--out"]
+            .iter()
+            .copied()
+            .chain([d.join("b").to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
     let b = json(&o);
     assert_eq!(b["target_channels"]["mapped_by"], "order");
     assert_eq!(a["drive_digest"], b["drive_digest"]);
@@ -140,7 +143,16 @@ fn measured_target_samples_dt_and_noise_are_applied_or_named() {
     expect_bad(&o, &["samples", "5000", "named.csv"]);
     // Fewer: applied (it used to be discarded by --target), with a warning in text and JSON.
     let o = rigloop(&[
-        "solo", "--json", "--quiet", "--scenario", "thesis-2dof-lin", "--target", t, "--set", "samples=500", "--out",
+        "solo",
+        "--json",
+        "--quiet",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--target",
+        t,
+        "--set",
+        "samples=500",
+        "--out",
         d.join("half").to_str().unwrap(),
     ]);
     let j = json(&o);
@@ -159,10 +171,8 @@ fn measured_target_samples_dt_and_noise_are_applied_or_named() {
     let no_time = quarter_car_csv(&d, "no_time.csv", ["z", "zu"], false);
     let o = rigloop(&["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--target", no_time.to_str().unwrap()]);
     expect_bad(&o, &["no_time.csv", "--dt"]);
-    let j = solo(
-        &["--scenario", "thesis-2dof-lin", "--target", no_time.to_str().unwrap(), "--dt", "0.01"],
-        &d.join("dt"),
-    );
+    let j =
+        solo(&["--scenario", "thesis-2dof-lin", "--target", no_time.to_str().unwrap(), "--dt", "0.01"], &d.join("dt"));
     let named_run = solo(&["--scenario", "thesis-2dof-lin", "--target", t], &d.join("named"));
     assert_eq!(j["drive_digest"], named_run["drive_digest"]);
     // --dt that disagrees with a file's time column, or with no file target at all: refused.
@@ -181,7 +191,13 @@ fn drive_limits_are_checked_before_anything_plays_and_aborts_say_why() {
     // naming the input, amplitude and limit; no run directory is written.
     let out = d.join("never");
     let o = rigloop(&[
-        "solo", "--quiet", "--scenario", "thesis-2dof-lin", "--set", "iteration.drive_limit=[1.0]", "--out",
+        "solo",
+        "--quiet",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--set",
+        "iteration.drive_limit=[1.0]",
+        "--out",
         out.to_str().unwrap(),
     ]);
     expect_bad(&o, &["iteration.drive_limit", "input 'f'", "identification.amplitude = 1000", "limit 1"]);
@@ -196,7 +212,13 @@ fn drive_limits_are_checked_before_anything_plays_and_aborts_say_why() {
     assert!(a["peak"].as_f64().unwrap().abs() > 6000.0, "{a}");
     assert!(a["sample"].as_u64().unwrap() < 1000 && a["gain"].as_f64().unwrap() > 0.0, "{a}");
     let o = rigloop(&[
-        "solo", "--quiet", "--scenario", "thesis-2dof-lin", "--set", "iteration.drive_limit=[6000.0]", "--out",
+        "solo",
+        "--quiet",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--set",
+        "iteration.drive_limit=[6000.0]",
+        "--out",
         d.join("text").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1));
@@ -220,7 +242,16 @@ fn out_directory_is_never_mixed_with_another_run() {
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains(first["drive_digest"].as_str().unwrap()), "a refused run must not touch the directory");
     // --force empties it first: nothing of the earlier run survives.
-    let o = rigloop(&["solo", "--json", "--quiet", "--force", "--scenario", "thesis-4dof-lin", "--out", out.to_str().unwrap()]);
+    let o = rigloop(&[
+        "solo",
+        "--json",
+        "--quiet",
+        "--force",
+        "--scenario",
+        "thesis-4dof-lin",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let j = json(&o);
     assert_eq!(j["scenario"], "thesis-4dof-lin");
     assert!(!out.join("histograms").exists(), "the old run's histograms survived --force");
@@ -232,7 +263,10 @@ fn out_directory_is_never_mixed_with_another_run() {
 fn scenario_names_cannot_escape_and_run_dir_is_absolute() {
     let d = tmp("names");
     for bad in ["\"../../../escaped\"", "\"\"", "\"a/b\"", "\"..\""] {
-        let o = rigloop_in(Some(&d), &["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--set", &format!("name={bad}")]);
+        let o = rigloop_in(
+            Some(&d),
+            &["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--set", &format!("name={bad}")],
+        );
         expect_bad(&o, &["name", "plain file name"]);
     }
     assert!(!d.join("runs").exists() && !d.parent().unwrap().join("escaped").exists());
@@ -245,7 +279,11 @@ fn scenario_names_cannot_escape_and_run_dir_is_absolute() {
     // The default location too.
     let o = rigloop_in(Some(&d), &["solo", "--json", "--quiet", "--scenario", "thesis-1dof-lin-random"]);
     let run_dir = PathBuf::from(json(&o)["run_dir"].as_str().unwrap().to_string());
-    assert!(run_dir.is_absolute() && run_dir.starts_with(d.canonicalize().unwrap().join("runs")), "{}", run_dir.display());
+    assert!(
+        run_dir.is_absolute() && run_dir.starts_with(d.canonicalize().unwrap().join("runs")),
+        "{}",
+        run_dir.display()
+    );
 }
 
 #[test]
@@ -290,7 +328,10 @@ fn overrides_apply_in_command_line_order_and_unset_checks_its_key() {
     assert_ne!(default, set);
     // The later one wins, whichever kind it is (unset used to win always).
     assert_eq!(with(&["--unset", "iteration.gain", "--set", "iteration.gain=1.0"], "unset-set"), set);
-    assert_eq!(with(&["--set", "iteration.gain=1.0", "--unset", "iteration.gain"], "set-unset"), with(&["--unset", "iteration.gain"], "unset"));
+    assert_eq!(
+        with(&["--set", "iteration.gain=1.0", "--unset", "iteration.gain"], "set-unset"),
+        with(&["--unset", "iteration.gain"], "unset")
+    );
     // Unknown keys and values given to --unset are refused, as --set refuses them.
     let o = rigloop(&["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--unset", "iteration.nope"]);
     expect_bad(&o, &["--unset iteration.nope", "no such scenario key"]);
@@ -330,7 +371,8 @@ fn smaller_promises_tolerance_rigid_body_grammar_and_report() {
     let e = expect_bad(&rigloop(&["validate", free.to_str().unwrap()]), &["rigid-body mode", "a + "]);
     assert!(!e.contains("unstable"), "{e}");
     // "1 iteration", not "1 iterations".
-    let o = rigloop(&["solo", "--quiet", "--scenario", "thesis-1dof-lin-random", "--out", d.join("one").to_str().unwrap()]);
+    let o =
+        rigloop(&["solo", "--quiet", "--scenario", "thesis-1dof-lin-random", "--out", d.join("one").to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("converged after 1 iteration (best 1"), "{text}");
     // report on an empty directory: exit 2, and no plots/ created in it.
@@ -338,4 +380,101 @@ fn smaller_promises_tolerance_rigid_body_grammar_and_report() {
     std::fs::create_dir_all(&empty).unwrap();
     expect_bad(&rigloop(&["report", empty.to_str().unwrap()]), &["not a run directory"]);
     assert!(!empty.join("plots").exists(), "report created plots/ in a directory that is not a run");
+}
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+
+#[test]
+fn bench_latency_runs_and_sigint_stops_its_pong_and_removes_its_shared_memory() {
+    use std::time::{Duration, Instant};
+    // As a command: the JSON shape of docs/cli.md, iceoryx2 then uds, every round trip counted.
+    let o = rigloop(&["bench", "latency", "--sizes", "1KiB", "--iterations", "50", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = json(&o);
+    let rows = j["results"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!((rows[0]["transport"].as_str(), rows[1]["transport"].as_str()), (Some("iceoryx2"), Some("uds")));
+    assert!(rows.iter().all(|r| r["count"] == 50 && r["size_bytes"] == 1024 && r["p50_ns"].as_u64().unwrap() > 0));
+    // Interrupted mid-run: the pong child is killed at once and the run's memory removed.
+    let mut c = Command::new(env!("CARGO_BIN_EXE_rigloop"))
+        .args(["bench", "latency", "--sizes", "1KiB", "--iterations", "1000000000"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let parent = c.id();
+    let start = Instant::now();
+    let (pong, run_id) = loop {
+        let children = std::fs::read_to_string(format!("/proc/{parent}/task/{parent}/children")).unwrap_or_default();
+        let found = children.split_whitespace().find_map(|p| {
+            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).ok()?;
+            let args: Vec<String> = cmd.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+            let i = args.iter().position(|a| a == "--run-id")?;
+            Some((p.parse::<i32>().ok()?, u64::from_str_radix(args.get(i + 1)?, 16).ok()?))
+        });
+        if let Some(f) = found {
+            break f;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "the pong process never appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let prefix = format!("rl{run_id:016x}_");
+    let shm = || -> Vec<String> {
+        std::fs::read_dir("/dev/shm")
+            .expect("/dev/shm readable")
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(&prefix))
+            .collect()
+    };
+    // Wait until the ping-pong is under way (its shared memory exists), then Ctrl-C.
+    while shm().is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(30), "no shared memory for run {run_id:016x}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    // SAFETY: plain kill(2) of the child we started, with SIGINT (2).
+    unsafe {
+        libc_kill(parent as i32, 2);
+    }
+    let status = loop {
+        if let Some(s) = c.try_wait().unwrap() {
+            break s;
+        }
+        // Generous: it used to take the pong's 10 s peer timeout and more.
+        assert!(start.elapsed() < Duration::from_secs(60), "bench latency did not stop on SIGINT");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    // The pong is gone (reaped by its parent: no /proc entry), and so is its memory.
+    assert!(!Path::new(&format!("/proc/{pong}")).exists(), "the pong process outlived the benchmark");
+    assert_eq!(shm(), Vec::<String>::new(), "shared memory left after SIGINT");
+    let root = std::env::temp_dir().join("rigloop-ipc").join(format!("rl{run_id:016x}"));
+    assert!(!root.exists(), "{} left after SIGINT", root.display());
+}
+
+#[test]
+fn thesis_runs_as_a_command_with_a_run_directory_per_case() {
+    let d = tmp("thesis");
+    let o = rigloop(&["thesis", "--json", "--quiet", "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j = json(&o);
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 14);
+    for r in rows {
+        let name = r["scenario"].as_str().unwrap();
+        assert!(name.starts_with("thesis-"), "{name}");
+        // Each row is the summary of its own run directory.
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(name).join("summary.json")).unwrap()).unwrap();
+        assert_eq!(summary["iterations"], r["iterations"], "{name}");
+        assert_eq!(summary["status"], r["status"], "{name}");
+        assert_eq!(r["thesis_error_pct"].as_array().map(|a| a.is_empty()), Some(false), "{name}");
+    }
 }

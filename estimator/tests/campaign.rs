@@ -4,9 +4,9 @@
 mod common;
 
 use common::{run, run_recorded};
-use rigloop_scenario::play::Phase;
 use rigloop_estimator::Status;
 use rigloop_scenario::builtin::load_builtin;
+use rigloop_scenario::play::Phase;
 use rigloop_scenario::scenario::{Override, Scenario};
 
 fn set(key: &str, value: &str) -> Override {
@@ -98,7 +98,10 @@ fn final_drive_is_the_best_played_one_not_the_last() {
     let best = finite.min_by(|a, b| a.united_error_pct.partial_cmp(&b.united_error_pct).unwrap()).unwrap();
     assert_eq!(r.best_iteration, best.iteration);
     let last = r.history.last().unwrap();
-    assert!(!(last.united_error_pct <= best.united_error_pct), "the last cycle must be worse than the best");
+    assert!(
+        last.united_error_pct.is_nan() || last.united_error_pct > best.united_error_pct,
+        "the last cycle must be worse than the best"
+    );
     // The reported errors are those of the best cycle's drive, recomputed from its response.
     assert_eq!(r.united_error_pct.to_bits(), best.united_error_pct.to_bits());
     assert_eq!(r.error_pct, best.error_pct);
@@ -118,8 +121,10 @@ fn drive_limit_below_the_force_peak_binds_halves_the_step_and_is_never_exceeded(
     // Without a limit the drive goes past each of these limits: the limit is what holds it back.
     let (_, free) = run_recorded(&base);
     let mut halved = 0;
+    assert!(free.peak[0] <= peak, "the unlimited drive {} stays under the force peak {peak}", free.peak[0]);
     for fraction in [0.999, 0.995, 0.99, 0.98, 0.97] {
-        let limit = fraction * peak;
+        // Under the unlimited drive's peak, so under the force's peak too.
+        let limit = fraction * free.peak[0];
         assert!(free.peak[0] > limit, "unlimited peak {} never reaches the limit {limit}", free.peak[0]);
         let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", &format!("[{limit}]"))]);
         let (r, rig) = run_recorded(&s);
@@ -162,7 +167,10 @@ fn drive_limit_that_halving_cannot_meet_aborts_naming_input_sample_peak_and_limi
 fn identification_over_the_limit_is_refused_before_anything_plays() {
     // The default identification amplitude is 1000 N: a 500 N limit cannot be met by it.
     let s = builtin("thesis-2dof-lin", &[set("iteration.drive_limit", "[500.0]")]);
-    let e = common::prepare(&s).err().expect("refused at set-up, before any play");
+    let e = match common::prepare(&s) {
+        Ok(_) => panic!("refused at set-up, before any play"),
+        Err(e) => e,
+    };
     assert!(e.contains("iteration.drive_limit") && e.contains("input 'f'"), "{e}");
     assert!(e.contains("identification.amplitude = 1000") && e.contains("limit 500"), "{e}");
     // Lower the amplitude and the same limit is accepted; no identification sample exceeds it.
@@ -209,4 +217,74 @@ fn full_car_nl_converges_with_mimo_identification() {
     assert_eq!(r.status, Status::Converged);
     assert_eq!(r.error_pct.len(), 8);
     assert!(r.error_pct.iter().all(|e| *e <= 1.5));
+}
+
+/// Identification on the simulated rig; drive cycles answered with `target * (1 - a_k)`, so
+/// cycle k's error is exactly `100 a_k` percent on every channel (NaN: a non-finite response).
+struct ScriptedRig {
+    inner: rigloop_plant::SimulatedRig,
+    target: Vec<f64>,
+    script: Vec<f64>,
+    cycle: usize,
+}
+
+impl rigloop_scenario::play::Rig for ScriptedRig {
+    fn play(
+        &mut self,
+        request: &rigloop_scenario::play::PlayRequest,
+        drive: &[f64],
+        response: &mut [f64],
+    ) -> Result<(), rigloop_scenario::play::RigError> {
+        if request.phase == Phase::Identification {
+            return self.inner.play(request, drive, response);
+        }
+        let a = self.script[self.cycle];
+        self.cycle += 1;
+        for (y, t) in response.iter_mut().zip(&self.target) {
+            *y = t * (1.0 - a);
+        }
+        Ok(())
+    }
+}
+
+fn scripted(errors_pct: &[f64]) -> rigloop_estimator::CampaignResult {
+    let s = builtin("thesis-2dof-lin", &[set("iteration.max_iterations", &errors_pct.len().to_string())]);
+    let (setup, inner) = common::prepare(&s).unwrap();
+    let target = setup.target.values.clone();
+    let script = errors_pct.iter().map(|e| e / 100.0).collect();
+    let mut rig = ScriptedRig { inner, target, script, cycle: 0 };
+    rigloop_estimator::run_campaign(
+        &setup,
+        rigloop_estimator::LawPlanner::from_spec(&s.iteration),
+        &mut rig,
+        &mut rigloop_estimator::NoObserver,
+    )
+    .unwrap()
+}
+
+#[test]
+fn each_stop_rule_fires_on_its_own_condition() {
+    // Tolerance (1 %): met at the cycle that reaches it.
+    let r = scripted(&[10.0, 5.0, 0.9, 0.5]);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::Converged, 3, 3));
+    // Over twice the best so far: diverged at once, the best kept.
+    let r = scripted(&[10.0, 5.0, 10.5, 1.0]);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::Diverged, 3, 2));
+    assert!((r.united_error_pct - 5.0).abs() < 1e-9, "{}", r.united_error_pct);
+    // Just under twice the best is not over it: the campaign goes on.
+    let r = scripted(&[10.0, 5.0, 9.99, 4.0, 3.0]);
+    assert_eq!((r.status, r.iterations), (Status::MaxIterations, 5));
+    // Three growing cycles in a row (each over 5 %): diverged at the third.
+    let r = scripted(&[10.0, 9.0, 9.5, 10.0, 10.6, 1.0]);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::Diverged, 5, 2));
+    // Growth that is interrupted restarts the count; growth under 5 % does not count.
+    let r = scripted(&[10.0, 9.0, 9.5, 10.0, 9.9, 10.4, 10.9, 10.95, 11.4]);
+    assert_eq!((r.status, r.iterations), (Status::MaxIterations, 9));
+    // A non-finite response: diverged, its errors NaN, the best finite drive kept.
+    let r = scripted(&[10.0, f64::NAN, 1.0]);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::Diverged, 2, 1));
+    assert!(r.history[1].united_error_pct.is_nan());
+    // The budget: max_iterations cycles without meeting any other rule.
+    let r = scripted(&[10.0, 9.0, 8.0]);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::MaxIterations, 3, 3));
 }

@@ -223,3 +223,43 @@ fn coherence_is_one_without_noise_and_drops_with_sensor_noise() {
     assert!(low > 0.99, "coherence at 0.5 Hz {low}");
     assert!(high < 0.9, "coherence at 45 Hz {high}");
 }
+
+#[test]
+fn lines_outside_the_band_or_under_min_coherence_are_not_inverted() {
+    let model = presets::build("quarter-car", &BTreeMap::new()).unwrap();
+    let (n, dt) = (1000, 0.01);
+    // Band [0, 20] Hz: lines above it are inactive and their H+ is exactly zero.
+    let frf = identify(&model, &spec(SignalKind::Schroeder, IdentMode::Simo, [0.0, 20.0]), n, dt, 2);
+    let inv = InverseFrf::new(&frf, 1e-3);
+    let (mut inside, mut outside) = (0, 0);
+    for k in 0..frf.lines() {
+        if frf.frequency(k) > 20.0 + 1e-9 {
+            assert!(!frf.active[k], "line {k} ({} Hz) outside the band is active", frf.frequency(k));
+            assert!(inv.at(k).iter().all(|x| *x == Complex64::new(0.0, 0.0)), "H+ at line {k} is not zero");
+            outside += 1;
+        } else if frf.active[k] {
+            assert!(frob(inv.at(k)) > 0.0, "H+ at in-band line {k} is zero");
+            inside += 1;
+        }
+    }
+    assert!(inside > 100 && outside > 100, "{inside} in, {outside} out");
+    // min_coherence: with sensor noise the weak high-frequency lines fall under 0.95 and are
+    // excluded, the strong low ones stay.
+    let mut s = spec(SignalKind::Schroeder, IdentMode::Simo, [0.0, 50.0]);
+    s.min_coherence = 0.95;
+    let plan = plan_identification(&s, n, dt, 1, 2, 7);
+    let sensor = rigloop_plant::SensorNoise { seed: 3, sigma: vec![1e-4, 1e-4] };
+    let mut rig = SimulatedRig::new(Simulator::new(&model, dt), Some(sensor));
+    let responses = play_plan(&plan, &mut rig, 2);
+    let noisy = estimate_h1(&plan, &responses, 2);
+    let inv = InverseFrf::new(&noisy, 1e-3);
+    assert!(noisy.active[5], "a coherent low line was excluded");
+    assert!(!noisy.active[450], "the incoherent 45 Hz line was kept");
+    assert!(inv.at(450).iter().all(|x| *x == Complex64::new(0.0, 0.0)));
+    for k in 1..noisy.lines() - 1 {
+        let c = noisy.coherence_at(k).iter().cloned().fold(f64::INFINITY, f64::min);
+        if c < 0.95 {
+            assert!(!noisy.active[k], "line {k} with coherence {c} is active");
+        }
+    }
+}

@@ -82,13 +82,8 @@ pub fn eigenvalues(model: &Model) -> Result<Vec<Complex64>, StepError> {
 /// Checks that RK4 with step `dt` is stable on every mode of the linearised model.
 pub fn check_step(model: &Model, dt: f64) -> Result<(), StepError> {
     if let Some(mode) = rigid_body_mode(&model.stiffness_matrix(), model.n_dofs()) {
-        let parts: Vec<String> = model
-            .dofs
-            .iter()
-            .zip(&mode)
-            .filter(|(_, w)| w.abs() > 1e-9)
-            .map(|(d, w)| format!("{w:.3} {d}"))
-            .collect();
+        let parts: Vec<String> =
+            model.dofs.iter().zip(&mode).filter(|(_, w)| w.abs() > 1e-9).map(|(d, w)| format!("{w:.3} {d}")).collect();
         return Err(StepError::RigidBody { mode: parts.join(" + ") });
     }
     let eig = eigenvalues(model)?;

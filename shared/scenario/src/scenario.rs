@@ -471,7 +471,15 @@ impl Scenario {
             let path = e.path().to_string();
             let inner = e.into_inner();
             let message = inner.message().trim().to_string();
-            let key = if path == "." || path.is_empty() { "scenario".to_string() } else { path };
+            let mut key = if path == "." || path.is_empty() { "scenario".to_string() } else { path };
+            // An unknown field is named by its full dotted key (`iteration.gane`), not its table.
+            if let Some(field) = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next()) {
+                if key == "scenario" {
+                    key = field.to_string();
+                } else if !key.ends_with(&format!(".{field}")) {
+                    key = format!("{key}.{field}");
+                }
+            }
             ScenarioError::Invalid { file: file.to_string(), key, message }
         })?;
         scenario.validate(file)?;

@@ -138,8 +138,8 @@ proptest! {
         let o = match o {
             Ok(o) => o,
             Err(e) => {
-                // Only an out-of-range number is refused at parse time, naming the key.
-                prop_assert!(e.to_string().contains(key) && e.to_string().contains("out of the range"), "{}", e);
+                // A value that is not TOML (or out of range) is refused at parse time, naming the key.
+                prop_assert!(e.to_string().contains(&format!("--set {key}")), "{}", e);
                 return Ok(());
             }
         };
