@@ -3,6 +3,7 @@
 //! and the supervisor of the process pipeline).
 
 pub mod bench;
+pub mod compare;
 pub mod error;
 pub mod load;
 pub mod prepare;

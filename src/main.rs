@@ -59,6 +59,18 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run one case under several correction laws and print them side by side.
+    Compare {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Comma-separated laws (see `iteration.law` in docs/scenario.md).
+        #[arg(long, default_value = "fixed-frf,padded,auto")]
+        laws: String,
+        /// Keep the scenario's gain and first_gain for every law (default: only fixed-frf keeps
+        /// them, the other laws run with their default gain).
+        #[arg(long)]
+        keep_gains: bool,
+    },
     /// Convert between RPC-III (.rsp/.drv/.tim) and CSV (.csv), chosen by extension.
     Convert {
         /// Input file.
@@ -178,6 +190,20 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
                 print!("{}", rigloop::thesis::markdown(&rows));
             } else {
                 print!("{}", rigloop::thesis::table(&rows));
+            }
+            Ok(0)
+        }
+        Command::Compare { scenario, laws, keep_gains } => {
+            let laws = rigloop::compare::parse_laws(&laws)?;
+            let (name, tol, rows) = rigloop::compare::compare(&scenario, &laws, keep_gains)?;
+            if let Some(dir) = &scenario.out {
+                let p = rigloop::compare::plot(dir, &name, tol, &rows)?;
+                eprintln!("convergence plot {}", p.display());
+            }
+            if scenario.json {
+                println!("{}", serde_json::json!({ "scenario": name, "tolerance_pct": tol, "rows": rows }));
+            } else {
+                print!("{}", rigloop::compare::table(&name, &rows));
             }
             Ok(0)
         }

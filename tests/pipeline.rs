@@ -302,3 +302,19 @@ fn long_campaign_loses_no_stats_and_equals_solo() {
         assert_eq!(run["timing"]["estimator_correction"]["count"], 500, "{wait}");
     }
 }
+
+#[test]
+fn auto_law_run_equals_solo() {
+    // The product default law (linear-convolution step, noise awareness, line search) on the
+    // noisy quarter car: bit-identical drives in one and three processes.
+    let extra = ["--unset", "iteration.law", "--unset", "iteration.gain"];
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec!["solo", "--scenario", "thesis-2dof-nl-snr12"];
+    args.extend_from_slice(&extra);
+    let solo = json(&command(0, &args, dir.path()).output().unwrap());
+    assert_eq!(solo["law"], "auto");
+    let run = run_ok("thesis-2dof-nl-snr12", &extra);
+    assert_eq!(run["law"], "auto");
+    assert_eq!(run["drive_digest"], solo["drive_digest"]);
+    assert_eq!(run["history"], solo["history"]);
+}

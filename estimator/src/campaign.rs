@@ -98,6 +98,12 @@ pub struct CampaignResult {
     pub clean_error_pct: Option<Vec<f64>>,
     /// Final drive against the true force (simulated targets).
     pub force_error_pct: Option<Vec<f64>>,
+    /// Peak of the final drive over the true force's peak per input (simulated targets).
+    pub drive_peak_ratio: Option<Vec<f64>>,
+    /// The noise floor the law estimated per output, percent (noise-aware laws, when it
+    /// matters): the campaign converges once the error against the denoised target meets the
+    /// tolerance.
+    pub noise_floor_pct: Option<Vec<f64>>,
     /// The identified FRF (all lines inactive when identification itself diverged).
     pub frf: FrfMatrix,
 }
@@ -293,7 +299,7 @@ impl<'s> Campaign<'s> {
                 }
                 let frf = self.accumulator.take().expect("present").finish(&self.plan);
                 self.release_identification();
-                let mut law = self.planner.plan(&frf);
+                let mut law = self.planner.plan(&frf, self.setup.scenario.cycle);
                 self.frf = Some(frf);
                 let t0 = std::time::Instant::now();
                 let first =
@@ -352,6 +358,20 @@ impl<'s> Campaign<'s> {
             if crit <= it.tolerance_pct {
                 return Some(Status::Converged);
             }
+            // A noise-aware law states the noise floor: an error within the tolerance of the
+            // floor, or one that stopped improving (by 1 %) within the tolerance of 1.25 times
+            // the floor, is as converged as the target's noise allows.
+            if let Some(floor) = self.law.as_ref().and_then(|l| l.noise_floor_pct()) {
+                let floor = criterion_error(
+                    it.criterion,
+                    floor,
+                    floor.iter().map(|f| f * f).sum::<f64>().sqrt() / (floor.len() as f64).sqrt(),
+                );
+                let stalled = self.last_crit.is_finite() && crit >= 0.99 * self.last_crit;
+                if crit <= it.tolerance_pct + floor || (stalled && crit <= it.tolerance_pct + 1.25 * floor) {
+                    return Some(Status::Converged);
+                }
+            }
             if crit > 2.0 * previous_best {
                 return Some(Status::Diverged);
             }
@@ -392,6 +412,8 @@ impl<'s> Campaign<'s> {
         let united = united_error_pct(target, &final_response);
         let clean_error_pct = setup.target.clean.as_ref().map(|c| channel_errors_pct(c, &final_response, setup.n_out));
         let force_error_pct = setup.target.force.as_ref().map(|f| channel_errors_pct(f, &final_drive, setup.n_in));
+        let drive_peak_ratio = setup.target.force.as_ref().map(|f| peak_ratio(f, &final_drive, setup.n_in));
+        let noise_floor_pct = self.law.as_ref().and_then(|l| l.noise_floor_pct().map(<[f64]>::to_vec));
         CampaignResult {
             status,
             law: self.planner.kind(),
@@ -404,6 +426,8 @@ impl<'s> Campaign<'s> {
             united_error_pct: united,
             clean_error_pct,
             force_error_pct,
+            drive_peak_ratio,
+            noise_floor_pct,
             frf,
         }
     }
@@ -455,6 +479,16 @@ fn limited_candidate(
         g *= 0.5;
     }
     None
+}
+
+/// Peak of `actual` over the peak of `reference` per channel (`channels` interleaved).
+pub fn peak_ratio(reference: &[f64], actual: &[f64], channels: usize) -> Vec<f64> {
+    (0..channels)
+        .map(|c| {
+            let peak = |x: &[f64]| x.iter().skip(c).step_by(channels).fold(0.0_f64, |m, v| m.max(v.abs()));
+            peak(actual) / peak(reference)
+        })
+        .collect()
 }
 
 /// True when a criterion error meets the tolerance.

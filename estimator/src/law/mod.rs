@@ -7,12 +7,16 @@
 //! The campaign applies the gain and the drive limit: a law returns the direction of the change,
 //! the campaign plays `drive + gain * step` (`docs/method.md`).
 
+mod auto;
 mod fixed_frf;
+pub mod linconv;
+pub mod noise;
 
+pub use auto::AutoLaw;
 pub use fixed_frf::FixedFrfLaw;
 
 use crate::frf::FrfMatrix;
-use rigloop_scenario::scenario::{IterationSpec, LawKind};
+use rigloop_scenario::scenario::{CycleKind, IterationSpec, LawKind};
 
 /// What a law sees of a cycle: the target, and the drive just played with its measured
 /// response (`None` before the first drive, when the drive is zero).
@@ -35,6 +39,84 @@ pub trait CorrectionLaw {
 
     /// Writes the direction of the next drive change into `step` (inputs interleaved, one cycle).
     fn step(&mut self, cycle: &PlayedCycle<'_>, step: &mut [f64]);
+
+    /// The estimated noise floor per output channel, percent, when the law acts on it (known
+    /// after the first step).
+    fn noise_floor_pct(&self) -> Option<&[f64]> {
+        None
+    }
+
+    /// The target the law aims at when it is not the given one (a denoised target); the
+    /// campaign then also stops when the error against it meets the tolerance.
+    fn reference(&self) -> Option<&[f64]> {
+        None
+    }
+
+    /// The state the law carries across cycles, as bytes (f64 little-endian), for checkpoints.
+    fn save_state(&self) -> Vec<u8> {
+        Vec::new()
+    }
+
+    /// Restores the state [`CorrectionLaw::save_state`] wrote.
+    fn restore_state(&mut self, _bytes: &[u8]) {}
+}
+
+/// Writes law state as little-endian bytes.
+#[derive(Debug, Default)]
+pub struct StateWriter {
+    bytes: Vec<u8>,
+}
+
+impl StateWriter {
+    /// Appends one f64.
+    pub fn f64(&mut self, x: f64) {
+        self.bytes.extend_from_slice(&x.to_le_bytes());
+    }
+    /// Appends a length-prefixed slice of f64.
+    pub fn slice(&mut self, xs: &[f64]) {
+        self.bytes.extend_from_slice(&(xs.len() as u64).to_le_bytes());
+        xs.iter().for_each(|x| self.f64(*x));
+    }
+    /// The bytes written.
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.bytes
+    }
+}
+
+/// Reads what a [`StateWriter`] wrote.
+#[derive(Debug)]
+pub struct StateReader<'a> {
+    bytes: &'a [u8],
+}
+
+impl<'a> StateReader<'a> {
+    /// A reader over `bytes`.
+    pub fn new(bytes: &'a [u8]) -> StateReader<'a> {
+        StateReader { bytes }
+    }
+    fn take8(&mut self) -> Option<[u8; 8]> {
+        let (head, rest) = self.bytes.split_at_checked(8)?;
+        self.bytes = rest;
+        head.try_into().ok()
+    }
+    /// The next f64.
+    pub fn f64(&mut self) -> Option<f64> {
+        self.take8().map(f64::from_le_bytes)
+    }
+    /// Fills `out` from a length-prefixed slice; false when the length differs or bytes run out.
+    pub fn slice(&mut self, out: &mut [f64]) -> bool {
+        let Some(len) = self.take8().map(u64::from_le_bytes) else { return false };
+        if len != out.len() as u64 {
+            return false;
+        }
+        for o in out.iter_mut() {
+            match self.f64() {
+                Some(x) => *o = x,
+                None => return false,
+            }
+        }
+        true
+    }
 }
 
 /// Builds correction laws from an identified FRF.
@@ -42,17 +124,24 @@ pub trait CorrectionLaw {
 pub struct LawPlanner {
     kind: LawKind,
     regularisation: f64,
+    tolerance_pct: f64,
 }
 
 impl LawPlanner {
     /// A planner for `kind` with the relative Tikhonov regularisation `regularisation`.
     pub fn new(kind: LawKind, regularisation: f64) -> LawPlanner {
-        LawPlanner { kind, regularisation }
+        LawPlanner { kind, regularisation, tolerance_pct: 1.5 }
+    }
+
+    /// The same planner with the campaign's tolerance (noise-aware laws compare their noise
+    /// floor with it).
+    pub fn with_tolerance(self, tolerance_pct: f64) -> LawPlanner {
+        LawPlanner { tolerance_pct, ..self }
     }
 
     /// The planner a scenario's `[iteration]` section asks for.
     pub fn from_spec(spec: &IterationSpec) -> LawPlanner {
-        LawPlanner::new(spec.law, spec.regularisation)
+        LawPlanner::new(spec.law, spec.regularisation).with_tolerance(spec.tolerance_pct)
     }
 
     /// The law kind this planner builds.
@@ -60,10 +149,13 @@ impl LawPlanner {
         self.kind
     }
 
-    /// A law for cycles of `frf.n` samples around the identified `frf`.
-    pub fn plan(&self, frf: &FrfMatrix) -> Box<dyn CorrectionLaw> {
+    /// A law for cycles of `frf.n` samples of the declared kind `cycle` around the identified
+    /// `frf`.
+    pub fn plan(&self, frf: &FrfMatrix, cycle: CycleKind) -> Box<dyn CorrectionLaw> {
+        let r = self.regularisation;
         match self.kind {
-            LawKind::FixedFrf => Box::new(FixedFrfLaw::new(frf, self.regularisation)),
+            LawKind::FixedFrf => Box::new(FixedFrfLaw::new(frf, r)),
+            LawKind::Padded | LawKind::Auto => Box::new(AutoLaw::new(self.kind, frf, cycle, r, self.tolerance_pct)),
         }
     }
 }

@@ -233,3 +233,40 @@ pub fn plot_latency(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>
     };
     render(path, DEFAULT_SIZE, title, |area| draw_panel(area, &panel))
 }
+
+/// Plots the criterion error against drive cycle for several correction laws on one case
+/// (`rigloop compare`), one line per law, log-scale y axis, the tolerance as a horizontal line.
+///
+/// Each series is `(law, [(cycle, error_pct)])`; non-finite and non-positive errors are skipped.
+pub fn plot_law_comparison(
+    path: &Path,
+    title: &str,
+    series: &[(String, Vec<(u32, f64)>)],
+    tolerance_pct: f64,
+) -> Result<(), PlotError> {
+    let lines = series
+        .iter()
+        .enumerate()
+        .map(|(i, (name, pts))| {
+            let pts = pts.iter().map(|&(it, e)| (f64::from(it), e)).collect();
+            Line { width: 2, ..Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], pts).with_markers() }
+        })
+        .collect();
+    let hlines = if tolerance_pct.is_finite() && tolerance_pct > 0.0 {
+        vec![HLine { y: tolerance_pct, label: format!("tolerance {}%", fmt_tick(tolerance_pct)), color: DARK_RED }]
+    } else {
+        Vec::new()
+    };
+    let panel = Panel {
+        caption: String::new(),
+        x_desc: "drive cycle".into(),
+        y_desc: "criterion error %".into(),
+        x_kind: AxisKind::Linear,
+        y_kind: AxisKind::Log10,
+        x_min_step: 1.0,
+        y_fixed: None,
+        lines,
+        hlines,
+    };
+    render(path, DEFAULT_SIZE, title, |area| draw_panel(area, &panel))
+}

@@ -55,6 +55,13 @@ pub struct Summary {
     /// Final drive against the true force (simulated targets only).
     #[serde(deserialize_with = "nan::opt_vec")]
     pub force_error_pct: Option<Vec<f64>>,
+    /// Peak of the final drive over the true force's peak per input (simulated targets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive_peak_ratio: Option<Vec<f64>>,
+    /// The noise floor the law estimated and stopped at, per output, percent (noise-aware
+    /// laws, when it matters).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_floor_pct: Option<Vec<f64>>,
     /// Per-iteration errors.
     pub history: Vec<HistoryEntry>,
     /// SHA-256 of the final drive (time order, channels interleaved, f64 little-endian).
@@ -101,6 +108,8 @@ impl Summary {
             united_error_pct: result.united_error_pct,
             clean_error_pct: result.clean_error_pct.clone(),
             force_error_pct: result.force_error_pct.clone(),
+            drive_peak_ratio: result.drive_peak_ratio.clone(),
+            noise_floor_pct: result.noise_floor_pct.clone(),
             history: result
                 .history
                 .iter()

@@ -379,18 +379,26 @@ impl Criterion {
 #[serde(rename_all = "kebab-case")]
 pub enum LawKind {
     /// The thesis' law: the FRF identified once, `D += gain * H+ (T - Y)` line by line.
-    #[default]
     FixedFrf,
+    /// The fixed FRF with the zero-padded linear-convolution correction on transient cycles
+    /// (no end-of-cycle drive pile-up).
+    Padded,
+    /// The product default: `padded`, noise-aware (aims at a denoised target, stops at the
+    /// noise floor), with a line search that backs off when the error grows.
+    #[default]
+    Auto,
 }
 
 impl LawKind {
     /// Every law, in the order `rigloop scenarios` documents them.
-    pub const ALL: &'static [LawKind] = &[LawKind::FixedFrf];
+    pub const ALL: &'static [LawKind] = &[LawKind::FixedFrf, LawKind::Padded, LawKind::Auto];
 
     /// The scenario spelling.
     pub fn as_str(self) -> &'static str {
         match self {
             LawKind::FixedFrf => "fixed-frf",
+            LawKind::Padded => "padded",
+            LawKind::Auto => "auto",
         }
     }
 }
@@ -441,7 +449,8 @@ impl Default for IterationSpec {
 }
 
 fn default_gain() -> f64 {
-    0.6
+    // The product default law (auto) runs its own line search; a gain below 1 scales its steps.
+    1.0
 }
 fn default_tolerance() -> f64 {
     1.5

@@ -1,0 +1,174 @@
+//! Noise awareness: how much of the target no drive can (or should) reproduce.
+//!
+//! With more outputs than inputs, the part of the target outside the range of `H` on a line,
+//! `(I - H H+) T`, cannot be produced by any drive: for a linear rig it is measurement noise.
+//! The noise is assumed white with the same SNR on every channel (noise energy `rho E_c`, `E_c`
+//! the channel's energy over the cycle); the median over the identified lines of the
+//! out-of-range power divided by its expected share `sum_c (I - H H+)_cc E_c` estimates `rho`
+//! (the median, bias-corrected, so that the nonlinear distortion of a few strong lines does not
+//! count as noise; the target's ends are tapered for this estimate so the jump between a
+//! transient cycle's end and start does not leak over every line). The target the correction
+//! aims at is then the producible part `H H+ T` on the lines where it stands [`LINE_SNR`] times
+//! above its noise share `N = sum_c (H H+)_cc rho E_c`, with that share subtracted
+//! (`w = 1 - N / S`), and nothing on the others: lines at the noise floor get no correction.
+//! The floor, `100 sqrt(rho)` percent on every channel, is reported. With as many outputs as
+//! inputs nothing is out of range and the estimate is zero: noise awareness needs more outputs
+//! than inputs.
+
+use crate::frf::FrfMatrix;
+use crate::inverse::InverseFrf;
+use crate::spectrum::CycleFft;
+use num_complex::Complex64;
+
+const ZERO: Complex64 = Complex64::new(0.0, 0.0);
+
+/// How far above its noise share a line's producible target power must stand to be corrected.
+pub const LINE_SNR: f64 = 4.0;
+
+/// The noise estimate and the denoised target (see the module documentation).
+pub struct NoiseModel {
+    frf: FrfMatrix,
+    inverse: InverseFrf,
+    denoised: Vec<f64>,
+    floor_pct: Vec<f64>,
+    nu: Vec<f64>,
+}
+
+impl NoiseModel {
+    /// The model around the identified `frf`, its pseudo-inverse regularised by `r`.
+    pub fn new(frf: &FrfMatrix, r: f64) -> NoiseModel {
+        NoiseModel {
+            frf: frf.clone(),
+            inverse: InverseFrf::new(frf, r),
+            denoised: Vec::new(),
+            floor_pct: vec![0.0; frf.n_out],
+            nu: vec![0.0; frf.n_out],
+        }
+    }
+
+    /// Estimates the noise from `target` (outputs interleaved) and forms the denoised target.
+    pub fn estimate(&mut self, target: &[f64]) {
+        let (n, n_in, n_out) = (self.frf.n, self.frf.n_in, self.frf.n_out);
+        let mut fft = CycleFft::new(n);
+        let lines = fft.lines();
+        let mut t = vec![vec![ZERO; lines]; n_out];
+        for (c, spec) in t.iter_mut().enumerate() {
+            fft.forward_channel(target, n_out, c, spec);
+        }
+        // The noise is estimated on the target with its ends tapered (5 % raised-cosine ends): a
+        // transient cycle's end does not join its start, and that jump leaks over every line,
+        // where it would read as noise.
+        let taper = (n / 20).max(1);
+        let window: Vec<f64> = (0..n)
+            .map(|i| {
+                let d = i.min(n - 1 - i);
+                if d >= taper {
+                    1.0
+                } else {
+                    0.5 - 0.5 * (std::f64::consts::PI * (d as f64 + 0.5) / taper as f64).cos()
+                }
+            })
+            .collect();
+        let w2 = window.iter().map(|w| w * w).sum::<f64>() / n as f64;
+        let tapered: Vec<f64> = target.iter().enumerate().map(|(i, x)| x * window[i / n_out]).collect();
+        let mut tw = vec![vec![ZERO; lines]; n_out];
+        for (c, spec) in tw.iter_mut().enumerate() {
+            fft.forward_channel(&tapered, n_out, c, spec);
+        }
+        // Per line: P = H H+ (n_out x n_out), producible part P T, residual T - P T.
+        let mut proj = vec![vec![ZERO; lines]; n_out];
+        let mut pdiag = vec![vec![0.0; lines]; n_out];
+        // Channel energies: the noise is assumed to have the same SNR on every channel (white,
+        // sigma_c proportional to the channel's RMS), so one ratio rho describes it.
+        let energy: Vec<f64> = (0..n_out).map(|c| target.iter().skip(c).step_by(n_out).map(|x| x * x).sum()).collect();
+        let mut samples: Vec<f64> = Vec::new();
+        for k in 1..lines {
+            if !self.frf.active[k] {
+                continue;
+            }
+            let h = self.frf.at(k);
+            let hp = self.inverse.at(k);
+            let mut resid = 0.0;
+            let mut share = 0.0;
+            for a in 0..n_out {
+                let (mut s, mut sw) = (ZERO, ZERO);
+                for b in 0..n_out {
+                    let mut p = ZERO;
+                    for j in 0..n_in {
+                        p += h[a * n_in + j] * hp[j * n_out + b];
+                    }
+                    if a == b {
+                        pdiag[a][k] = p.re.clamp(0.0, 1.0);
+                    }
+                    s += p * t[b][k];
+                    sw += p * tw[b][k];
+                }
+                proj[a][k] = s;
+                resid += (tw[a][k] - sw).norm_sqr() / w2;
+            }
+            for a in 0..n_out {
+                share += (1.0 - pdiag[a][k]) * energy[a];
+            }
+            if share > 1e-9 * energy.iter().sum::<f64>() {
+                samples.push(resid / share);
+            }
+        }
+        let rho = if samples.is_empty() {
+            0.0
+        } else {
+            samples.sort_by(f64::total_cmp);
+            // The residual of a line is Gamma(d)-distributed (d = n_out - n_in complex
+            // dimensions): its median is about d (1 - 1/(9d))^3 times its mean.
+            let d = (n_out - n_in.min(n_out)).max(1) as f64;
+            samples[samples.len() / 2] / (1.0 - 1.0 / (9.0 * d)).powi(3)
+        };
+        for c in 0..n_out {
+            self.nu[c] = rho * energy[c];
+        }
+        let mut out = t.clone();
+        for k in 0..lines {
+            if !self.frf.active[k] {
+                continue;
+            }
+            let signal: f64 = (0..n_out).map(|c| proj[c][k].norm_sqr()).sum();
+            let noise: f64 = (0..n_out).map(|c| pdiag[c][k] * self.nu[c]).sum();
+            // Only lines where the target stands clearly above the noise share are corrected
+            // (a pure-noise line passes this with probability e^-LINE_SNR), and those with the
+            // noise share subtracted.
+            let w = if signal > LINE_SNR * noise { 1.0 - noise / signal } else { 0.0 };
+            for c in 0..n_out {
+                out[c][k] = proj[c][k] * w;
+            }
+        }
+        self.denoised = vec![0.0; n * n_out];
+        for (c, spec) in out.iter().enumerate() {
+            fft.inverse_channel(spec, &mut self.denoised, n_out, c, false);
+        }
+        // E|N_k|^2 = n sigma^2 per line, so the noise energy of a channel over the cycle is nu.
+        for c in 0..n_out {
+            let t2: f64 = target.iter().skip(c).step_by(n_out).map(|x| x * x).sum();
+            self.floor_pct[c] = 100.0 * (self.nu[c] / t2).sqrt();
+        }
+    }
+
+    /// The denoised target (after [`NoiseModel::estimate`]).
+    pub fn denoised(&self) -> &[f64] {
+        &self.denoised
+    }
+
+    /// The estimated noise RMS over the target's RMS per channel, percent: the noise floor.
+    pub fn floor_pct(&self) -> &[f64] {
+        &self.floor_pct
+    }
+
+    /// The estimated noise power per line and channel.
+    pub fn noise_power(&self) -> &[f64] {
+        &self.nu
+    }
+
+    /// True when the floor reaches half the tolerance on some channel: only then is noise
+    /// worth acting on (a noise-free target aims at itself).
+    pub fn matters(&self, tolerance_pct: f64) -> bool {
+        self.floor_pct.iter().any(|f| *f >= 0.5 * tolerance_pct)
+    }
+}

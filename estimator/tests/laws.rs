@@ -1,0 +1,101 @@
+//! rigloop's own laws (`padded`, `auto`): one-step convergence where that is their property,
+//! the end-of-cycle drive on the half car, the stop at the noise floor, and the law state.
+
+mod common;
+
+use common::run;
+use rigloop_estimator::{CampaignResult, Status};
+use rigloop_scenario::builtin::load_builtin;
+use rigloop_scenario::scenario::{Override, Scenario};
+
+fn set(key: &str, value: &str) -> Override {
+    Override::parse_set(&format!("{key}={value}")).unwrap()
+}
+
+fn unset(key: &str) -> Override {
+    Override::parse_unset(key).unwrap()
+}
+
+fn with_law(name: &str, law: &str, extra: &[Override]) -> Scenario {
+    let mut o =
+        vec![set("iteration.law", &format!("\"{law}\"")), unset("iteration.gain"), unset("iteration.first_gain")];
+    o.extend_from_slice(extra);
+    load_builtin(name, &o).unwrap()
+}
+
+fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+#[test]
+fn new_laws_converge_in_one_step_on_a_linear_periodic_case_at_gain_one() {
+    for law in ["padded", "auto"] {
+        let s = with_law(
+            "thesis-2dof-lin",
+            law,
+            &[
+                set("cycle", "\"periodic\""),
+                set("settle_cycles", "4"),
+                set("identification.signal", "\"schroeder\""),
+                set("iteration.tolerance_pct", "0.01"),
+            ],
+        );
+        let r = run(&s);
+        assert_eq!(r.status, Status::Converged, "{law}");
+        assert_eq!(r.iterations, 1, "{law}");
+        assert!(r.united_error_pct < 1e-3, "{law}: {}", r.united_error_pct);
+    }
+}
+
+#[test]
+fn linear_convolution_step_converges_in_one_step_on_a_linear_transient_case() {
+    // The circular law cannot do this (the thesis needs 7 cycles at gain 0.5 and its loop
+    // still leaves an end-of-cycle error); the linear-convolution step solves the transient
+    // cycle's least-squares problem itself.
+    // (The one drive sample the step holds, the cycle's last, leaves ~0.1 % of response error.)
+    for name in ["thesis-2dof-lin", "thesis-4dof-lin"] {
+        let s = with_law(name, "padded", &[set("iteration.tolerance_pct", "0.5")]);
+        let r = run(&s);
+        assert_eq!(r.status, Status::Converged, "{name}");
+        assert_eq!(r.iterations, 1, "{name}: {:?}", r.history.iter().map(|h| h.united_error_pct).collect::<Vec<_>>());
+    }
+    // On the quarter car's short cycle the circular step at gain 1 is far off after one cycle.
+    let fixed =
+        run(&load_builtin("thesis-2dof-lin", &[set("iteration.gain", "1.0"), set("iteration.max_iterations", "1")])
+            .unwrap());
+    assert!(fixed.united_error_pct > 1.0, "fixed-frf {}", fixed.united_error_pct);
+}
+
+fn end_artefact(r: &CampaignResult) -> (f64, f64) {
+    let peak = r.drive_peak_ratio.as_ref().unwrap().iter().copied().fold(0.0, f64::max);
+    let force = r.force_error_pct.as_ref().unwrap().iter().copied().fold(0.0, f64::max);
+    (peak, force)
+}
+
+#[test]
+fn half_car_drive_has_no_end_of_cycle_spike() {
+    let fixed = run(&load_builtin("thesis-4dof-nl", &[]).unwrap());
+    let (fixed_peak, fixed_force) = end_artefact(&fixed);
+    // The baseline piles drive up at the cycle's end.
+    assert!(fixed_peak > 1.5 && fixed_force > 5.0, "fixed-frf: peak {fixed_peak}, force {fixed_force}");
+    let r = run(&with_law("thesis-4dof-nl", "auto", &[]));
+    assert_eq!(r.status, Status::Converged);
+    let (peak, force) = end_artefact(&r);
+    assert!(peak <= 1.2, "drive peak {peak} x the true force's");
+    assert!(force < 2.0, "force error {force} %");
+}
+
+#[test]
+fn noisy_target_stops_at_the_noise_floor() {
+    let r = run(&with_law("thesis-2dof-nl-snr12", "auto", &[]));
+    assert_eq!(r.status, Status::Converged);
+    assert!(r.iterations <= 5, "{} cycles", r.iterations);
+    let floor = r.noise_floor_pct.clone().expect("a noise floor");
+    // 12 dB: noise RMS is about 25 % of each channel's; the floor is of that order.
+    assert!(floor.iter().all(|f| *f > 5.0 && *f < 40.0), "{floor:?}");
+    // The drive is not driven with replayed noise: its RMS stays near the noise-free case's.
+    let clean = run(&with_law("thesis-2dof-nl-snr12", "auto", &[unset("target.noise")]));
+    assert!(clean.noise_floor_pct.is_none(), "noise-free target reports a floor");
+    let ratio = rms(&r.final_drive) / rms(&clean.final_drive);
+    assert!(ratio < 1.5, "drive RMS {ratio} x the noise-free case's");
+}
