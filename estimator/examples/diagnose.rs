@@ -25,7 +25,7 @@ fn energy_split(name: &str, reference: &[f64], actual: &[f64], channels: usize, 
         let mut band_e = vec![0.0; bands.len()];
         for (k, s) in spec.iter().enumerate() {
             let f = k as f64 / (n as f64 * dt);
-            let w = if k == 0 || (n % 2 == 0 && k == lines - 1) { 1.0 } else { 2.0 };
+            let w = if k == 0 || (n.is_multiple_of(2) && k == lines - 1) { 1.0 } else { 2.0 };
             for (b, (lo, hi)) in bands.iter().enumerate() {
                 if f >= *lo && f < *hi {
                     band_e[b] += w * s.norm_sqr() / n as f64;

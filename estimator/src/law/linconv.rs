@@ -247,6 +247,7 @@ impl LinearConvolution {
     }
 
     /// The preconditioner `(H^H H + c)^-1` per padded line, restricted to the cycle.
+    #[allow(clippy::needless_range_loop)]
     fn precondition(&mut self, x: &[f64], out: &mut [f64]) {
         let n_in = self.n_in;
         self.forward_inputs(x);
@@ -288,7 +289,9 @@ impl LinearConvolution {
             for it in 0..MAX_CG_ITERATIONS {
                 self.normal(&p, &mut ap);
                 let pap = dot(&p, &ap);
-                if !(pap > 0.0) || !(rz > 0.0) {
+                if pap.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+                    || rz.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+                {
                     break;
                 }
                 let alpha = rz / pap;

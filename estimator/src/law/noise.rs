@@ -47,6 +47,7 @@ impl NoiseModel {
     }
 
     /// Estimates the noise from `target` (outputs interleaved) and forms the denoised target.
+    #[allow(clippy::needless_range_loop)]
     pub fn estimate(&mut self, target: &[f64]) {
         let (n, n_in, n_out) = (self.frf.n, self.frf.n_in, self.frf.n_out);
         let mut fft = CycleFft::new(n);
