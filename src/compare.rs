@@ -153,3 +153,27 @@ pub fn plot(dir: &Path, scenario: &str, tolerance_pct: f64, rows: &[LawRow]) -> 
         .map_err(CliError::runtime)?;
     Ok(p)
 }
+
+/// The rows as Markdown table rows (`| case | law | status | cycles | error % | force % | peak x |
+/// drive RMS | floor % |`), headed when `header` is set; `case` labels the first column.
+pub fn markdown(case: &str, rows: &[LawRow], header: bool) -> String {
+    let mut out = String::new();
+    if header {
+        out += "| case | law | status | cycles | error % | force error % | drive peak / force peak | drive RMS | noise floor % |\n";
+        out += "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    }
+    for r in rows {
+        out += &format!(
+            "| {case} | {} | {} | {} | {:.3} | {} | {} | {:.0} | {} |\n",
+            r.law,
+            r.status,
+            r.iterations,
+            r.criterion_error_pct,
+            opt(r.force_error_pct, 2),
+            opt(r.drive_peak_ratio, 2),
+            r.drive_rms,
+            opt(r.noise_floor_pct, 1)
+        );
+    }
+    out
+}

@@ -70,6 +70,13 @@ enum Command {
         /// them, the other laws run with their default gain).
         #[arg(long)]
         keep_gains: bool,
+        /// Print Markdown table rows labelled CASE (what benches/laws.sh builds BENCHMARKS.md's
+        /// law table from).
+        #[arg(long, value_name = "CASE", conflicts_with = "json")]
+        markdown: Option<String>,
+        /// With --markdown: print the table header first.
+        #[arg(long, requires = "markdown")]
+        header: bool,
     },
     /// Convert between RPC-III (.rsp/.drv/.tim) and CSV (.csv), chosen by extension.
     Convert {
@@ -193,14 +200,16 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             }
             Ok(0)
         }
-        Command::Compare { scenario, laws, keep_gains } => {
+        Command::Compare { scenario, laws, keep_gains, markdown, header } => {
             let laws = rigloop::compare::parse_laws(&laws)?;
             let (name, tol, rows) = rigloop::compare::compare(&scenario, &laws, keep_gains)?;
             if let Some(dir) = &scenario.out {
                 let p = rigloop::compare::plot(dir, &name, tol, &rows)?;
                 eprintln!("convergence plot {}", p.display());
             }
-            if scenario.json {
+            if let Some(case) = markdown {
+                print!("{}", rigloop::compare::markdown(&case, &rows, header));
+            } else if scenario.json {
                 println!("{}", serde_json::json!({ "scenario": name, "tolerance_pct": tol, "rows": rows }));
             } else {
                 print!("{}", rigloop::compare::table(&name, &rows));
