@@ -259,3 +259,44 @@ fn the_law_is_a_scenario_key_shown_reported_and_checked() {
     assert!(err.contains("iteration.law") && err.contains("newton") && err.contains("fixed-frf"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "one sentence: {err}");
 }
+
+#[test]
+fn compare_runs_every_law_side_by_side_and_auto_is_the_default_law() {
+    let dir = tmp("compare");
+    let d = dir.to_str().unwrap();
+    let out = rigloop(&[
+        "compare",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--laws",
+        "fixed-frf,auto",
+        "--json",
+        "--quiet",
+        "--out",
+        d,
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let j = json(&out);
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["law"], "fixed-frf");
+    assert_eq!(rows[1]["law"], "auto");
+    // The linear-convolution step reaches the tolerance in fewer cycles than the thesis' loop.
+    assert!(rows[1]["iterations"].as_u64().unwrap() < rows[0]["iterations"].as_u64().unwrap(), "{j}");
+    assert!(dir.join("compare.svg").is_file());
+    expect_bad(&["compare", "--scenario", "thesis-2dof-lin", "--laws", "fixed-frf,magic"], "--laws");
+    // A scenario that sets no law runs the product default.
+    let out = rigloop(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--unset",
+        "iteration.law",
+        "--json",
+        "--quiet",
+        "--out",
+        d,
+    ]);
+    assert_eq!(json(&out)["law"], "auto");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -99,3 +99,40 @@ fn noisy_target_stops_at_the_noise_floor() {
     let ratio = rms(&r.final_drive) / rms(&clean.final_drive);
     assert!(ratio < 1.5, "drive RMS {ratio} x the noise-free case's");
 }
+
+#[test]
+fn auto_law_state_round_trips_to_the_same_steps() {
+    use rigloop_estimator::{Campaign, Event, LawPlanner, PlayedCycle};
+    use rigloop_scenario::play::Rig;
+    let s = with_law("thesis-4dof-nl", "auto", &[]);
+    let (setup, mut rig) = common::prepare(&s).unwrap();
+    // Identify through a campaign, then drive two laws from the same FRF by hand.
+    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
+    let frf = loop {
+        let play = campaign.next_play().unwrap();
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        if let Some(Event::Identified) = campaign.complete(outcome).unwrap() {
+            break campaign.frf().unwrap().clone();
+        }
+    };
+    let planner = LawPlanner::from_spec(&s.iteration);
+    let mut a = planner.plan(&frf, s.cycle);
+    let n = setup.n * setup.n_in;
+    let target = &setup.target.values;
+    let zero = vec![0.0; n];
+    let mut step = vec![0.0; n];
+    a.step(&PlayedCycle { iteration: 0, target, drive: &zero, response: None }, &mut step);
+    // A made-up response (half the target) for the drive just stepped to.
+    let half: Vec<f64> = target.iter().map(|t| 0.5 * t).collect();
+    a.step(&PlayedCycle { iteration: 1, target, drive: &step, response: Some(&half) }, &mut vec![0.0; n]);
+    let saved = a.save_state();
+    assert!(!saved.is_empty());
+    let mut b = planner.plan(&frf, s.cycle);
+    b.restore_state(&saved);
+    let worse: Vec<f64> = target.iter().map(|t| -t).collect();
+    let (mut sa, mut sb) = (vec![0.0; n], vec![0.0; n]);
+    a.step(&PlayedCycle { iteration: 2, target, drive: &step, response: Some(&worse) }, &mut sa);
+    b.step(&PlayedCycle { iteration: 2, target, drive: &step, response: Some(&worse) }, &mut sb);
+    assert_eq!(sa, sb, "restored law steps differently");
+    assert_eq!(a.save_state(), b.save_state());
+}
