@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod channels;
+pub mod compare;
 pub mod error;
 pub mod load;
 pub mod outdir;

@@ -59,6 +59,25 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run one case under several correction laws and print them side by side.
+    Compare {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Comma-separated laws (see `iteration.law` in docs/scenario.md).
+        #[arg(long, default_value = "fixed-frf,padded,auto")]
+        laws: String,
+        /// Keep the scenario's gain and first_gain for every law (default: only fixed-frf keeps
+        /// them, the other laws run with their default gain).
+        #[arg(long)]
+        keep_gains: bool,
+        /// Print Markdown table rows labelled CASE (what benches/laws.sh builds BENCHMARKS.md's
+        /// law table from).
+        #[arg(long, value_name = "CASE", conflicts_with = "json")]
+        markdown: Option<String>,
+        /// With --markdown: print the table header first.
+        #[arg(long, requires = "markdown")]
+        header: bool,
+    },
     /// Convert between RPC-III (.rsp/.drv/.tim) and CSV (.csv), chosen by extension.
     Convert {
         /// Input file.
@@ -194,6 +213,22 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
                 print!("{}", rigloop::thesis::markdown(&rows));
             } else {
                 print!("{}", rigloop::thesis::table(&rows));
+            }
+            Ok(0)
+        }
+        Command::Compare { scenario, laws, keep_gains, markdown, header } => {
+            let laws = rigloop::compare::parse_laws(&laws)?;
+            let (name, tol, rows) = rigloop::compare::compare(&scenario, &laws, keep_gains)?;
+            if let Some(dir) = &scenario.out {
+                let p = rigloop::compare::plot(dir, &name, tol, &rows)?;
+                eprintln!("convergence plot {}", p.display());
+            }
+            if let Some(case) = markdown {
+                print!("{}", rigloop::compare::markdown(&case, &rows, header));
+            } else if scenario.json {
+                println!("{}", serde_json::json!({ "scenario": name, "tolerance_pct": tol, "rows": rows }));
+            } else {
+                print!("{}", rigloop::compare::table(&name, &rows));
             }
             Ok(0)
         }
