@@ -308,7 +308,9 @@ fn compare_runs_every_law_side_by_side_and_auto_is_the_default_law() {
     assert!(rows[1]["iterations"].as_u64().unwrap() < rows[0]["iterations"].as_u64().unwrap(), "{j}");
     assert!(dir.join("compare.svg").is_file());
     expect_bad(&["compare", "--scenario", "thesis-2dof-lin", "--laws", "fixed-frf,magic"], "--laws");
-    // A scenario that sets no law runs the product default.
+    // A scenario that sets no law runs the product default (its own, fresh run directory:
+    // a non-empty --out is refused).
+    let solo_dir = dir.join("solo");
     let out = rigloop(&[
         "solo",
         "--scenario",
@@ -318,8 +320,8 @@ fn compare_runs_every_law_side_by_side_and_auto_is_the_default_law() {
         "--json",
         "--quiet",
         "--out",
-        d,
+        solo_dir.to_str().unwrap(),
     ]);
-    assert_eq!(json(&out)["law"], "auto");
+    assert_eq!(json(&out)["law"], "auto", "{}", stderr(&out));
     let _ = std::fs::remove_dir_all(&dir);
 }
