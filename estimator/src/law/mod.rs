@@ -35,6 +35,32 @@ pub trait CorrectionLaw {
 
     /// Writes the direction of the next drive change into `step` (inputs interleaved, one cycle).
     fn step(&mut self, cycle: &PlayedCycle<'_>, step: &mut [f64]);
+
+    /// The law's state carried across cycles, as opaque bytes for the estimator's checkpoint
+    /// (`docs/reliability.md`). A law without such state (one that depends only on the FRF it
+    /// was planned from) returns nothing. [`CorrectionLaw::restore_state`] must accept what this
+    /// returns and bring a freshly planned law to the same state, so a restarted estimator
+    /// produces bit-identical drives.
+    fn save_state(&self) -> Vec<u8> {
+        Vec::new()
+    }
+
+    /// Restores the state [`CorrectionLaw::save_state`] returned, into a law freshly planned
+    /// from the same FRF. Bytes it cannot read are an error, never a panic.
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), LawStateError> {
+        let _ = bytes;
+        Ok(())
+    }
+}
+
+/// A checkpointed law state that cannot be restored.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("law state of {len} bytes cannot be restored: {reason}")]
+pub struct LawStateError {
+    /// Length of the rejected state.
+    pub len: usize,
+    /// Why it was rejected.
+    pub reason: String,
 }
 
 /// Builds correction laws from an identified FRF.
