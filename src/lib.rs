@@ -3,6 +3,7 @@
 //! and the supervisor of the process pipeline).
 
 pub mod bench;
+pub mod clean;
 pub mod error;
 pub mod load;
 pub mod prepare;
@@ -20,6 +21,15 @@ pub fn default_run_dir(scenario: &str) -> PathBuf {
     let t = rigloop_formats::clock::UtcTime::now();
     let stamp = format!("{:04}{:02}{:02}T{:02}{:02}{:02}Z", t.year, t.month, t.day, t.hour, t.minute, t.second);
     PathBuf::from("runs").join(format!("{scenario}-{stamp}-{}", std::process::id()))
+}
+
+/// The exit code of a finished `run` or `solo` (`docs/cli.md`): 130/143 when SIGINT/SIGTERM
+/// stopped it (its results so far are written), else the summary's 0 or 1.
+pub fn exit_code(summary: &Summary) -> u8 {
+    match rigloop_ipc::stop::requested() {
+        Some(sig) if summary.status == "interrupted" => rigloop_ipc::stop::exit_code(sig),
+        _ => summary.exit_code(),
+    }
 }
 
 /// A short human-readable summary (what `run`/`solo` print without `--json`).

@@ -74,6 +74,16 @@ enum Command {
         /// The run directory.
         run_dir: PathBuf,
     },
+    /// Remove what dead runs of this user left in /dev/shm and the iceoryx2 root directory (a
+    /// live run, one still starting and other users' runs are left alone).
+    Clean {
+        /// Only say what would be removed.
+        #[arg(long)]
+        dry_run: bool,
+        /// Print one JSON object {"removed": [..], "kept": [..]} on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -108,6 +118,12 @@ enum BenchCommand {
 }
 
 fn main() -> ExitCode {
+    // A closed stdout (`rigloop run --json | head -c 100`) ends the process quietly, as for
+    // any Unix filter, instead of panicking in println!.
+    // SAFETY: restoring the default disposition of SIGPIPE has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // RUST_LOG-style logging to stderr (e.g. RUST_LOG=debug); quiet by default.
     let _ = tracing_subscriber::fmt()
         .with_env_filter(
@@ -140,12 +156,12 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
         Command::Solo { scenario } => {
             let summary = rigloop::solo::solo(&scenario)?;
             print_summary(&summary, scenario.json);
-            Ok(summary.exit_code())
+            Ok(rigloop::exit_code(&summary))
         }
         Command::Run { scenario, pipeline } => {
             let summary = rigloop::supervisor::run(&scenario, &pipeline)?;
             print_summary(&summary, scenario.json);
-            Ok(summary.exit_code())
+            Ok(rigloop::exit_code(&summary))
         }
         Command::Scenarios { show } => {
             match show {
@@ -200,6 +216,7 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             }
             Ok(0)
         }
+        Command::Clean { dry_run, json } => rigloop::clean::clean(dry_run, json),
         Command::Bench { which: BenchCommand::Latency { sizes, iterations, touch, json } } => {
             rigloop::bench::latency(&sizes, iterations, &touch, json)?;
             Ok(0)

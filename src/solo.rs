@@ -5,8 +5,9 @@ use crate::error::CliError;
 use crate::load::{load, ScenarioArgs};
 use crate::prepare::{prepare, Prepared};
 use crate::progress::Progress;
-use rigloop_estimator::{run_campaign, CampaignResult, LawPlanner, Observer};
+use rigloop_estimator::{Campaign, CampaignResult, Event, LawPlanner, Observer};
 use rigloop_rundir::{Convergence, RunDir, Summary};
+use rigloop_scenario::play::Rig as _;
 use std::time::Instant;
 
 /// A finished in-process campaign.
@@ -17,11 +18,27 @@ pub struct SoloOutcome {
     pub result: CampaignResult,
 }
 
-/// Runs a prepared campaign on its simulated rig.
+/// Runs a prepared campaign on its simulated rig. A SIGINT/SIGTERM noted by
+/// `rigloop_ipc::stop` (installed by `solo`) ends it between plays with status `interrupted`
+/// and everything finished so far in the result.
 pub fn run_prepared(prepared: Prepared, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
     let mut rig = prepared.rig();
     let planner = LawPlanner::from_spec(&prepared.setup.scenario.iteration);
-    let result = run_campaign(&prepared.setup, planner, &mut rig, observer).map_err(CliError::runtime)?;
+    let mut campaign = Campaign::new(&prepared.setup, planner);
+    let hint = campaign.plays_hint();
+    while let Some(play) = campaign.next_play() {
+        if rigloop_ipc::stop::requested().is_some() {
+            break;
+        }
+        observer.play_started(&play.request, hint);
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        match campaign.complete(outcome).map_err(CliError::runtime)? {
+            Some(Event::Identified) => observer.identified(campaign.frf().expect("identified")),
+            Some(Event::Iteration(record)) => observer.iteration(&record),
+            None => {}
+        }
+    }
+    let result = campaign.finish();
     Ok(SoloOutcome { prepared, result })
 }
 
@@ -45,6 +62,7 @@ pub fn write_run_dir(
 /// The `solo` command: returns the summary (already written to the run directory).
 pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let t0 = Instant::now();
+    rigloop_ipc::stop::install();
     let prepared = prepare(load(args)?)?;
     let scenario = &prepared.setup.scenario;
     let mut progress = Progress::new(&scenario.name, scenario.iteration.tolerance_pct, args.quiet);
@@ -52,7 +70,16 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let outcome = run_prepared(prepared, &mut progress)?;
     progress.finish();
     let run_dir = dir.path().display().to_string();
-    write_run_dir(&dir, &outcome, || {
+    let summary = write_run_dir(&dir, &outcome, || {
         Summary::new(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir)
-    })
+    })?;
+    if let Some(sig) = rigloop_ipc::stop::requested() {
+        eprintln!(
+            "rigloop: interrupted by {} after {} cycle(s); the results so far are in {}",
+            rigloop_ipc::stop::signal_name(sig),
+            summary.iterations,
+            dir.path().display()
+        );
+    }
+    Ok(summary)
 }

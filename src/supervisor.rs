@@ -43,6 +43,9 @@ pub struct PipelineArgs {
 /// The pipeline binaries, in start order (the recorder first: the others wait for it).
 pub const PROCESSES: [&str; 3] = ["rigloop-recorder", "rigloop-plant", "rigloop-estimator"];
 
+/// How long the processes may take to wind down after SIGINT/SIGTERM before they are killed.
+const STOP_GRACE: std::time::Duration = std::time::Duration::from_secs(20);
+
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
 extern "C" fn on_signal(sig: libc::c_int) {
@@ -118,15 +121,33 @@ fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
         libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
         set
     };
-    let forward = |children: &[Child], sig: i32, interrupted: &mut Option<i32>| {
-        interrupted.get_or_insert(sig);
-        kill_all(children, sig);
+    // A first SIGINT/SIGTERM asks the estimator to stop politely (it ends the streams, so the
+    // plant and the recorder finish and everything done is written); a second one, or a stop
+    // that takes longer than STOP_GRACE, kills every child.
+    let mut stop_deadline: Option<Instant> = None;
+    let forward = |children: &[Child], sig: i32, interrupted: &mut Option<i32>, stop_deadline: &mut Option<Instant>| {
+        if interrupted.is_some() {
+            kill_all(children, libc::SIGKILL);
+            return;
+        }
+        *interrupted = Some(sig);
+        rigloop_ipc::stop::request(sig);
+        *stop_deadline = Some(Instant::now() + STOP_GRACE);
+        for c in children.iter().filter(|c| c.status.is_none() && c.name == "rigloop-estimator") {
+            // SAFETY: kill has no memory-safety preconditions; the pid is our unreaped child.
+            unsafe {
+                libc::kill(c.pid, libc::SIGTERM);
+            }
+        }
+        if children.iter().all(|c| c.name != "rigloop-estimator" || c.status.is_some()) {
+            kill_all(children, libc::SIGKILL);
+        }
     };
     while children.iter().any(|c| c.status.is_none()) {
         // A signal caught by the handler before the mask took effect.
         let early = SIGNAL.swap(0, Ordering::SeqCst);
         if early != 0 {
-            forward(children, early, &mut interrupted);
+            forward(children, early, &mut interrupted, &mut stop_deadline);
         }
         // Reap whatever has exited.
         loop {
@@ -158,7 +179,10 @@ fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
         // SAFETY: set and timeout are valid; a null info pointer is allowed.
         let sig = unsafe { libc::sigtimedwait(&set, std::ptr::null_mut(), &timeout) };
         if sig == libc::SIGINT || sig == libc::SIGTERM {
-            forward(children, sig, &mut interrupted);
+            forward(children, sig, &mut interrupted, &mut stop_deadline);
+        }
+        if stop_deadline.is_some_and(|d| Instant::now() > d) {
+            kill_all(children, libc::SIGKILL);
         }
     }
     // SAFETY: restores the mask set above.
@@ -202,6 +226,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             .map_err(|_| CliError::input(format!("--run-id {v} is not a hexadecimal run id")))?,
         None => RunIpc::fresh_run_id(),
     };
+    // The run is ours while this process lives (`rigloop clean` and stale-run clean-up of
+    // other runs leave it alone); the claim is dropped, and its file removed, on return.
+    let _owner = rigloop_ipc::owner::RunOwner::claim(run_id, dir.path()).map_err(CliError::runtime)?;
     let args = ProcessArgs {
         run_id,
         run_dir: dir.path().to_path_buf(),
@@ -236,10 +263,17 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         return Err(e);
     }
     if let Some(sig) = interrupted {
-        let name = if sig == libc::SIGINT { "SIGINT" } else { "SIGTERM" };
-        return Err(CliError::runtime(format!(
-            "rigloop run was interrupted by {name}; its processes were stopped and its shared memory removed"
-        )));
+        // The estimator wound down and wrote what it finished: merge it like a finished run.
+        let estimator_ok = children.iter().any(|c| c.name == "rigloop-estimator" && c.status.is_some_and(ok));
+        if !(estimator_ok && dir.estimator_summary().is_file()) {
+            let name = rigloop_ipc::stop::signal_name(sig);
+            return Err(CliError {
+                code: rigloop_ipc::stop::exit_code(sig),
+                message: format!(
+                    "rigloop run was interrupted by {name} before it could save its results; its processes were stopped and its shared memory removed"
+                ),
+            });
+        }
     }
     if let Some(i) = failed {
         let c = &children[i];
@@ -256,7 +290,12 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         eprintln!("warning: shared memory of run {run_id:016x} not fully removed: {e}");
     }
     let mut summary: Summary = rigloop_rundir::read_json(&dir.estimator_summary()).map_err(CliError::runtime)?;
-    let timing = dir.read_timing().map_err(CliError::runtime)?;
+    let timing = match dir.read_timing() {
+        Ok(t) => t,
+        // a recorder that had to be killed after an interrupt leaves no timing: report none
+        Err(_) if interrupted.is_some() => rigloop_rundir::TimingReport { timing: Default::default(), deadline_misses: None },
+        Err(e) => return Err(CliError::runtime(e)),
+    };
     summary.timing = Some(timing.timing);
     summary.deadline_misses = timing.deadline_misses;
     summary.processes = 3;
@@ -265,5 +304,13 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     dir.write_summary(&summary).map_err(CliError::runtime)?;
     let _ = std::fs::remove_dir_all(&pdir);
     crate::report::render_or_warn(dir.path());
+    if let Some(sig) = interrupted {
+        eprintln!(
+            "rigloop: interrupted by {} after {} cycle(s); the results so far are in {}",
+            rigloop_ipc::stop::signal_name(sig),
+            summary.iterations,
+            dir.path().display()
+        );
+    }
     Ok(summary)
 }

@@ -228,9 +228,9 @@ fn sigint_stops_the_run_cleanly() {
     }
     let o = c.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
+    assert_eq!(o.status.code(), Some(130), "want exit 130, stderr: {err}");
     assert!(err.contains("SIGINT"), "the message does not say it was interrupted: {err}");
-    assert!(o.stdout.is_empty(), "no result may be printed for an interrupted run");
+    assert_eq!(json(&o)["status"], "interrupted", "the interrupted run's summary is printed");
     assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after Ctrl-C");
     // No process of this run is left: none has the run directory on its command line.
     let out = dir.path().to_string_lossy().into_owned();

@@ -8,6 +8,9 @@
 //! estimator process) drives it, and its whole state is plain data between plays.
 //! [`run_campaign`] drives it against any [`Rig`].
 
+mod checkpoint;
+pub use checkpoint::CheckpointError;
+
 use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPlan};
 use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};

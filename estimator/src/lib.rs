@@ -16,7 +16,7 @@ pub mod signals;
 pub mod spectrum;
 
 pub use campaign::{
-    run_campaign, Campaign, CampaignResult, Event, IterationRecord, NoObserver, Observer, Play, Status,
+    run_campaign, Campaign, CampaignResult, CheckpointError, Event, IterationRecord, NoObserver, Observer, Play, Status,
 };
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;

@@ -70,11 +70,19 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let name = &scenario.name;
     let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&scenario.iteration));
     while let Some(play) = campaign.next_play() {
+        if rigloop_ipc::stop::requested().is_some() {
+            break;
+        }
         if !args.quiet && play.request.phase == Phase::Identification {
             eprintln!("{name}: identification play {}", play.request.cycle + 1);
         }
         let outcome = rig.play(&play.request, play.drive, play.response);
-        match campaign.complete(outcome)? {
+        let completed = match campaign.complete(outcome) {
+            // SIGINT/SIGTERM: the interrupted play is dropped, everything finished is kept.
+            Err(_) if rigloop_ipc::stop::requested().is_some() => break,
+            other => other?,
+        };
+        match completed {
             Some(Event::Identified) if !args.quiet => {
                 let frf = campaign.frf().expect("identified");
                 let active = frf.active.iter().filter(|a| **a).count();
@@ -104,6 +112,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
 }
 
 fn main() -> std::process::ExitCode {
+    rigloop_ipc::stop::install();
     process_main("estimator", run_estimator, EstimatorError::exit_code, |args, message| {
         RunDir::new(&args.run_dir).write_process_error("estimator", message)
     })

@@ -70,6 +70,8 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
 }
 
 fn main() -> std::process::ExitCode {
+    // Ctrl-C reaches the whole process group: keep serving until the estimator ends the stream.
+    rigloop_ipc::stop::ignore();
     process_main("plant", run_plant, PlantError::exit_code, |args, message| {
         RunDir::new(&args.run_dir).write_process_error("plant", message)
     })

@@ -20,10 +20,12 @@
 //! block loops: serving a [`runtime::BlockTask`] and streaming plays to it).
 
 pub mod block;
+pub mod owner;
 pub mod process;
 pub mod run;
 pub mod runtime;
 pub mod stats;
+pub mod stop;
 
 pub use block::{wait_any, Block, BlockPublisher, BlockSubscriber};
 pub use rigloop_protocol::{BlockHeader, Channel, ServiceSpec, WaitMode};

@@ -2,7 +2,6 @@
 //! liveness and cleanup of everything a run leaves in `/dev/shm` and its root path.
 
 use std::path::{Path as StdPath, PathBuf};
-use std::time::Duration;
 
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeView;
@@ -17,11 +16,7 @@ use rigloop_protocol::{Channel, ServiceSpec};
 pub const ROOT_ENV: &str = "RIGLOOP_IPC_ROOT";
 
 /// Where `/dev/shm`-style POSIX shared memory objects appear on Linux.
-const SHM_DIR: &str = "/dev/shm";
-
-/// A run's root dir with no nodes and younger than this is assumed to be still starting up and is
-/// left alone by [`cleanup_stale_runs`].
-const STARTUP_GRACE: Duration = Duration::from_secs(10);
+pub(crate) const SHM_DIR: &str = "/dev/shm";
 
 /// One node (process or thread) seen in a run: its iceoryx2 node name and process id.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -275,7 +270,7 @@ pub fn cleanup(run_id: u64) -> Result<CleanupReport> {
 }
 
 /// Parses `rl<16 hex>` (optionally followed by `_...`) into a run id.
-fn parse_run_dir_name(name: &str) -> Option<u64> {
+pub(crate) fn parse_run_dir_name(name: &str) -> Option<u64> {
     let hex = name.strip_prefix("rl")?.get(..16)?;
     let rest = &name[2 + 16..];
     if !(rest.is_empty() || rest.starts_with('_')) {
@@ -284,69 +279,14 @@ fn parse_run_dir_name(name: &str) -> Option<u64> {
     u64::from_str_radix(hex, 16).ok()
 }
 
-/// Cleans up every run found in the base root dir or `/dev/shm` that has no live node (for
-/// leftovers of a SIGKILLed supervisor); returns the run ids cleaned.
+/// Cleans up every dead run of this user found in the base root dir or `/dev/shm` (leftovers
+/// of a SIGKILLed supervisor; see [`crate::owner`]: a run whose supervisor holds its lock or
+/// that has a live node is left alone, as is another user's); returns the run ids cleaned.
 ///
 /// A run with no nodes at all whose root dir is younger than a short grace period is treated as
 /// still starting and left alone.
 pub fn cleanup_stale_runs() -> Result<Vec<u64>> {
-    let mut candidates = std::collections::BTreeSet::new();
-    let base = base_root_dir();
-    if let Ok(entries) = std::fs::read_dir(&base) {
-        for e in entries.flatten() {
-            if let Some(id) = parse_run_dir_name(&e.file_name().to_string_lossy()) {
-                candidates.insert(id);
-            }
-        }
-    }
-    if let Ok(entries) = std::fs::read_dir(SHM_DIR) {
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.len() > 19 && name.as_bytes()[18] == b'_' {
-                if let Some(id) = parse_run_dir_name(&name) {
-                    candidates.insert(id);
-                }
-            }
-        }
-    }
-    let mut cleaned = Vec::new();
-    for id in candidates {
-        let root = root_dir_for(id);
-        let (alive, any) = if root.is_dir() {
-            let config = RunIpc::config_for(id)?;
-            let mut alive = false;
-            let mut any = false;
-            // a listing failure means the node dir is unreadable or half removed: not alive
-            let _ = Node::<ipc::Service>::list(&config, |state| {
-                any = true;
-                if matches!(state, NodeState::Alive(_)) {
-                    alive = true;
-                    CallbackProgression::Stop
-                } else {
-                    CallbackProgression::Continue
-                }
-            });
-            (alive, any)
-        } else {
-            (false, true)
-        };
-        if alive {
-            continue;
-        }
-        if !any {
-            let young = std::fs::metadata(&root)
-                .and_then(|m| m.modified())
-                .ok()
-                .and_then(|t| t.elapsed().ok())
-                .is_none_or(|age| age < STARTUP_GRACE);
-            if young {
-                continue;
-            }
-        }
-        cleanup(id)?;
-        cleaned.push(id);
-    }
-    Ok(cleaned)
+    Ok(crate::owner::clean_stale_runs(false)?.into_iter().map(|r| r.run_id).collect())
 }
 
 #[cfg(test)]

@@ -273,6 +273,10 @@ impl PlayStreamer {
         let mut diverged = false;
         while received < total {
             if sent < total && sent - received < self.window {
+                if crate::stop::requested().is_some() {
+                    // A polite stop ends the play between blocks (`crate::stop`).
+                    return Err(IpcError::Interrupted { service: self.drive.service().to_string() });
+                }
                 let (rep, b) = (sent / bpc, sent % bpc);
                 let start = b * block;
                 let valid = block.min(n - start);

@@ -525,13 +525,39 @@ impl Scenario {
             return bad("settle_cycles", format!("must be at most 1000, not {}", self.settle_cycles));
         }
         let nyq = 0.5 / self.dt();
+        // A file target's dt and length are known only once the file is read (the loader validates again
+        // then); until then bands are not checked against a guessed Nyquist frequency.
+        let sampling_known =
+            (self.dt.is_some() && self.samples.is_some()) || self.target.source != TargetSource::File;
+        // The spacing of the cycle's frequency lines, 1 / (n dt).
+        let df = 1.0 / (self.samples() as f64 * self.dt());
         let check_band = |key: &str, band: &Option<[f64; 2]>| -> Result<(), ScenarioError> {
             if let Some([a, b]) = band {
                 if !(a.is_finite() && b.is_finite() && *a >= 0.0 && a < b) {
                     return bad(key, format!("must be [low, high] with 0 <= low < high, not [{a}, {b}]"));
                 }
+                if !sampling_known {
+                    return Ok(());
+                }
                 if *a >= nyq {
                     return bad(key, format!("starts at {a} Hz, at or above the Nyquist frequency {nyq} Hz"));
+                }
+                // a sampled signal holds nothing above Nyquist (a relative slack for rounding)
+                if *b > nyq * (1.0 + 1e-9) {
+                    return bad(
+                        key,
+                        format!("ends at {b} Hz, above the Nyquist frequency {nyq} Hz of dt = {} s", self.dt()),
+                    );
+                }
+                // the band must hold at least one line k / (n dt), k >= 1, of the cycle
+                let first = (a / df).ceil().max(1.0);
+                if first * df > b * (1.0 + 1e-9) {
+                    return bad(
+                        key,
+                        format!(
+                            "holds no frequency line of the cycle: lines are {df} Hz apart (1 / (samples * dt))"
+                        ),
+                    );
                 }
             }
             Ok(())

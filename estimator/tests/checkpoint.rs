@@ -1,0 +1,123 @@
+//! The campaign checkpoint: a campaign resumed from a checkpoint taken after identification or
+//! after any cycle plays the same drives bit for bit as one that never stopped, and a corrupt or
+//! foreign checkpoint is an error, never a panic.
+
+mod common;
+
+use common::prepare;
+use proptest::prelude::*;
+use rigloop_estimator::{Campaign, CampaignResult, LawPlanner};
+use rigloop_scenario::builtin::load_builtin;
+use rigloop_scenario::play::Rig;
+
+/// Runs the campaign to its end, resuming a fresh `Campaign` from the checkpoint after the
+/// event number `stop_after` (0 = identification), as a restarted estimator would.
+fn run_with_restart(name: &str, stop_after: Option<usize>) -> (CampaignResult, usize) {
+    let s = load_builtin(name, &[]).unwrap();
+    let (setup, mut rig) = prepare(&s).unwrap();
+    let planner = LawPlanner::from_spec(&s.iteration);
+    let mut campaign = Campaign::new(&setup, planner);
+    let mut events = 0usize;
+    let mut restarted = 0;
+    loop {
+        let Some(play) = campaign.next_play() else { break };
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        if campaign.complete(outcome).unwrap().is_some() {
+            if Some(events) == stop_after {
+                let bytes = campaign.checkpoint().expect("a checkpoint after an event");
+                drop(campaign);
+                campaign = Campaign::resume(&setup, planner, &bytes).expect("resume");
+                restarted += 1;
+            }
+            events += 1;
+        }
+    }
+    (campaign.finish(), restarted)
+}
+
+#[test]
+fn resumed_campaigns_play_the_same_drives() {
+    let (whole, _) = run_with_restart("thesis-2dof-nl", None);
+    assert!(whole.iterations >= 3, "the case needs a few cycles: {}", whole.iterations);
+    for stop in [0, 1, whole.iterations as usize - 1, whole.iterations as usize] {
+        let (resumed, restarted) = run_with_restart("thesis-2dof-nl", Some(stop));
+        assert_eq!(restarted, 1, "stop after event {stop}");
+        assert_eq!(resumed.status, whole.status, "stop after event {stop}");
+        assert_eq!(resumed.iterations, whole.iterations, "stop after event {stop}");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&resumed.final_drive), bits(&whole.final_drive), "stop after event {stop}");
+        assert_eq!(resumed.history, whole.history, "stop after event {stop}");
+    }
+}
+
+fn checkpoint_of(name: &str) -> Vec<u8> {
+    let s = load_builtin(name, &[]).unwrap();
+    let (setup, mut rig) = prepare(&s).unwrap();
+    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
+    assert!(campaign.checkpoint().is_none(), "nothing to save before identification");
+    while !campaign.identified() {
+        let play = campaign.next_play().unwrap();
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        campaign.complete(outcome).unwrap();
+    }
+    campaign.checkpoint().unwrap()
+}
+
+#[test]
+fn a_foreign_or_corrupt_checkpoint_is_refused() {
+    let bytes = checkpoint_of("thesis-2dof-lin");
+    let other = load_builtin("thesis-4dof-lin", &[]).unwrap();
+    let (setup, _) = prepare(&other).unwrap();
+    let planner = LawPlanner::from_spec(&other.iteration);
+    let e = Campaign::resume(&setup, planner, &bytes).err().expect("a quarter-car checkpoint for a half car");
+    assert!(e.to_string().contains("campaign checkpoint"), "{e}");
+    let s = load_builtin("thesis-2dof-lin", &[]).unwrap();
+    let (setup, _) = prepare(&s).unwrap();
+    let planner = LawPlanner::from_spec(&s.iteration);
+    assert!(Campaign::resume(&setup, planner, &bytes).is_ok());
+    let mut flipped = bytes.clone();
+    flipped[100] ^= 1;
+    assert!(Campaign::resume(&setup, planner, &flipped).is_err(), "a flipped bit passed the checksum");
+    assert!(Campaign::resume(&setup, planner, &bytes[..bytes.len() / 2]).is_err());
+    assert!(Campaign::resume(&setup, planner, b"").is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("RIGLOOP_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64),
+        ..ProptestConfig::default()
+    })]
+
+    /// Random bytes, and a valid checkpoint with random bytes overwritten or cut: an error or a
+    /// campaign, never a panic (the checksum is recomputed so the parser itself is exercised).
+    #[test]
+    fn mutated_checkpoints_never_panic(
+        edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..8),
+        cut in any::<usize>(),
+        random in proptest::collection::vec(any::<u8>(), 0..256),
+    ) {
+        let s = load_builtin("thesis-1dof-lin-random", &[]).unwrap();
+        let (setup, _) = prepare(&s).unwrap();
+        let planner = LawPlanner::from_spec(&s.iteration);
+        let _ = Campaign::resume(&setup, planner, &random);
+        let mut bytes = checkpoint_of("thesis-1dof-lin-random");
+        let body_len = bytes.len() - 16;
+        for (at, b) in edits {
+            bytes[8 + at % body_len] = b;
+        }
+        let keep = 16 + cut % (body_len + 1);
+        let mut body = bytes[8..8 + keep - 16].to_vec();
+        let mut fixed = b"RLCKPT01".to_vec();
+        fixed.append(&mut body);
+        let sum = {
+            let mut h = 0xcbf2_9ce4_8422_2325u64;
+            for b in &fixed[8..] {
+                h ^= *b as u64;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+            h
+        };
+        fixed.extend_from_slice(&sum.to_le_bytes());
+        let _ = Campaign::resume(&setup, planner, &fixed);
+    }
+}

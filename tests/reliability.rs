@@ -1,0 +1,279 @@
+//! Unix manners and ownership of runs (`docs/reliability.md`): SIGINT/SIGTERM end `run` and
+//! `solo` with 130/143 and everything finished on disk, a closed stdout ends quietly,
+//! physically impossible bands are refused, and `rigloop clean` removes only dead runs of this
+//! user. They start the real binaries (`cargo build --release --workspace --bins` first). No
+//! assertion depends on wall-clock time; waits have generous "it did not hang" bounds.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+    #[link_name = "getuid"]
+    fn libc_getuid() -> u32;
+}
+
+const SIGKILL: i32 = 9;
+const SIGINT: i32 = 2;
+const SIGTERM: i32 = 15;
+
+fn rigloop() -> PathBuf {
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
+    let dir = bin.parent().expect("binary directory").to_path_buf();
+    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
+        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build the workspace bins first", bin.display());
+    }
+    bin
+}
+
+fn run_id() -> u64 {
+    static N: AtomicU64 = AtomicU64::new(1);
+    (0x7e58u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
+}
+
+fn shm_of(id: u64) -> Vec<String> {
+    let prefix = format!("rl{id:016x}_");
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with(&prefix)).collect()
+        })
+        .unwrap_or_default()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn kill(pid: u32, sig: i32) {
+    // SAFETY: plain kill(2) of a process this test started.
+    unsafe {
+        libc_kill(pid as i32, sig);
+    }
+}
+
+/// Rows of `convergence.csv` (header excluded); 0 while it does not exist.
+fn convergence_rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("convergence.csv")).map(|t| t.lines().skip(1).filter(|l| !l.is_empty()).count()).unwrap_or(0)
+}
+
+/// A paced run of thesis-4dof-nl (4 outputs) slow enough to be stopped mid-campaign.
+fn slow_run(id: u64, out: &Path, root: Option<&Path>) -> Child {
+    let mut c = Command::new(rigloop());
+    c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
+        .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    if let Some(r) = root {
+        c.env("RIGLOOP_IPC_ROOT", r);
+    }
+    c.spawn().unwrap()
+}
+
+fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !ok() {
+        assert!(start.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn interrupted_run_keeps_its_cycles(sig: i32, code: i32) {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let c = slow_run(id, dir.path(), None);
+    // two finished cycles of 4 channels on disk
+    wait_for("two recorded cycles", Duration::from_secs(240), || convergence_rows(dir.path()) >= 8);
+    kill(c.id(), sig);
+    let o = c.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(code), "stderr: {}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the summary is printed");
+    assert_eq!(j["status"], "interrupted");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "interrupted");
+    let cycles = s["iterations"].as_u64().unwrap() as usize;
+    assert!(cycles >= 2, "{cycles} cycles");
+    // every finished cycle's record is in convergence.csv (the interrupted one is not finished)
+    assert_eq!(s["history"].as_array().unwrap().len(), cycles);
+    assert!(convergence_rows(dir.path()) >= 4 * cycles, "convergence.csv lacks finished cycles");
+    assert!(dir.path().join("drive.drv").is_file(), "no best drive");
+    assert!(dir.path().join("histograms/drive_latency.hgrm").is_file(), "no histograms");
+    let r = Command::new(rigloop()).arg("report").arg(dir.path()).output().unwrap();
+    assert!(r.status.success(), "report fails on the interrupted run: {}", stderr(&r));
+    assert_eq!(shm_of(id), Vec::<String>::new(), "shared memory left");
+}
+
+#[test]
+fn sigint_ends_a_run_with_130_and_its_finished_cycles() {
+    interrupted_run_keeps_its_cycles(SIGINT, 130);
+}
+
+#[test]
+fn sigterm_ends_a_run_with_143_and_its_finished_cycles() {
+    interrupted_run_keeps_its_cycles(SIGTERM, 143);
+}
+
+#[test]
+fn sigint_ends_solo_with_130_and_a_readable_run_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    // 500 cycles of 8192 samples: long enough to be stopped while it runs
+    let c = Command::new(rigloop())
+        .args(["solo", "--scenario", "thesis-2dof-nl-snr12-smallgain", "--json", "--quiet", "--out"])
+        .arg(dir.path())
+        .args(["--set", "samples=65536"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    kill(c.id(), SIGINT);
+    let o = c.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "stderr: {}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the summary is printed");
+    assert_eq!(j["status"], "interrupted");
+    assert!(j["iterations"].as_u64().unwrap() < 500);
+    assert!(dir.path().join("summary.json").is_file());
+    let r = Command::new(rigloop()).arg("report").arg(dir.path()).output().unwrap();
+    assert!(r.status.success(), "report fails on the interrupted solo: {}", stderr(&r));
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    for cmd in [&["scenarios"][..], &["solo", "--scenario", "thesis-2dof-lin", "--json", "--quiet", "--out"][..]] {
+        let mut c = Command::new(rigloop());
+        c.args(cmd);
+        if cmd[0] == "solo" {
+            c.arg(dir.path());
+        }
+        let mut child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        drop(child.stdout.take()); // the reader went away (`| head -c 0`)
+        let o = child.wait_with_output().unwrap();
+        let err = stderr(&o);
+        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{cmd:?}: {err}");
+        assert_ne!(o.status.code(), Some(101), "{cmd:?} panicked");
+    }
+}
+
+#[test]
+fn bands_beyond_nyquist_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for (key, value) in [
+        ("identification.band", "[0.0, 80.0]"),
+        ("target.force", "[{kind=\"random\", amplitude=5000.0, band=[0.0, 80.0]}]"),
+        ("identification.band", "[10.001, 10.002]"),
+    ] {
+        let o = Command::new(rigloop())
+            .args(["solo", "--scenario", "thesis-2dof-lin", "--quiet", "--out"])
+            .arg(dir.path())
+            .args(["--set", &format!("{key}={value}")])
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{key}={value}: {err}");
+        assert!(err.contains(".band"), "{key}={value}: the message does not name the key: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one sentence: {err}");
+    }
+}
+
+fn write_fake_run(base: &Path, id: u64, uid: u32) -> Vec<PathBuf> {
+    std::fs::create_dir_all(base.join(format!("rl{id:016x}"))).unwrap();
+    let owner = base.join(format!("rl{id:016x}.owner"));
+    std::fs::write(&owner, format!("uid = {uid}\npid = 999999\nrun_dir = /nowhere\n")).unwrap();
+    let shm = PathBuf::from(format!("/dev/shm/rl{id:016x}_fake.data"));
+    std::fs::write(&shm, b"x").unwrap();
+    vec![owner, shm, base.join(format!("rl{id:016x}"))]
+}
+
+#[test]
+fn clean_removes_only_dead_runs_of_this_user() {
+    let base = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    // SAFETY: getuid has no preconditions.
+    let me = unsafe { libc_getuid() };
+    let (live, dead, other) = (run_id(), run_id(), run_id());
+    let c = slow_run(live, out.path(), Some(base.path()));
+    wait_for("the live run's owner file", Duration::from_secs(60), || {
+        base.path().join(format!("rl{live:016x}.owner")).is_file() && !shm_of(live).is_empty()
+    });
+    let dead_files = write_fake_run(base.path(), dead, me);
+    let other_files = write_fake_run(base.path(), other, me.wrapping_add(1));
+    let clean = |dry: bool| {
+        let mut c = Command::new(rigloop());
+        c.arg("clean").env("RIGLOOP_IPC_ROOT", base.path());
+        if dry {
+            c.arg("--dry-run");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let text = clean(true);
+    assert!(text.contains(&format!("would remove run rl{dead:016x}")), "{text}");
+    assert!(dead_files.iter().all(|f| f.exists()), "a dry run removed files");
+    let text = clean(false);
+    assert!(text.contains(&format!("removed run rl{dead:016x}")), "{text}");
+    assert!(!text.contains(&format!("removed run rl{live:016x}")), "{text}");
+    assert!(!text.contains(&format!("removed run rl{other:016x}")), "{text}");
+    assert!(dead_files.iter().all(|f| !f.exists()), "the dead run was not removed");
+    assert!(other_files.iter().all(|f| f.exists()), "another user's run was touched");
+    assert!(!shm_of(live).is_empty(), "the live run's shared memory was removed");
+    // the live run still finishes on its own
+    let o = c.wait_with_output().unwrap();
+    assert!(matches!(o.status.code(), Some(0) | Some(1)), "the live run failed: {}", stderr(&o));
+    for f in &other_files {
+        let _ = std::fs::remove_file(f);
+        let _ = std::fs::remove_dir_all(f);
+    }
+}
+
+#[test]
+fn clean_removes_a_run_whose_whole_tree_was_killed() {
+    let base = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let mut c = Command::new(rigloop());
+    c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
+        .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
+        .arg(out.path())
+        .env("RIGLOOP_IPC_ROOT", base.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    std::os::unix::process::CommandExt::process_group(&mut c, 0);
+    let mut child = c.spawn().unwrap();
+    wait_for("a recorded cycle", Duration::from_secs(240), || convergence_rows(out.path()) >= 4);
+    // SIGKILL the whole process group: supervisor, plant, estimator, recorder
+    kill_group(child.id());
+    child.wait().unwrap();
+    let needle = out.path().to_string_lossy().into_owned();
+    wait_for("the children to die", Duration::from_secs(30), || survivors(&needle).is_empty());
+    assert!(!shm_of(id).is_empty(), "the killed run should have left shared memory to clean");
+    let o = Command::new(rigloop()).arg("clean").env("RIGLOOP_IPC_ROOT", base.path()).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains(&format!("removed run rl{id:016x}")), "{text} {}", stderr(&o));
+    assert_eq!(shm_of(id), Vec::<String>::new(), "shared memory of the dead run left");
+    assert!(!base.path().join(format!("rl{id:016x}")).exists());
+    assert!(!base.path().join(format!("rl{id:016x}.owner")).exists());
+}
+
+fn kill_group(pgid: u32) {
+    // SAFETY: kill(2) with a negative pid signals the process group this test created.
+    unsafe {
+        libc_kill(-(pgid as i32), SIGKILL);
+    }
+}
+
+/// Processes whose command line contains `needle` (the run directory).
+fn survivors(needle: &str) -> Vec<String> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
+        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+        .filter(|c| c.contains(needle))
+        .collect()
+}
