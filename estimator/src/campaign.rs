@@ -387,6 +387,8 @@ impl<'s> Campaign<'s> {
     pub fn finish(self) -> CampaignResult {
         let setup = self.setup;
         let status = self.status().unwrap_or(Status::Interrupted);
+        // a cycle whose play was interrupted is not finished: it does not count
+        let iterations = if self.pending.is_some() && self.stage == Stage::Iterate { self.k - 1 } else { self.k };
         let (final_drive, final_response) =
             if self.best_iteration > 0 { (self.best_drive, self.best_response) } else { (self.drive, self.response) };
         let frf = self.frf.unwrap_or_else(|| H1Accumulator::new(&self.plan, setup.n_out).finish(&self.plan));
@@ -398,7 +400,7 @@ impl<'s> Campaign<'s> {
         CampaignResult {
             status,
             law: self.planner.kind(),
-            iterations: self.k,
+            iterations,
             best_iteration: self.best_iteration,
             history: self.history,
             final_drive,
