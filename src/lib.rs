@@ -9,6 +9,7 @@ pub mod load;
 pub mod prepare;
 pub mod progress;
 pub mod report;
+pub mod resume;
 pub mod solo;
 pub mod supervisor;
 pub mod thesis;

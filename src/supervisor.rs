@@ -34,6 +34,10 @@ pub struct PipelineArgs {
     /// shared-memory prefix is known in advance.
     #[arg(long, hide = true, value_name = "HEX")]
     pub run_id: Option<String>,
+    /// Continue the campaign in RUN_DIR whose supervisor died, from the estimator's last
+    /// checkpoint (the scenario options are then taken from RUN_DIR and ignored here).
+    #[arg(long, value_name = "RUN_DIR")]
+    pub resume: Option<PathBuf>,
     /// Fault injection for tests: the plant skips this response sequence number, which the
     /// estimator must report as lost blocks.
     #[arg(long, hide = true, value_name = "N")]
@@ -208,16 +212,23 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             missing.display()
         )));
     }
-    let prepared = prepare(load(scenario)?)?;
-    let name = prepared.setup.scenario.name.clone();
-    let dir = RunDir::new(scenario.out.clone().unwrap_or_else(|| crate::default_run_dir(&name)));
-    dir.create().map_err(CliError::runtime)?;
+    let dir = match &pipeline.resume {
+        Some(run_dir) => crate::resume::check(run_dir)?,
+        None => {
+            let prepared = prepare(load(scenario)?)?;
+            let name = prepared.setup.scenario.name.clone();
+            let dir = RunDir::new(scenario.out.clone().unwrap_or_else(|| crate::default_run_dir(&name)));
+            dir.create().map_err(CliError::runtime)?;
+            let pdir = dir.pipeline_dir();
+            let _ = std::fs::remove_dir_all(&pdir);
+            std::fs::create_dir_all(&pdir)
+                .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", pdir.display())))?;
+            dir.write_scenario(&prepared.setup.scenario).map_err(CliError::runtime)?;
+            dir.write_handover(&prepared.handover()).map_err(CliError::runtime)?;
+            dir
+        }
+    };
     let pdir = dir.pipeline_dir();
-    let _ = std::fs::remove_dir_all(&pdir);
-    std::fs::create_dir_all(&pdir).map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", pdir.display())))?;
-    dir.write_scenario(&prepared.setup.scenario).map_err(CliError::runtime)?;
-    dir.write_handover(&prepared.handover()).map_err(CliError::runtime)?;
-    drop(prepared);
     if let Err(e) = cleanup_stale_runs() {
         eprintln!("warning: stale runs not cleaned: {e}");
     }
@@ -301,6 +312,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     summary.processes = 3;
     summary.run_dir = dir.path().display().to_string();
     summary.wall_s = t0.elapsed().as_secs_f64();
+    if pipeline.resume.is_some() {
+        crate::resume::rewrite_convergence(&dir, &summary)?;
+    }
     dir.write_summary(&summary).map_err(CliError::runtime)?;
     let _ = std::fs::remove_dir_all(&pdir);
     crate::report::render_or_warn(dir.path());

@@ -277,3 +277,48 @@ fn survivors(needle: &str) -> Vec<String> {
         .filter(|c| c.contains(needle))
         .collect()
 }
+
+#[test]
+fn resume_finishes_a_campaign_whose_whole_tree_was_killed() {
+    let out = tempfile::tempdir().unwrap();
+    let solo_dir = tempfile::tempdir().unwrap();
+    let solo = Command::new(rigloop())
+        .args(["solo", "--scenario", "thesis-4dof-nl", "--json", "--quiet", "--out"])
+        .arg(solo_dir.path())
+        .output()
+        .unwrap();
+    let solo: serde_json::Value = serde_json::from_slice(&solo.stdout).unwrap();
+    let id = run_id();
+    let mut c = Command::new(rigloop());
+    c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
+        .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
+        .arg(out.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    std::os::unix::process::CommandExt::process_group(&mut c, 0);
+    let mut child = c.spawn().unwrap();
+    wait_for("two recorded cycles", Duration::from_secs(240), || convergence_rows(out.path()) >= 8);
+    kill_group(child.id());
+    child.wait().unwrap();
+    let needle = out.path().to_string_lossy().into_owned();
+    wait_for("the children to die", Duration::from_secs(30), || survivors(&needle).is_empty());
+    assert!(out.path().join("pipeline/estimator.ckpt").is_file(), "no checkpoint after two cycles");
+    let resumed_id = run_id();
+    let o = Command::new(rigloop())
+        .args(["run", "--json", "--quiet", "--run-id", &format!("{resumed_id:016x}"), "--resume"])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["status"], "converged");
+    assert_eq!(j["drive_digest"], solo["drive_digest"], "the resumed campaign's drive differs");
+    assert_eq!(j["history"], solo["history"]);
+    let n = j["iterations"].as_u64().unwrap() as usize;
+    assert_eq!(convergence_rows(out.path()), 4 * n, "convergence.csv lacks cycles of the first part");
+    assert_eq!(shm_of(id), Vec::<String>::new(), "/dev/shm holds files of the dead run");
+    assert_eq!(shm_of(resumed_id), Vec::<String>::new(), "/dev/shm holds files of the resumed run");
+    // a finished campaign is not resumed twice
+    let again = Command::new(rigloop()).args(["run", "--quiet", "--resume"]).arg(out.path()).output().unwrap();
+    assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
+}

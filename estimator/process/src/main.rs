@@ -6,7 +6,7 @@
 mod ipc_rig;
 
 use ipc_rig::IpcRig;
-use rigloop_estimator::{Campaign, CampaignSetup, Event, LawPlanner, SetupError};
+use rigloop_estimator::{Campaign, CampaignSetup, CheckpointError, Event, LawPlanner, SetupError};
 use rigloop_ipc::process::{handshake, pin_for_spin, process_main, SpinRole};
 use rigloop_ipc::runtime::PlayStreamer;
 use rigloop_ipc::stats::StatsWriter;
@@ -31,12 +31,22 @@ enum EstimatorError {
     /// The rig failed (exit 3).
     #[error(transparent)]
     Rig(#[from] RigError),
+    /// The checkpoint of a resumed run cannot be restored (exit 2).
+    #[error("{path}: {source}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: String,
+        /// Why it was refused.
+        source: CheckpointError,
+    },
 }
 
 impl EstimatorError {
     fn exit_code(&self) -> u8 {
         match self {
-            EstimatorError::Setup(_) | EstimatorError::RunDir(RunDirError::Scenario(_)) => 2,
+            EstimatorError::Setup(_)
+            | EstimatorError::RunDir(RunDirError::Scenario(_))
+            | EstimatorError::Checkpoint { .. } => 2,
             _ => 3,
         }
     }
@@ -61,14 +71,35 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let publisher = stats.publisher();
     handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
     handshake(&run, response.service(), 1, |t| response.wait_for_peers(1, t))?;
+    let name = &scenario.name;
     let window = match args.mode {
         Mode::Free => 1,
         Mode::Paced => PACED_AHEAD,
     };
     let mut rig = IpcRig::new(run, PlayStreamer::new(drive, response, args.wait, window), stats);
 
-    let name = &scenario.name;
-    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&scenario.iteration));
+    // A checkpoint in pipeline/ means `rigloop run --resume`: go on where the last estimator
+    // stopped (a fresh run starts with an empty pipeline/). It is rewritten atomically after
+    // identification and after every cycle (`docs/reliability.md`).
+    let checkpoint = dir.pipeline_dir().join("estimator.ckpt");
+    let planner = LawPlanner::from_spec(&scenario.iteration);
+    let mut campaign = match std::fs::read(&checkpoint) {
+        Ok(bytes) => {
+            let c = Campaign::resume(&setup, planner, &bytes)
+                .map_err(|source| EstimatorError::Checkpoint { path: checkpoint.display().to_string(), source })?;
+            if !args.quiet {
+                eprintln!("{name}: resumed after cycle {} from {}", c.history().len(), checkpoint.display());
+            }
+            c
+        }
+        Err(_) => Campaign::new(&setup, planner),
+    };
+    let save = |campaign: &Campaign<'_>| -> Result<(), EstimatorError> {
+        if let Some(bytes) = campaign.checkpoint() {
+            rigloop_rundir::write_atomic(&checkpoint, &bytes)?;
+        }
+        Ok(())
+    };
     while let Some(play) = campaign.next_play() {
         if rigloop_ipc::stop::requested().is_some() {
             break;
@@ -87,7 +118,9 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
                 let frf = campaign.frf().expect("identified");
                 let active = frf.active.iter().filter(|a| **a).count();
                 eprintln!("{name}: FRF identified on {active} of {} lines", frf.lines());
+                save(&campaign)?;
             }
+            Some(Event::Identified) => save(&campaign)?,
             Some(Event::Iteration(r)) => {
                 if !args.quiet {
                     let errs: Vec<String> = r.error_pct.iter().map(|e| format!("{e:.4}")).collect();
@@ -99,6 +132,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
                     );
                 }
                 rig.record_iteration(&r)?;
+                save(&campaign)?;
             }
             _ => {}
         }
