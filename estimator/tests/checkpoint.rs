@@ -46,7 +46,11 @@ fn resumed_campaigns_play_the_same_drives() {
         assert_eq!(resumed.iterations, whole.iterations, "stop after event {stop}");
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&resumed.final_drive), bits(&whole.final_drive), "stop after event {stop}");
-        assert_eq!(resumed.history, whole.history, "stop after event {stop}");
+        // everything but the measured correction wall time
+        let errors = |r: &CampaignResult| {
+            r.history.iter().map(|h| (h.iteration, h.error_pct.clone(), h.united_error_pct, h.gain_used)).collect::<Vec<_>>()
+        };
+        assert_eq!(errors(&resumed), errors(&whole), "stop after event {stop}");
     }
 }
 
