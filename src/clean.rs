@@ -22,7 +22,8 @@ fn describe(r: &FoundRun) -> String {
 /// Runs `rigloop clean`; prints one line per run removed (or, with `dry_run`, that would be) and
 /// one per run left alone, or a JSON object with `--json`.
 pub fn clean(dry_run: bool, json: bool) -> Result<u8, CliError> {
-    let kept: Vec<FoundRun> = find_runs().map_err(CliError::runtime)?.into_iter().filter(|r| r.state != RunState::Stale).collect();
+    let kept: Vec<FoundRun> =
+        find_runs().map_err(CliError::runtime)?.into_iter().filter(|r| r.state != RunState::Stale).collect();
     let removed = clean_stale_runs(dry_run).map_err(CliError::runtime)?;
     if json {
         let run = |r: &FoundRun| {

@@ -304,7 +304,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let timing = match dir.read_timing() {
         Ok(t) => t,
         // a recorder that had to be killed after an interrupt leaves no timing: report none
-        Err(_) if interrupted.is_some() => rigloop_rundir::TimingReport { timing: Default::default(), deadline_misses: None },
+        Err(_) if interrupted.is_some() => {
+            rigloop_rundir::TimingReport { timing: Default::default(), deadline_misses: None }
+        }
         Err(e) => return Err(CliError::runtime(e)),
     };
     summary.timing = Some(timing.timing);

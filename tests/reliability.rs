@@ -38,7 +38,10 @@ fn shm_of(id: u64) -> Vec<String> {
     let prefix = format!("rl{id:016x}_");
     std::fs::read_dir("/dev/shm")
         .map(|d| {
-            d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with(&prefix)).collect()
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
         })
         .unwrap_or_default()
 }
@@ -56,7 +59,9 @@ fn kill(pid: u32, sig: i32) {
 
 /// Rows of `convergence.csv` (header excluded); 0 while it does not exist.
 fn convergence_rows(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("convergence.csv")).map(|t| t.lines().skip(1).filter(|l| !l.is_empty()).count()).unwrap_or(0)
+    std::fs::read_to_string(dir.join("convergence.csv"))
+        .map(|t| t.lines().skip(1).filter(|l| !l.is_empty()).count())
+        .unwrap_or(0)
 }
 
 /// A paced run of thesis-4dof-nl (4 outputs) slow enough to be stopped mid-campaign.

@@ -19,8 +19,7 @@ fn run_with_restart(name: &str, stop_after: Option<usize>) -> (CampaignResult, u
     let mut campaign = Campaign::new(&setup, planner);
     let mut events = 0usize;
     let mut restarted = 0;
-    loop {
-        let Some(play) = campaign.next_play() else { break };
+    while let Some(play) = campaign.next_play() {
         let outcome = rig.play(&play.request, play.drive, play.response);
         if campaign.complete(outcome).unwrap().is_some() {
             if Some(events) == stop_after {
@@ -48,7 +47,10 @@ fn resumed_campaigns_play_the_same_drives() {
         assert_eq!(bits(&resumed.final_drive), bits(&whole.final_drive), "stop after event {stop}");
         // everything but the measured correction wall time
         let errors = |r: &CampaignResult| {
-            r.history.iter().map(|h| (h.iteration, h.error_pct.clone(), h.united_error_pct, h.gain_used)).collect::<Vec<_>>()
+            r.history
+                .iter()
+                .map(|h| (h.iteration, h.error_pct.clone(), h.united_error_pct, h.gain_used))
+                .collect::<Vec<_>>()
         };
         assert_eq!(errors(&resumed), errors(&whole), "stop after event {stop}");
     }

@@ -77,9 +77,7 @@ impl<'a> Reader<'a> {
         let at = self.at;
         let n = self.u64(what)?;
         if n != expected as u64 {
-            return Err(CheckpointError(format!(
-                "{what} at byte {at} has length {n}, the campaign needs {expected}"
-            )));
+            return Err(CheckpointError(format!("{what} at byte {at} has length {n}, the campaign needs {expected}")));
         }
         Ok(expected)
     }
@@ -211,7 +209,10 @@ impl<'s> Campaign<'s> {
         c.release_identification();
         let max_it = setup.scenario.iteration.max_iterations;
         let small = |x: u64, what: &str| -> Result<u32, CheckpointError> {
-            u32::try_from(x).ok().filter(|v| *v <= max_it).ok_or_else(|| CheckpointError(format!("{what} {x} is out of range")))
+            u32::try_from(x)
+                .ok()
+                .filter(|v| *v <= max_it)
+                .ok_or_else(|| CheckpointError(format!("{what} {x} is out of range")))
         };
         c.k = small(r.u64("cycle")?, "cycle")?;
         c.best_iteration = small(r.u64("best iteration")?, "best iteration")?;

@@ -91,11 +91,8 @@ impl RunOwner {
             let _ = std::fs::remove_file(&tmp);
             return Err(io("locking", &tmp)(e));
         }
-        let info = OwnerInfo {
-            uid: current_uid(),
-            pid: std::process::id() as i32,
-            run_dir: run_dir.display().to_string(),
-        };
+        let info =
+            OwnerInfo { uid: current_uid(), pid: std::process::id() as i32, run_dir: run_dir.display().to_string() };
         file.write_all(info.to_text().as_bytes()).map_err(io("writing", &tmp))?;
         std::fs::rename(&tmp, &path).map_err(io("renaming", &tmp))?;
         Ok(RunOwner { path, _file: file })

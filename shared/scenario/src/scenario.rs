@@ -527,8 +527,7 @@ impl Scenario {
         let nyq = 0.5 / self.dt();
         // A file target's dt and length are known only once the file is read (the loader validates again
         // then); until then bands are not checked against a guessed Nyquist frequency.
-        let sampling_known =
-            (self.dt.is_some() && self.samples.is_some()) || self.target.source != TargetSource::File;
+        let sampling_known = (self.dt.is_some() && self.samples.is_some()) || self.target.source != TargetSource::File;
         // The spacing of the cycle's frequency lines, 1 / (n dt).
         let df = 1.0 / (self.samples() as f64 * self.dt());
         let check_band = |key: &str, band: &Option<[f64; 2]>| -> Result<(), ScenarioError> {
@@ -554,9 +553,7 @@ impl Scenario {
                 if first * df > b * (1.0 + 1e-9) {
                     return bad(
                         key,
-                        format!(
-                            "holds no frequency line of the cycle: lines are {df} Hz apart (1 / (samples * dt))"
-                        ),
+                        format!("holds no frequency line of the cycle: lines are {df} Hz apart (1 / (samples * dt))"),
                     );
                 }
             }
