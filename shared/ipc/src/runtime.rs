@@ -116,14 +116,28 @@ impl Position {
             ));
         }
         self.in_play = !h.ends_play();
-        self.block = h.block_index + 1;
+        self.block = h.block_index.saturating_add(1);
         self.repetition = h.repetition;
-        if self.block == h.blocks_per_cycle {
+        if self.block >= h.blocks_per_cycle {
             self.block = 0;
-            self.repetition += 1;
+            self.repetition = self.repetition.saturating_add(1);
         }
         Ok(())
     }
+}
+
+/// Checks a drive block's header as the plant receives it, before anything is indexed by its
+/// numbers: a consistent play position ([`BlockHeader::play_request`]), in order
+/// ([`Position::advance`]), and no more valid rows than the service's block length. Returns the
+/// valid rows.
+fn check_signal_header(h: &BlockHeader, block: usize, position: &mut Position) -> Result<usize, String> {
+    h.play_request().map_err(|e| e.to_string())?;
+    let valid = h.valid_samples as usize;
+    if valid > block {
+        return Err(format!("{} holds {valid} rows, more than the block length {block}", h.position()));
+    }
+    position.advance(h)?;
+    Ok(valid)
 }
 
 /// Runs `task` on every drive block from `input`, publishing its answer on `output`, until the
@@ -171,12 +185,12 @@ pub fn serve<T: BlockTask>(
             BlockKind::Signal => {}
         }
         h.play_request().map_err(bad)?;
-        position.advance(&h).map_err(|reason| IpcError::Protocol { service: input.service().to_string(), reason })?;
+        let valid = check_signal_header(&h, input.spec().block, &mut position)
+            .map_err(|reason| IpcError::Protocol { service: input.service().to_string(), reason })?;
         if h.starts_play() {
             play_t0 = recv_ns;
             play_index = 0;
         }
-        let valid = h.valid_samples as usize;
         let rows = blk.valid();
         let mut task_error = None;
         let compute_ns = output.publish_with(|rh, out| {
@@ -339,5 +353,62 @@ mod tests {
         assert!(p.advance(&BlockHeader::signal(&req, 0, 1, 3, 8)).is_err(), "a play must start at its first block");
         p.advance(&BlockHeader::signal(&req, 0, 0, 3, 8)).unwrap();
         assert!(p.advance(&BlockHeader::signal(&req, 0, 2, 3, 8)).is_err(), "a skipped block is an error");
+    }
+
+    #[test]
+    fn a_header_claiming_more_rows_than_the_block_is_refused() {
+        let req = PlayRequest { phase: Phase::Iteration, cycle: 1, lead_in: 0, measured: 1 };
+        let mut p = Position::default();
+        assert_eq!(check_signal_header(&BlockHeader::signal(&req, 0, 0, 2, 8), 8, &mut p), Ok(8));
+        let e = check_signal_header(&BlockHeader::signal(&req, 0, 1, 2, 9), 8, &mut p).unwrap_err();
+        assert!(e.contains("more than the block length"), "{e}");
+    }
+
+    fn header() -> impl proptest::strategy::Strategy<Value = BlockHeader> {
+        use proptest::prelude::*;
+        // small values hit the consistent cases, any u32 the extremes
+        let field = || prop_oneof![0u32..6, any::<u32>()];
+        (field(), field(), field(), field(), field(), field(), field(), field(), field(), field()).prop_map(
+            |(kind, phase, cycle, repetition, block_index, bpc, valid, lead_in, measured, flags)| BlockHeader {
+                kind: kind % 4,
+                phase,
+                cycle,
+                repetition,
+                block_index,
+                blocks_per_cycle: bpc,
+                valid_samples: valid,
+                lead_in,
+                measured,
+                flags,
+                ..BlockHeader::default()
+            },
+        )
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: std::env::var("RIGLOOP_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(512),
+            ..proptest::prelude::ProptestConfig::default()
+        })]
+
+        /// Random block headers as the plant receives them, alone and after a valid start: an
+        /// error or a checked row count within the block, never a panic.
+        #[test]
+        fn random_drive_headers_never_panic(
+            headers in proptest::collection::vec(header(), 1..40),
+            block in 1usize..64,
+        ) {
+            let mut p = Position::default();
+            let req = PlayRequest { phase: Phase::Iteration, cycle: 1, lead_in: 1, measured: 1 };
+            let _ = check_signal_header(&BlockHeader::signal(&req, 0, 0, 4, 1), block, &mut p);
+            for h in &headers {
+                let _ = h.kind();
+                let _ = h.record_kind();
+                let _ = h.position();
+                if let Ok(valid) = check_signal_header(h, block, &mut p) {
+                    proptest::prop_assert!(valid <= block);
+                }
+            }
+        }
     }
 }
