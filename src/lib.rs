@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod channels;
+pub mod clean;
 pub mod compare;
 pub mod error;
 pub mod load;
@@ -11,6 +12,7 @@ pub mod outdir;
 pub mod prepare;
 pub mod progress;
 pub mod report;
+pub mod resume;
 pub mod solo;
 pub mod supervisor;
 pub mod thesis;
@@ -31,6 +33,15 @@ pub fn plural(n: u64, word: &str) -> String {
         format!("1 {word}")
     } else {
         format!("{n} {word}s")
+    }
+}
+
+/// The exit code of a finished `run` or `solo` (`docs/cli.md`): 130/143 when SIGINT/SIGTERM
+/// stopped it (its results so far are written), else the summary's 0 or 1.
+pub fn exit_code(summary: &Summary) -> u8 {
+    match rigloop_ipc::stop::requested() {
+        Some(sig) if summary.status == "interrupted" => rigloop_ipc::stop::exit_code(sig),
+        _ => summary.exit_code(),
     }
 }
 

@@ -8,6 +8,9 @@
 //! estimator process) drives it, and its whole state is plain data between plays.
 //! [`run_campaign`] drives it against any [`Rig`].
 
+mod checkpoint;
+pub use checkpoint::CheckpointError;
+
 use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPlan};
 use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
@@ -308,6 +311,7 @@ impl<'s> Campaign<'s> {
                 let frf = self.accumulator.take().expect("present").finish(&self.plan);
                 self.release_identification();
                 let mut law = self.planner.plan(&frf, self.setup.scenario.cycle);
+                law.prepare(&self.setup.target.values);
                 self.frf = Some(frf);
                 let t0 = std::time::Instant::now();
                 let first =
@@ -412,6 +416,8 @@ impl<'s> Campaign<'s> {
     pub fn finish(self) -> CampaignResult {
         let setup = self.setup;
         let status = self.status().unwrap_or(Status::Interrupted);
+        // a cycle whose play was interrupted is not finished: it does not count
+        let iterations = if self.pending.is_some() && self.stage == Stage::Iterate { self.k - 1 } else { self.k };
         let (final_drive, final_response) =
             if self.best_iteration > 0 { (self.best_drive, self.best_response) } else { (self.drive, self.response) };
         let frf = self.frf.unwrap_or_else(|| H1Accumulator::new(&self.plan, setup.n_out).finish(&self.plan));
@@ -425,7 +431,7 @@ impl<'s> Campaign<'s> {
         CampaignResult {
             status,
             law: self.planner.kind(),
-            iterations: self.k,
+            iterations,
             best_iteration: self.best_iteration,
             history: self.history,
             final_drive,

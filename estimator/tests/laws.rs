@@ -128,7 +128,7 @@ fn auto_law_state_round_trips_to_the_same_steps() {
     let saved = a.save_state();
     assert!(!saved.is_empty());
     let mut b = planner.plan(&frf, s.cycle);
-    b.restore_state(&saved);
+    b.restore_state(&saved).expect("the saved state restores");
     let worse: Vec<f64> = target.iter().map(|t| -t).collect();
     let (mut sa, mut sb) = (vec![0.0; n], vec![0.0; n]);
     a.step(&PlayedCycle { iteration: 2, target, drive: &step, response: Some(&worse) }, &mut sa);

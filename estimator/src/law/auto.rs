@@ -12,7 +12,7 @@
 
 use super::linconv::LinearConvolution;
 use super::noise::NoiseModel;
-use super::{CorrectionLaw, FixedFrfLaw, PlayedCycle, StateReader, StateWriter};
+use super::{CorrectionLaw, FixedFrfLaw, LawStateError, PlayedCycle, StateReader, StateWriter};
 use crate::frf::FrfMatrix;
 use rigloop_scenario::scenario::{CycleKind, LawKind};
 
@@ -101,15 +101,19 @@ impl CorrectionLaw for AutoLaw {
         self.kind
     }
 
+    fn prepare(&mut self, target: &[f64]) {
+        self.reference = target.to_vec();
+        if let Some(noise) = &mut self.noise {
+            noise.estimate(target);
+            if noise.matters(self.tolerance_pct) {
+                self.reference.copy_from_slice(noise.denoised());
+            }
+        }
+    }
+
     fn step(&mut self, cycle: &PlayedCycle<'_>, step: &mut [f64]) {
         if self.reference.is_empty() {
-            self.reference = cycle.target.to_vec();
-            if let Some(noise) = &mut self.noise {
-                noise.estimate(cycle.target);
-                if noise.matters(self.tolerance_pct) {
-                    self.reference.copy_from_slice(noise.denoised());
-                }
-            }
+            self.prepare(cycle.target);
         }
         match cycle.response {
             None => {
@@ -169,12 +173,17 @@ impl CorrectionLaw for AutoLaw {
         w.into_bytes()
     }
 
-    fn restore_state(&mut self, bytes: &[u8]) {
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), LawStateError> {
+        let bad = |reason: &str| LawStateError { len: bytes.len(), reason: reason.to_string() };
         let mut r = StateReader::new(bytes);
-        let (Some(best_err), Some(alpha)) = (r.f64(), r.f64()) else { return };
-        if r.slice(&mut self.best_drive) && r.slice(&mut self.best_dir) {
-            self.best_err = best_err;
-            self.alpha = alpha;
+        let (Some(best_err), Some(alpha)) = (r.f64(), r.f64()) else {
+            return Err(bad("too short for the auto law's best error and step fraction"));
+        };
+        if !(r.slice(&mut self.best_drive) && r.slice(&mut self.best_dir)) {
+            return Err(bad("the best drive or direction does not match this cycle's length"));
         }
+        self.best_err = best_err;
+        self.alpha = alpha;
+        Ok(())
     }
 }
