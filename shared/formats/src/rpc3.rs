@@ -500,7 +500,7 @@ fn encode_rpc3_named(th: &TimeHistory, options: &Rpc3WriteOptions, file: &str) -
         ("NUM_PARAMS".into(), String::new()),
         ("FILE_TYPE".into(), "TIME_HISTORY".into()),
         ("TIME_TYPE".into(), th.time_type.as_rpc3().into()),
-        ("DELTA_T".into(), format!("{:e}", th.dt)),
+        ("DELTA_T".into(), format_real(th.dt)),
         ("CHANNELS".into(), nc.to_string()),
         ("DATE".into(), date_now()),
         ("OPERATION".into(), "rigloop".into()),
@@ -521,9 +521,9 @@ fn encode_rpc3_named(th: &TimeHistory, options: &Rpc3WriteOptions, file: &str) -
         let (max, min) = if ch.is_empty() { (0.0, 0.0) } else { (max, min) };
         params.push((format!("DESC.CHAN_{k}"), info.name.clone()));
         params.push((format!("UNITS.CHAN_{k}"), info.unit.clone()));
-        params.push((format!("SCALE.CHAN_{k}"), format!("{:e}", scales[c])));
-        params.push((format!("UPPER_LIMIT.CHAN_{k}"), format!("{max:e}")));
-        params.push((format!("LOWER_LIMIT.CHAN_{k}"), format!("{min:e}")));
+        params.push((format!("SCALE.CHAN_{k}"), format_real(scales[c])));
+        params.push((format!("UPPER_LIMIT.CHAN_{k}"), format_real(max)));
+        params.push((format!("LOWER_LIMIT.CHAN_{k}"), format_real(min)));
         params.push((format!("MAP.CHAN_{k}"), k.to_string()));
     }
     let nhb = params.len().div_ceil(4);
@@ -571,6 +571,28 @@ fn encode_rpc3_named(th: &TimeHistory, options: &Rpc3WriteOptions, file: &str) -
         }
     }
     Ok(out)
+}
+
+/// Formats a real header value in the form every RPC-III reader accepts: a mantissa that always
+/// has a decimal point, an upper-case `E`, a signed exponent of at least two digits
+/// (`5.0E-03`, `-1.25E+02`, `0.0E+00`).
+///
+/// The mantissa holds the shortest digits that read back as exactly `v`, so a value written and
+/// read again is bit-identical. Readers that treat a value without a `.` as an integer (and so
+/// reject Rust's `5e-3`) read this form as a float. Non-finite values never reach the writer
+/// (the history is validated first); they are written as `0.0E+00` rather than as text no reader
+/// parses.
+pub fn format_real(v: f64) -> String {
+    if !v.is_finite() {
+        return "0.0E+00".to_string();
+    }
+    // Rust's `{:E}` is the shortest round-trip form, e.g. "5E-3", "-1.25E2", "0E0".
+    let raw = format!("{v:E}");
+    let (mantissa, exponent) = raw.split_once('E').unwrap_or((raw.as_str(), "0"));
+    let exp: i32 = exponent.parse().unwrap_or(0);
+    let dot = if mantissa.contains('.') { "" } else { ".0" };
+    let sign = if exp < 0 { '-' } else { '+' };
+    format!("{mantissa}{dot}E{sign}{:02}", exp.unsigned_abs())
 }
 
 /// The current UTC time as `DD-Mon-YYYY HH:MM:SS`, for the `DATE` key.

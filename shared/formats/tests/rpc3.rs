@@ -709,3 +709,216 @@ fn writer_rejects_names_an_rpc3_header_cannot_hold() {
     th.channels[0].name = "x".repeat(95);
     assert!(encode_rpc3(&th, &Default::default()).is_ok());
 }
+
+// ---------------------------------------------------------------- number forms (issue: strict readers)
+
+use rigloop_formats::rpc3::format_real;
+
+/// Keys whose values are reals; every other numeric value rigloop writes is an integer.
+fn is_real_key(key: &str) -> bool {
+    key == "DELTA_T"
+        || key.starts_with("SCALE.CHAN_")
+        || key.starts_with("UPPER_LIMIT.CHAN_")
+        || key.starts_with("LOWER_LIMIT.CHAN_")
+}
+
+/// What a strict reader does: a value with a `.` is a float, anything else numeric-looking must be
+/// a plain integer. Returns a description of the first record such a reader would reject.
+fn strict_reader_rejects(recs: &[(String, String)]) -> Option<String> {
+    for (k, v) in recs {
+        let numeric = v.parse::<f64>().is_ok();
+        if is_real_key(k) {
+            if !numeric || !v.contains('.') {
+                return Some(format!("{k} = {v:?} is a real without a decimal point"));
+            }
+        } else if numeric && !v.bytes().all(|b| b.is_ascii_digit()) {
+            return Some(format!("{k} = {v:?} is an integer that is not plain digits"));
+        }
+    }
+    None
+}
+
+#[test]
+fn format_real_literal_forms() {
+    let cases: &[(f64, &str)] = &[
+        (0.005, "5.0E-03"),
+        (0.01, "1.0E-02"),
+        (0.0005, "5.0E-04"),
+        (1.0, "1.0E+00"),
+        (0.0, "0.0E+00"),
+        (-2.0, "-2.0E+00"),
+        (123.456, "1.23456E+02"),
+        (-1.25e-7, "-1.25E-07"),
+        (1e-10, "1.0E-10"),
+        (1.5e300, "1.5E+300"),
+        (6.103515625e-5, "6.103515625E-05"),
+    ];
+    for &(v, want) in cases {
+        assert_eq!(format_real(v), want, "{v}");
+    }
+}
+
+proptest! {
+    #[test]
+    fn format_real_round_trips_exactly_and_has_a_decimal_point(v in any::<f64>().prop_filter("finite", |v| v.is_finite())) {
+        let s = format_real(v);
+        prop_assert!(s.contains('.'), "{}", s);
+        let (m, e) = s.split_once('E').unwrap();
+        prop_assert!(!m.is_empty() && m.bytes().all(|b| b.is_ascii_digit() || b == b'.' || b == b'-'), "{}", s);
+        prop_assert!(e.len() >= 3 && (e.starts_with('+') || e.starts_with('-')), "{}", s);
+        prop_assert!(e[1..].bytes().all(|b| b.is_ascii_digit()), "{}", s);
+        prop_assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits());
+    }
+}
+
+/// The exact header rigloop writes for a small drive: 2 channels, 4 samples, dt = 0.005 s.
+/// Written out by hand; only the DATE value (the clock) is masked before comparing bytes.
+#[test]
+fn writer_header_matches_hand_written_fixture() {
+    let th = TimeHistory {
+        dt: 0.005,
+        channels: vec![ChannelInfo::new("front", "N"), ChannelInfo::new("rear", "N")],
+        data: vec![vec![0.0, 1.0, -2.0, 0.5], vec![0.0; 4]],
+        time_type: TimeType::Drive,
+    };
+    let fixture_records: Vec<(&str, String)> = [
+        ("FORMAT", "BINARY_IEEE_LITTLE_END"),
+        ("NUM_HEADER_BLOCKS", "8"),
+        ("NUM_PARAMS", "30"),
+        ("FILE_TYPE", "TIME_HISTORY"),
+        ("TIME_TYPE", "DRIVE"),
+        ("DELTA_T", "5.0E-03"),
+        ("CHANNELS", "2"),
+        ("DATE", ""),
+        ("OPERATION", "rigloop"),
+        ("PTS_PER_FRAME", "4"),
+        ("PTS_PER_GROUP", "4"),
+        ("FRAMES", "1"),
+        ("SAMPLES", "4"),
+        ("DATA_TYPE", "SHORT_INTEGER"),
+        ("INT_FULL_SCALE", "32752"),
+        ("HALF_FRAMES", "0"),
+        ("REPEATS", "1"),
+        ("BYPASS_FILTER", "0"),
+        ("DESC.CHAN_1", "front"),
+        ("UNITS.CHAN_1", "N"),
+        ("SCALE.CHAN_1", "6.106497313141182E-05"),
+        ("UPPER_LIMIT.CHAN_1", "1.0E+00"),
+        ("LOWER_LIMIT.CHAN_1", "-2.0E+00"),
+        ("MAP.CHAN_1", "1"),
+        ("DESC.CHAN_2", "rear"),
+        ("UNITS.CHAN_2", "N"),
+        ("SCALE.CHAN_2", "1.0E+00"),
+        ("UPPER_LIMIT.CHAN_2", "0.0E+00"),
+        ("LOWER_LIMIT.CHAN_2", "0.0E+00"),
+        ("MAP.CHAN_2", "2"),
+    ]
+    .iter()
+    .map(|(k, v)| (*k, v.to_string()))
+    .collect();
+    let fixture = layout(&fixture_records, 8);
+
+    let bytes = encode_rpc3(&th, &Default::default()).unwrap();
+    assert_eq!(bytes.len(), 8 * 512 + 2 * 4 * 2);
+    let mut header = bytes[..8 * 512].to_vec();
+    // Mask the DATE value (record 8, value at 7 * 128 + 32).
+    let date = 7 * 128 + 32;
+    assert!(header[date..date + 96].iter().take(20).all(|b| b.is_ascii_graphic() || *b == b' '));
+    header[date..date + 96].fill(0);
+    for i in 0..32 {
+        assert_eq!(
+            &header[i * 128..(i + 1) * 128],
+            &fixture[i * 128..(i + 1) * 128],
+            "record {} differs: {:?}",
+            i + 1,
+            String::from_utf8_lossy(&header[i * 128..i * 128 + 60])
+        );
+    }
+    // The DELTA_T record byte by byte: key NUL-padded to 32 bytes, value NUL-padded to 96.
+    let mut want = [0u8; 128];
+    want[..7].copy_from_slice(b"DELTA_T");
+    want[32..39].copy_from_slice(b"5.0E-03");
+    assert_eq!(&bytes[5 * 128..6 * 128], &want[..]);
+    // Data: channel 1 scaled so that -2.0 maps to -32752.
+    assert_eq!(&bytes[8 * 512..8 * 512 + 8], &le16(&[0, 16376, -32752, 8188])[..]);
+}
+
+#[test]
+fn every_written_numeric_value_satisfies_a_strict_reader() {
+    for dt in [0.005, 0.01, 0.0005, 1.0, 1e-5, 0.001953125, 2.0, 1.0 / 3.0] {
+        for opts in
+            [Rpc3WriteOptions::default(), Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Default::default() }]
+        {
+            let mut th = signal(3, 2500);
+            th.dt = dt;
+            th.data[2].iter_mut().for_each(|v| *v = 0.0); // 0.0 limits and scale 1.0
+            let recs = records_of(&encode_rpc3(&th, &opts).unwrap());
+            assert_eq!(strict_reader_rejects(&recs), None, "dt = {dt}");
+            assert_eq!(value_of(&recs, "DELTA_T").unwrap().parse::<f64>().unwrap(), dt);
+        }
+    }
+    // The strict check itself catches the old forms.
+    let old = vec![("DELTA_T".to_string(), "5e-3".to_string())];
+    assert!(strict_reader_rejects(&old).is_some());
+    let old = vec![("CHANNELS".to_string(), "2.0".to_string())];
+    assert!(strict_reader_rejects(&old).is_some());
+}
+
+#[test]
+fn reader_accepts_every_real_form_found_in_the_wild() {
+    let forms: &[(&str, f64)] = &[
+        ("0.005", 0.005),
+        (".005", 0.005),
+        ("5.0000000E-03", 0.005),
+        ("5.0000000e-03", 0.005),
+        ("5.0E-3", 0.005),
+        ("5e-3", 0.005),
+        ("5E-3", 0.005),
+        ("5.0000000D-03", 0.005),
+        ("5.0000000d-03", 0.005),
+        ("+5.000E-03", 0.005),
+        ("  0.005", 0.005),
+        ("0.005      ", 0.005),
+        ("  5.0000000E-03  ", 0.005),
+        ("1", 1.0),
+        ("2.", 2.0),
+        ("1.0E+00", 1.0),
+    ];
+    for &(form, want) in forms {
+        let f = minimal(&[("DELTA_T", form), ("SCALE.CHAN_1", form)], &le16(&[1, 2, 3, 4]));
+        let th = parse_rpc3(&f, "w.rsp").unwrap_or_else(|e| panic!("{form:?}: {e}"));
+        assert_eq!(th.dt, want, "{form:?}");
+        assert_eq!(th.data[0], vec![want, 2.0 * want, 3.0 * want, 4.0 * want], "{form:?}");
+    }
+}
+
+#[test]
+fn reader_accepts_every_integer_form_found_in_the_wild() {
+    for form in ["2", " 2", "2 ", "  2   ", "2.0", "2.", "2.0000000E+00", "2.0E0", "+2"] {
+        let f = minimal(&[("PTS_PER_FRAME", form), ("PTS_PER_GROUP", form), ("FRAMES", form)], &le16(&[1, 2, 3, 4]));
+        let th = parse_rpc3(&f, "i.rsp").unwrap_or_else(|e| panic!("{form:?}: {e}"));
+        assert_eq!(th.data[0], vec![1.0, 2.0, 3.0, 4.0], "{form:?}");
+    }
+    // A fractional "integer" is still refused, naming the key.
+    let e = err_text(parse_rpc3(&minimal(&[("FRAMES", "2.5")], &le16(&[1, 2, 3, 4])), "i.rsp"));
+    assert!(e.contains("FRAMES"), "{e}");
+}
+
+#[test]
+fn space_padded_header_reads_like_nul_padded() {
+    let nul = minimal(&[("DELTA_T", "5.0000000E-03")], &le16(&[1, 2, 3, 4]));
+    let mut spaces = nul.clone();
+    spaces[..3 * 512].iter_mut().filter(|b| **b == 0).for_each(|b| *b = b' ');
+    let a = parse_rpc3(&nul, "n.rsp").unwrap();
+    let b = parse_rpc3(&spaces, "s.rsp").unwrap();
+    assert_eq!(a.dt, 0.005);
+    assert_eq!((a.dt, &a.data), (b.dt, &b.data));
+}
+
+#[test]
+fn files_rigloop_writes_read_back_with_their_exact_reals() {
+    let mut th = signal(2, 700);
+    th.dt = 0.005;
+    let bytes = encode_rpc3(&th, &Default::default()).unwrap();
+    assert_eq!(parse_rpc3(&bytes, "x.rsp").unwrap().dt, 0.005);
+}
