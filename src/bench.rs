@@ -6,9 +6,15 @@ use rigloop_latency::{self as bench, BenchOptions, PongArgs};
 use std::process::Command;
 
 /// Runs the benchmark and prints a table or the JSON object of `docs/cli.md`.
-pub fn latency(sizes: &str, iterations: u64, touch: &str, json: bool) -> Result<(), CliError> {
-    let mut opts =
-        BenchOptions { sizes: bench::parse_sizes(sizes).map_err(CliError::input)?, ..BenchOptions::default() };
+///
+/// `transports` is the `--transport` list (`iceoryx2,uds`): the transports run alternately in
+/// rounds within one invocation, one result row each per size.
+pub fn latency(sizes: &str, iterations: u64, touch: &str, transports: &str, json: bool) -> Result<(), CliError> {
+    let mut opts = BenchOptions {
+        sizes: bench::parse_sizes(sizes).map_err(CliError::input)?,
+        transports: bench::parse_transports(transports).map_err(CliError::input)?,
+        ..BenchOptions::default()
+    };
     if iterations == 0 {
         return Err(CliError::input("--iterations: must be at least 1"));
     }

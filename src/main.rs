@@ -101,6 +101,9 @@ enum BenchCommand {
         /// full: write and read every payload byte; none: only the header.
         #[arg(long, default_value = "full")]
         touch: String,
+        /// Transports to measure, alternating in rounds within this run: iceoryx2, uds or both.
+        #[arg(long, default_value = "iceoryx2,uds")]
+        transport: String,
         /// Print one JSON object {"results": [..]} on stdout.
         #[arg(long)]
         json: bool,
@@ -200,8 +203,8 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             }
             Ok(0)
         }
-        Command::Bench { which: BenchCommand::Latency { sizes, iterations, touch, json } } => {
-            rigloop::bench::latency(&sizes, iterations, &touch, json)?;
+        Command::Bench { which: BenchCommand::Latency { sizes, iterations, touch, transport, json } } => {
+            rigloop::bench::latency(&sizes, iterations, &touch, &transport, json)?;
             Ok(0)
         }
         Command::BenchPong { args } => {

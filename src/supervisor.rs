@@ -30,6 +30,13 @@ pub struct PipelineArgs {
     /// spin: busy polling (plant and estimator only); event: iceoryx2 events and WaitSet.
     #[arg(long, default_value = "spin", value_parser = ["spin", "event"])]
     pub wait: String,
+    /// Real-time hardening: plant and estimator lock their memory, pre-fault and ask for
+    /// SCHED_FIFO (a warning and normal scheduling when not permitted); also `[realtime]`.
+    #[arg(long)]
+    pub rt: bool,
+    /// SCHED_FIFO priority with --rt (1-99; default the scenario's realtime.priority, 80).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub rt_priority: Option<i32>,
     /// Diagnostics: use this run id (16 hex digits) instead of a fresh one, so the run's
     /// shared-memory prefix is known in advance.
     #[arg(long, hide = true, value_name = "HEX")]
@@ -186,6 +193,8 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     }
     let prepared = prepare(load(scenario)?)?;
     let name = prepared.setup.scenario.name.clone();
+    let rt_spec = &prepared.setup.scenario.realtime;
+    let rt_priority = (pipeline.rt || rt_spec.enabled).then(|| pipeline.rt_priority.unwrap_or(rt_spec.priority));
     let dir = RunDir::new(scenario.out.clone().unwrap_or_else(|| crate::default_run_dir(&name)));
     dir.create().map_err(CliError::runtime)?;
     let pdir = dir.pipeline_dir();
@@ -210,6 +219,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         wait,
         quiet: scenario.quiet,
         skip_sequence: pipeline.test_skip_sequence,
+        rt_priority,
     }
     .to_args();
     install_signal_handlers();
@@ -259,6 +269,10 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let timing = dir.read_timing().map_err(CliError::runtime)?;
     summary.timing = Some(timing.timing);
     summary.deadline_misses = timing.deadline_misses;
+    if let Some(p) = rt_priority {
+        let grant = |role| dir.read_rt_grant(role).map_err(CliError::runtime);
+        summary.rt = Some(rigloop_rundir::RtSummary::merge(p, grant("plant")?, grant("estimator")?));
+    }
     summary.processes = 3;
     summary.run_dir = dir.path().display().to_string();
     summary.wall_s = t0.elapsed().as_secs_f64();

@@ -122,13 +122,50 @@ pub struct BenchOptions {
     pub warmup: usize,
     /// Payload touch mode.
     pub touch: Touch,
+    /// Transports to measure, in result order (`--transport iceoryx2,uds`).
+    pub transports: Vec<Transport>,
+    /// The iterations of each size are split into this many rounds that alternate between the
+    /// transports (each round starts a fresh pong side and warms up again).
+    pub rounds: usize,
 }
 
 impl Default for BenchOptions {
-    /// `--sizes 1KiB,64KiB,1MiB --iterations 10000 --touch full`, 200 warm-up round trips.
+    /// `--sizes 1KiB,64KiB,1MiB --iterations 10000 --touch full --transport iceoryx2,uds`,
+    /// 200 warm-up round trips per round, 10 alternating rounds.
     fn default() -> Self {
-        Self { sizes: vec![1 << 10, 64 << 10, 1 << 20], iterations: 10_000, warmup: 200, touch: Touch::Full }
+        Self {
+            sizes: vec![1 << 10, 64 << 10, 1 << 20],
+            iterations: 10_000,
+            warmup: 200,
+            touch: Touch::Full,
+            transports: vec![Transport::Iceoryx2, Transport::Uds],
+            rounds: 10,
+        }
     }
+}
+
+impl std::str::FromStr for Transport {
+    type Err = BenchError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.trim() {
+            "iceoryx2" => Ok(Transport::Iceoryx2),
+            "uds" => Ok(Transport::Uds),
+            other => Err(BenchError::Failed(format!("--transport: {other:?} is not iceoryx2 or uds"))),
+        }
+    }
+}
+
+/// Parses `--transport iceoryx2,uds` (either or both, no repeats).
+pub fn parse_transports(s: &str) -> Result<Vec<Transport>> {
+    let mut out: Vec<Transport> = Vec::new();
+    for part in s.split(',') {
+        let t: Transport = part.parse()?;
+        if out.contains(&t) {
+            return Err(BenchError::Failed(format!("--transport: {} is named twice", t.as_str())));
+        }
+        out.push(t);
+    }
+    Ok(out)
 }
 
 /// Parses a size such as `1KiB`, `64KiB`, `1MiB`, `4096` or `512B`.
@@ -211,18 +248,41 @@ impl PongArgs {
 }
 
 /// Writes every payload value (full touch).
+///
+/// A plain store per value with no dependency between values, so its cost is the memory traffic
+/// (it vectorises); identical for both transports.
 #[inline]
 fn write_all_values(s: &mut [f64], i: usize) {
-    let base = i as f64;
+    let base = (i as u64) << 32;
     for (j, v) in s.iter_mut().enumerate() {
-        *v = base + j as f64;
+        *v = f64::from_bits(base | j as u64);
     }
 }
 
-/// Reads every payload value (full touch).
+/// Lanes of [`read_all_values`]: independent XOR accumulators, so no load waits on the previous.
+const TOUCH_LANES: usize = 8;
+
+/// Reads every payload value (full touch) and folds them into one word.
+///
+/// A wide integer XOR over [`TOUCH_LANES`] independent accumulators: unlike a serial `f64` sum
+/// (one add's latency per value, about 9 µs for 64 KiB) its cost is what reading the bytes costs,
+/// so the touched figure shows the transport rather than this loop. The same code reads both
+/// transports' payloads.
 #[inline]
-fn read_all_values(s: &[f64]) -> f64 {
-    s.iter().sum()
+fn read_all_values(s: &[f64]) -> u64 {
+    let mut acc = [0u64; TOUCH_LANES];
+    let chunks = s.chunks_exact(TOUCH_LANES);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a ^= v.to_bits();
+        }
+    }
+    let mut out = tail.iter().fold(0u64, |x, v| x ^ v.to_bits());
+    for a in acc {
+        out ^= a;
+    }
+    out
 }
 
 fn f64s_for(size_bytes: usize) -> usize {
@@ -264,14 +324,14 @@ fn pong_iceoryx2(args: &PongArgs) -> Result<()> {
     let mut sub = run.subscriber(PING, spec)?;
     let mut publisher = run.publisher(PONG, spec)?;
     publisher.wait_for_peers(1, PEER_TIMEOUT)?;
-    let mut sink = 0.0;
+    let mut sink = 0u64;
     for _ in 0..args.round_trips {
         let block = sub
             .receive(WaitMode::Spin, Instant::now() + PEER_TIMEOUT)?
             .ok_or_else(|| BenchError::Failed("pong: no ping within the timeout".into()))?;
         let index = block.header().block_index;
         if args.touch == Touch::Full {
-            sink += read_all_values(block.samples());
+            sink ^= read_all_values(block.samples());
         }
         drop(block);
         publisher.publish_with(|h, s| {
@@ -300,11 +360,11 @@ fn pong_uds(args: &PongArgs) -> Result<()> {
         }
     };
     let mut buf = vec![0.0f64; HEADER_BYTES / 8 + f64s_for(args.size_bytes)];
-    let mut sink = 0.0;
+    let mut sink = 0u64;
     for i in 0..args.round_trips {
         stream.read_exact(as_bytes_mut(&mut buf)).map_err(io("pong: read"))?;
         if args.touch == Touch::Full {
-            sink += read_all_values(&buf[HEADER_BYTES / 8..]);
+            sink ^= read_all_values(&buf[HEADER_BYTES / 8..]);
             write_all_values(&mut buf[HEADER_BYTES / 8..], i);
         }
         stream.write_all(as_bytes(&buf)).map_err(io("pong: write"))?;
@@ -370,15 +430,16 @@ fn record(h: &mut Histogram<u64>, round_trip: Duration) {
 fn ping_iceoryx2(
     opts: &BenchOptions,
     size: usize,
+    iterations: usize,
     start: &mut dyn FnMut(PongArgs) -> Result<Pong>,
-) -> Result<LatencyResult> {
+) -> Result<Histogram<u64>> {
     let run_id = RunIpc::fresh_run_id();
     let result = (|| {
         let run = RunIpc::new(run_id, "bench-ping")?;
         let spec = spec_for(size);
         let mut publisher = run.publisher(PING, spec)?;
         let mut sub = run.subscriber(PONG, spec)?;
-        let total = opts.warmup + opts.iterations;
+        let total = opts.warmup + iterations;
         let pong = start(PongArgs {
             transport: Transport::Iceoryx2,
             run_id,
@@ -391,7 +452,7 @@ fn ping_iceoryx2(
             publisher.wait_for_peers(1, PEER_TIMEOUT)?;
             sub.wait_for_peers(1, PEER_TIMEOUT)?;
             let mut hist = new_histogram()?;
-            let mut sink = 0.0;
+            let mut sink = 0u64;
             for i in 0..total {
                 let t0 = Instant::now();
                 publisher.publish_with(|h, s| {
@@ -409,7 +470,7 @@ fn ping_iceoryx2(
                     }));
                 };
                 if opts.touch == Touch::Full {
-                    sink += read_all_values(block.samples());
+                    sink ^= read_all_values(block.samples());
                 }
                 drop(block);
                 let rtt = t0.elapsed();
@@ -425,7 +486,7 @@ fn ping_iceoryx2(
         match measured {
             Ok(hist) => {
                 pong.finish()?;
-                Ok(result_of(Transport::Iceoryx2, opts.touch, size, &hist))
+                Ok(hist)
             }
             Err(e) => {
                 pong.kill();
@@ -440,8 +501,9 @@ fn ping_iceoryx2(
 fn ping_uds(
     opts: &BenchOptions,
     size: usize,
+    iterations: usize,
     start: &mut dyn FnMut(PongArgs) -> Result<Pong>,
-) -> Result<LatencyResult> {
+) -> Result<Histogram<u64>> {
     let run_id = RunIpc::fresh_run_id();
     let dir = root_dir_for(run_id);
     let result = (|| {
@@ -449,7 +511,7 @@ fn ping_uds(
         let socket = dir.join("bench.sock");
         let listener = UnixListener::bind(&socket).map_err(io("binding the socket"))?;
         listener.set_nonblocking(true).map_err(io("configuring the socket"))?;
-        let total = opts.warmup + opts.iterations;
+        let total = opts.warmup + iterations;
         let pong = start(PongArgs {
             transport: Transport::Uds,
             run_id,
@@ -476,7 +538,7 @@ fn ping_uds(
             stream.set_read_timeout(Some(PEER_TIMEOUT)).map_err(io("configuring the socket"))?;
             let mut buf = vec![0.0f64; HEADER_BYTES / 8 + f64s_for(size)];
             let mut hist = new_histogram()?;
-            let mut sink = 0.0;
+            let mut sink = 0u64;
             for i in 0..total {
                 let t0 = Instant::now();
                 buf[0] = i as f64; // the header slot: always touched
@@ -485,9 +547,9 @@ fn ping_uds(
                 }
                 stream.write_all(as_bytes(&buf)).map_err(io("ping: write"))?;
                 stream.read_exact(as_bytes_mut(&mut buf)).map_err(io("ping: read"))?;
-                sink += buf[0];
+                sink ^= buf[0].to_bits();
                 if opts.touch == Touch::Full {
-                    sink += read_all_values(&buf[HEADER_BYTES / 8..]);
+                    sink ^= read_all_values(&buf[HEADER_BYTES / 8..]);
                 }
                 let rtt = t0.elapsed();
                 if i >= opts.warmup {
@@ -500,7 +562,7 @@ fn ping_uds(
         match measured {
             Ok(hist) => {
                 pong.finish()?;
-                Ok(result_of(Transport::Uds, opts.touch, size, &hist))
+                Ok(hist)
             }
             Err(e) => {
                 pong.kill();
@@ -516,17 +578,40 @@ fn run_all(opts: &BenchOptions, start: &mut dyn FnMut(PongArgs) -> Result<Pong>)
     if opts.iterations == 0 {
         return Err(BenchError::Failed("--iterations must be at least 1".into()));
     }
-    let mut out = Vec::with_capacity(opts.sizes.len() * 2);
+    if opts.transports.is_empty() {
+        return Err(BenchError::Failed("--transport must name at least one transport".into()));
+    }
+    let rounds = opts.rounds.clamp(1, opts.iterations);
+    let mut out = Vec::with_capacity(opts.sizes.len() * opts.transports.len());
     for &size in &opts.sizes {
-        out.push(ping_iceoryx2(opts, size, start)?);
-        out.push(ping_uds(opts, size, start)?);
+        let mut hists = Vec::with_capacity(opts.transports.len());
+        for _ in &opts.transports {
+            hists.push(new_histogram()?);
+        }
+        // Alternate the transports in rounds (and which goes first), so that a change in the
+        // machine's load during the run affects both alike.
+        for round in 0..rounds {
+            let iterations = opts.iterations / rounds + usize::from(round < opts.iterations % rounds);
+            let n = opts.transports.len();
+            for k in 0..n {
+                let t = if round % 2 == 0 { k } else { n - 1 - k };
+                let h = match opts.transports[t] {
+                    Transport::Iceoryx2 => ping_iceoryx2(opts, size, iterations, start)?,
+                    Transport::Uds => ping_uds(opts, size, iterations, start)?,
+                };
+                hists[t].add(&h).map_err(|e| BenchError::Failed(format!("histogram: {e}")))?;
+            }
+        }
+        for (t, h) in opts.transports.iter().zip(&hists) {
+            out.push(result_of(*t, opts.touch, size, h));
+        }
     }
     Ok(out)
 }
 
 /// Runs the benchmark with the pong side in a second process: `pong_command()` must return a
 /// [`Command`] that re-executes the binary with its hidden pong subcommand; the [`PongArgs`] are
-/// appended as arguments. Results: per size, iceoryx2 then uds.
+/// appended as arguments. Results: per size, one row per transport in `opts.transports` order.
 pub fn latency(opts: &BenchOptions, pong_command: &dyn Fn() -> Command) -> Result<Vec<LatencyResult>> {
     run_all(opts, &mut |args: PongArgs| {
         let child = pong_command()
@@ -572,7 +657,7 @@ mod tests {
 
     #[test]
     fn thread_bench_produces_ordered_percentiles() {
-        let opts = BenchOptions { sizes: vec![1024], iterations: 50, warmup: 5, touch: Touch::Full };
+        let opts = BenchOptions { sizes: vec![1024], iterations: 50, warmup: 5, rounds: 3, ..Default::default() };
         let results = latency_in_threads(&opts).expect("bench");
         assert_eq!(results.len(), 2);
         assert_eq!(results[0].transport, "iceoryx2");
@@ -580,6 +665,46 @@ mod tests {
         for r in &results {
             assert_eq!(r.count, 50);
             assert!(r.p50_ns <= r.p99_ns && r.p99_ns <= r.p999_ns && r.p999_ns <= r.max_ns);
+        }
+    }
+
+    #[test]
+    fn one_transport_and_reversed_order() {
+        let opts = BenchOptions {
+            sizes: vec![64],
+            iterations: 7,
+            warmup: 1,
+            rounds: 2,
+            touch: Touch::None,
+            transports: parse_transports("uds").unwrap(),
+        };
+        let r = latency_in_threads(&opts).expect("bench");
+        assert_eq!(r.len(), 1);
+        assert_eq!((r[0].transport, r[0].count), ("uds", 7));
+        let opts = BenchOptions { transports: parse_transports("uds,iceoryx2").unwrap(), ..opts };
+        let r = latency_in_threads(&opts).expect("bench");
+        assert_eq!(r.iter().map(|r| (r.transport, r.count)).collect::<Vec<_>>(), [("uds", 7), ("iceoryx2", 7)]);
+    }
+
+    #[test]
+    fn transports_parse() {
+        assert_eq!(parse_transports("iceoryx2,uds").ok(), Some(vec![Transport::Iceoryx2, Transport::Uds]));
+        assert!(parse_transports("uds,uds").is_err());
+        assert!(parse_transports("tcp").is_err());
+        assert!(parse_transports("").is_err());
+    }
+
+    #[test]
+    fn touch_reads_every_value() {
+        let mut v = vec![0.0f64; 8 * 9 + 3];
+        write_all_values(&mut v, 5);
+        let want = v.iter().fold(0u64, |x, v| x ^ v.to_bits());
+        assert_eq!(read_all_values(&v), want);
+        // Flipping any one value's bits changes the result: no value is skipped.
+        for i in 0..v.len() {
+            let mut w = v.clone();
+            w[i] = f64::from_bits(w[i].to_bits() ^ 1);
+            assert_ne!(read_all_values(&w), want, "value {i} not read");
         }
     }
 }

@@ -61,6 +61,10 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let publisher = stats.publisher();
     handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
     handshake(&run, response.service(), 1, |t| response.wait_for_peers(1, t))?;
+    if let Some(g) = rigloop_ipc::realtime::harden_if_asked("estimator", args.rt_priority) {
+        let grant = rigloop_rundir::RtGrant { mlockall: g.mlockall, sched_fifo: g.sched_fifo, priority: g.priority };
+        dir.write_rt_grant("estimator", &grant)?;
+    }
     let window = match args.mode {
         Mode::Free => 1,
         Mode::Paced => PACED_AHEAD,

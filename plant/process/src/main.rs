@@ -57,6 +57,10 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
     let publisher = stats.publisher();
     handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
     handshake(&run, drive.service(), 1, |t| drive.wait_for_peers(1, t))?;
+    if let Some(g) = rigloop_ipc::realtime::harden_if_asked("plant", args.rt_priority) {
+        let grant = rigloop_rundir::RtGrant { mlockall: g.mlockall, sched_fifo: g.sched_fifo, priority: g.priority };
+        dir.write_rt_grant("plant", &grant)?;
+    }
 
     let period_ns = (block as f64 * dt / args.pace * 1e9) as u64;
     let schedule = Schedule { mode: args.mode, wait: args.wait, period_ns };

@@ -21,6 +21,7 @@
 
 pub mod block;
 pub mod process;
+pub mod realtime;
 pub mod run;
 pub mod runtime;
 pub mod stats;

@@ -70,6 +70,9 @@ pub struct ProcessArgs {
     /// Fault injection for tests: the publishers of this process skip this sequence number, so
     /// the receiver must report a gap.
     pub skip_sequence: Option<u64>,
+    /// Real-time hardening (`rigloop run --rt`): the plant and the estimator lock their memory
+    /// and ask for `SCHED_FIFO` at this priority.
+    pub rt_priority: Option<i32>,
 }
 
 impl ProcessArgs {
@@ -94,6 +97,10 @@ impl ProcessArgs {
             v.push("--skip-sequence".into());
             v.push(s.to_string());
         }
+        if let Some(p) = self.rt_priority {
+            v.push("--rt-priority".into());
+            v.push(p.to_string());
+        }
         v
     }
 
@@ -107,6 +114,7 @@ impl ProcessArgs {
         let mut wait = WaitMode::Spin;
         let mut quiet = false;
         let mut skip_sequence = None;
+        let mut rt_priority = None;
         let mut it = args.iter();
         while let Some(a) = it.next() {
             if a == "--quiet" {
@@ -144,6 +152,14 @@ impl ProcessArgs {
                     skip_sequence =
                         Some(v.parse().map_err(|_| bad(format!("--skip-sequence {v} is not a block number")))?)
                 }
+                "--rt-priority" => {
+                    rt_priority = Some(
+                        v.parse()
+                            .ok()
+                            .filter(|p| (1..=99).contains(p))
+                            .ok_or_else(|| bad(format!("--rt-priority {v} is not a priority from 1 to 99")))?,
+                    )
+                }
                 _ => return Err(bad(format!("unknown option {a}"))),
             }
         }
@@ -155,6 +171,7 @@ impl ProcessArgs {
             wait,
             quiet,
             skip_sequence,
+            rt_priority,
         })
     }
 }
@@ -173,6 +190,7 @@ mod tests {
             wait: WaitMode::Event,
             quiet: true,
             skip_sequence: Some(7),
+            rt_priority: Some(80),
         };
         assert_eq!(ProcessArgs::parse(&a.to_args()).unwrap(), a);
         assert!(ProcessArgs::parse(&["--run-id".into(), "xyz".into()]).is_err());

@@ -8,6 +8,7 @@ pub mod convergence;
 pub mod frf_table;
 pub mod handover;
 pub mod results;
+pub mod rt;
 pub use results::Convergence;
 pub mod summary;
 pub mod timing;
@@ -15,6 +16,7 @@ pub mod timing;
 pub use convergence::{ConvergenceTable, ConvergenceWriter};
 pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover};
+pub use rt::{RtGrant, RtSummary};
 pub use summary::{drive_digest, HistoryEntry, Summary};
 pub use timing::{TimingReport, TimingStats};
 

@@ -71,6 +71,9 @@ pub struct Summary {
     /// Drive blocks late for the rig (run, paced mode only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deadline_misses: Option<u64>,
+    /// Real-time hardening granted (run with `--rt` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rt: Option<crate::RtSummary>,
 }
 
 /// Hex SHA-256 of a drive: samples in time order, channels interleaved, f64 little-endian.
@@ -116,6 +119,7 @@ impl Summary {
             run_dir: run_dir.to_string(),
             timing: None,
             deadline_misses: None,
+            rt: None,
         }
     }
 

@@ -7,6 +7,7 @@
 
 pub mod builtin;
 pub mod play;
+pub mod realtime;
 pub mod rng;
 pub mod scenario;
 

@@ -95,6 +95,9 @@ pub struct Scenario {
     /// The drive iteration.
     #[serde(default)]
     pub iteration: IterationSpec,
+    /// Real-time hardening of `rigloop run` (`[realtime]`).
+    #[serde(default, skip_serializing_if = "crate::realtime::RealtimeSpec::is_default")]
+    pub realtime: crate::realtime::RealtimeSpec,
 }
 
 fn default_name() -> String {
@@ -520,6 +523,9 @@ impl Scenario {
         }
         if self.block == 0 || self.block > 1 << 20 {
             return bad("block", format!("must be between 1 and {}, not {}", 1 << 20, self.block));
+        }
+        if let Some(m) = self.realtime.problem() {
+            return bad("realtime.priority", m);
         }
         if self.settle_cycles > 1000 {
             return bad("settle_cycles", format!("must be at most 1000, not {}", self.settle_cycles));

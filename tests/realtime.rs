@@ -1,0 +1,102 @@
+//! `rigloop run --rt` and `[realtime]`: the summary's `rt` object states what the kernel granted
+//! the plant and the estimator. The test works whether or not this machine permits real-time
+//! scheduling and memory locking: it asks the kernel itself (same user and limits as the
+//! children) and compares. Needs the pipeline binaries (`cargo build --release --workspace --bins`).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn rigloop(args: &[&str], out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rigloop"))
+        .args(args)
+        .args(["--json", "--quiet", "--out"])
+        .arg(out)
+        .output()
+        .expect("rigloop runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!("stdout is not one JSON object ({e}); stderr: {}", String::from_utf8_lossy(&o.stderr))
+    })
+}
+
+/// Whether this process may take SCHED_FIFO at `priority` (probed on a scratch thread, then
+/// undone).
+fn fifo_permitted(priority: i32) -> bool {
+    std::thread::spawn(move || {
+        let p = libc::sched_param { sched_priority: priority };
+        // SAFETY: scheduling calls on the calling thread with valid parameters.
+        unsafe {
+            let ok = libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0;
+            let normal = libc::sched_param { sched_priority: 0 };
+            libc::sched_setscheduler(0, libc::SCHED_OTHER, &normal);
+            ok
+        }
+    })
+    .join()
+    .unwrap()
+}
+
+/// Whether this process may lock its current memory (probed, then unlocked).
+fn mlock_permitted() -> bool {
+    // SAFETY: mlockall/munlockall have no memory-safety preconditions.
+    unsafe {
+        let ok = libc::mlockall(libc::MCL_CURRENT) == 0;
+        libc::munlockall();
+        ok
+    }
+}
+
+fn check_rt(j: &serde_json::Value, priority: i32) {
+    let rt = &j["rt"];
+    assert!(rt.is_object(), "summary lacks rt: {j}");
+    let fifo = fifo_permitted(priority);
+    let lock = mlock_permitted();
+    assert_eq!(rt["sched_fifo"].as_bool(), Some(fifo), "{rt}");
+    assert_eq!(rt["mlockall"].as_bool(), Some(lock), "{rt}");
+    assert_eq!(rt["requested_priority"].as_i64(), Some(priority as i64), "{rt}");
+    let want_priority = if fifo { serde_json::json!(priority) } else { serde_json::Value::Null };
+    assert_eq!(rt["priority"], want_priority, "{rt}");
+    for role in ["plant", "estimator"] {
+        assert_eq!(rt[role]["sched_fifo"].as_bool(), Some(fifo), "{role}: {rt}");
+        assert_eq!(rt[role]["mlockall"].as_bool(), Some(lock), "{role}: {rt}");
+    }
+}
+
+#[test]
+fn rt_run_reports_what_was_granted_and_keeps_the_digest() {
+    let dir = tempfile::tempdir().unwrap();
+    let solo = rigloop(&["solo", "--scenario", "thesis-2dof-lin"], &dir.path().join("solo"));
+    let digest = json(&solo)["drive_digest"].clone();
+    let args = ["run", "--scenario", "thesis-2dof-lin", "--mode", "paced", "--pace", "200", "--wait", "event"];
+    let mut a = args.to_vec();
+    a.extend(["--rt", "--rt-priority", "7"]);
+    let o = rigloop(&a, &dir.path().join("rt"));
+    assert!(o.status.code().is_some_and(|c| c <= 1), "{:?}: {}", o.status, String::from_utf8_lossy(&o.stderr));
+    let j = json(&o);
+    check_rt(&j, 7);
+    assert_eq!(j["drive_digest"], digest, "--rt changed the drive");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if !fifo_permitted(7) {
+        assert!(stderr.contains("SCHED_FIFO") && stderr.contains("normal scheduling"), "no clear warning: {stderr}");
+    }
+
+    // The scenario key does the same; without either there is no rt object.
+    let mut a = args.to_vec();
+    a.extend(["--set", "realtime.enabled=true", "--set", "realtime.priority=9"]);
+    let j = json(&rigloop(&a, &dir.path().join("key")));
+    check_rt(&j, 9);
+    let j = json(&rigloop(&args, &dir.path().join("plain")));
+    assert!(j.get("rt").is_none(), "rt without --rt: {}", j["rt"]);
+}
+
+#[test]
+fn bad_rt_priority_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = rigloop(&["run", "--scenario", "thesis-2dof-lin", "--rt", "--rt-priority", "100"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    let o = rigloop(&["run", "--scenario", "thesis-2dof-lin", "--set", "realtime.priority=0"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("realtime.priority"), "{}", String::from_utf8_lossy(&o.stderr));
+}
