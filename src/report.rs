@@ -96,7 +96,7 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
         }
     }
 
-    if let Some(table) = run.read_frf().map_err(CliError::input)? {
+    if let Some(table) = run.read_frf_full().map_err(CliError::input)? {
         for s in table.series {
             let p = plots_dir.join(format!("frf_{}_{}.svg", safe(&s.output), safe(&s.input)));
             plots::plot_frf(

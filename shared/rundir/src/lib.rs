@@ -5,6 +5,7 @@
 //! the supervisor, the three processes, `rigloop report` and the plots alike.
 
 pub mod convergence;
+pub mod frf_bin;
 pub mod frf_table;
 pub mod handover;
 pub mod results;

@@ -4,7 +4,6 @@
 //! writes it (a pipeline run). The summary is written separately, last.
 
 use crate::convergence::ConvergenceTable;
-use crate::frf_table::FrfTable;
 use crate::handover::Channels;
 use crate::{Result, RunDir};
 use rigloop_estimator::{CampaignResult, CampaignSetup};
@@ -41,7 +40,9 @@ impl RunDir {
             self.write_convergence(&ConvergenceTable::from_records(&outputs, &result.history))?;
         }
         self.write_scenario(&setup.scenario)?;
-        self.write_frf(&FrfTable::from_frf(&result.frf, &outputs, &inputs))?;
+        // Full resolution in frf.bin; frf.csv decimated for people (frf_bin.rs).
+        self.write_frf_bin(&result.frf, &outputs, &inputs)?;
+        self.write_frf(&crate::frf_bin::decimated_table(&result.frf, &outputs, &inputs))?;
         let info = |v: &[crate::ChannelLabel]| v.iter().map(|c| ChannelInfo::new(&c.name, &c.unit)).collect::<Vec<_>>();
         let (outs, ins) = (info(&channels.outputs), info(&channels.inputs));
         let dt = setup.dt;

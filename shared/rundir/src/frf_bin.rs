@@ -1,0 +1,267 @@
+//! `frf.bin`: the identified FRF at full resolution in a compact binary file
+//! (`docs/run-directory.md`), beside a decimated `frf.csv` for people.
+//!
+//! Layout, all little-endian:
+//!
+//! | offset | size | field |
+//! | --- | --- | --- |
+//! | 0 | 8 | magic `RLFRF001` |
+//! | 8 | 4 + 4 | `n_out`, `n_in` (u32) |
+//! | 16 | 8 | `n`, samples per cycle (u64; lines are `0..=n/2`, line `k` at `k / (n dt)` Hz) |
+//! | 24 | 8 | `dt`, s (f64) |
+//! | 32 | 8 | `lines`: number of identified (active) lines stored (u64) |
+//! | 40 | | `n_out` output names then `n_in` input names, each a u32 byte length and UTF-8 |
+//! | | 4 * lines | the line indices (u32, increasing) |
+//! | | 12 * lines * n_out * n_in | per line, per (output, input) row-major: `Re H`, `Im H`, coherence (f32) |
+//!
+//! 32-bit floats halve the size against f64 and keep seven significant digits, more than an
+//! identified FRF carries. Only active lines are stored.
+
+use crate::frf_table::{FrfSeries, FrfTable};
+use crate::{RunDir, RunDirError};
+use rigloop_estimator::FrfMatrix;
+use std::path::{Path, PathBuf};
+
+/// The file's first eight bytes.
+pub const MAGIC: &[u8; 8] = b"RLFRF001";
+
+/// Most rows per (output, input) pair in the decimated `frf.csv`.
+pub const CSV_MAX_LINES: usize = 2048;
+
+/// Encodes the active lines of `frf` with channel names.
+pub fn encode_frf_bin(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> Vec<u8> {
+    let m = frf.n_out * frf.n_in;
+    let active: Vec<u32> = (0..frf.lines()).filter(|&k| frf.active[k]).map(|k| k as u32).collect();
+    let names: usize = outputs.iter().chain(inputs).map(|s| 4 + s.len()).sum();
+    let mut out = Vec::with_capacity(40 + names + active.len() * (4 + 12 * m));
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&(frf.n_out as u32).to_le_bytes());
+    out.extend_from_slice(&(frf.n_in as u32).to_le_bytes());
+    out.extend_from_slice(&(frf.n as u64).to_le_bytes());
+    out.extend_from_slice(&frf.dt.to_le_bytes());
+    out.extend_from_slice(&(active.len() as u64).to_le_bytes());
+    for s in outputs.iter().chain(inputs) {
+        out.extend_from_slice(&(s.len() as u32).to_le_bytes());
+        out.extend_from_slice(s.as_bytes());
+    }
+    for k in &active {
+        out.extend_from_slice(&k.to_le_bytes());
+    }
+    for &k in &active {
+        let (h, c) = (frf.at(k as usize), frf.coherence_at(k as usize));
+        for p in 0..m {
+            out.extend_from_slice(&(h[p].re as f32).to_le_bytes());
+            out.extend_from_slice(&(h[p].im as f32).to_le_bytes());
+            out.extend_from_slice(&(c[p] as f32).to_le_bytes());
+        }
+    }
+    out
+}
+
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    path: &'a Path,
+}
+
+impl<'a> Cursor<'a> {
+    fn err(&self, message: String) -> RunDirError {
+        RunDirError::Handover { path: self.path.to_path_buf(), message: format!("at byte {}: {message}", self.pos) }
+    }
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], RunDirError> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.bytes.len());
+        match end {
+            Some(e) => {
+                let s = &self.bytes[self.pos..e];
+                self.pos = e;
+                Ok(s)
+            }
+            None => Err(self.err(format!("the file ends inside {what} ({} bytes)", self.bytes.len()))),
+        }
+    }
+    fn u32(&mut self, what: &str) -> Result<u32, RunDirError> {
+        Ok(u32::from_le_bytes(self.take(4, what)?.try_into().unwrap_or_default()))
+    }
+    fn u64(&mut self, what: &str) -> Result<u64, RunDirError> {
+        Ok(u64::from_le_bytes(self.take(8, what)?.try_into().unwrap_or_default()))
+    }
+    fn f32(&mut self, what: &str) -> Result<f32, RunDirError> {
+        Ok(f32::from_le_bytes(self.take(4, what)?.try_into().unwrap_or_default()))
+    }
+}
+
+/// Decodes `frf.bin` into one full-resolution series per (output, input) pair, outputs outer;
+/// errors name the file and the byte offset.
+pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError> {
+    let mut c = Cursor { bytes, pos: 0, path };
+    if c.take(8, "the magic")? != MAGIC {
+        c.pos = 0;
+        return Err(c.err("not an rigloop FRF file (magic RLFRF001 missing)".into()));
+    }
+    let n_out = c.u32("n_out")? as usize;
+    let n_in = c.u32("n_in")? as usize;
+    let n = c.u64("n")?;
+    let dt = f64::from_le_bytes(c.take(8, "dt")?.try_into().unwrap_or_default());
+    if !(dt.is_finite() && dt > 0.0) || n == 0 {
+        return Err(c.err(format!("n = {n}, dt = {dt} do not describe a cycle")));
+    }
+    let lines = c.u64("lines")?;
+    let m = n_out.checked_mul(n_in).filter(|&m| m > 0).ok_or_else(|| c.err("no channels".into()))?;
+    // Bound every count by the file size before allocating.
+    let need = lines.checked_mul(4 + 12 * m as u64).filter(|&b| b <= bytes.len() as u64);
+    if need.is_none() || n_out + n_in > bytes.len() {
+        return Err(c.err(format!("{lines} lines of {n_out} x {n_in} do not fit in {} bytes", bytes.len())));
+    }
+    let mut names = Vec::with_capacity(n_out + n_in);
+    for _ in 0..n_out + n_in {
+        let len = c.u32("a channel name")? as usize;
+        let raw = c.take(len, "a channel name")?;
+        names.push(String::from_utf8(raw.to_vec()).map_err(|_| c.err("a channel name is not UTF-8".into()))?);
+    }
+    let lines = lines as usize;
+    let mut idx = Vec::with_capacity(lines);
+    for _ in 0..lines {
+        let k = u64::from(c.u32("the line indices")?);
+        if k > n / 2 || idx.last().is_some_and(|&p| k <= p) {
+            return Err(c.err(format!("line index {k} is not increasing within 0..={}", n / 2)));
+        }
+        idx.push(k);
+    }
+    let mut series: Vec<FrfSeries> = Vec::with_capacity(m);
+    for o in 0..n_out {
+        for i in 0..n_in {
+            series.push(FrfSeries {
+                output: names[o].clone(),
+                input: names[n_out + i].clone(),
+                freq_hz: idx.iter().map(|&k| k as f64 / (n as f64 * dt)).collect(),
+                magnitude: Vec::with_capacity(lines),
+                phase_deg: Vec::with_capacity(lines),
+                coherence: Vec::with_capacity(lines),
+            });
+        }
+    }
+    for _ in 0..lines {
+        for s in series.iter_mut() {
+            let (re, im, coh) = (c.f32("H")? as f64, c.f32("H")? as f64, c.f32("coherence")? as f64);
+            s.magnitude.push(re.hypot(im));
+            s.phase_deg.push(im.atan2(re).to_degrees());
+            s.coherence.push(coh);
+        }
+    }
+    if c.pos != bytes.len() {
+        return Err(c.err(format!("{} bytes after the last line", bytes.len() - c.pos)));
+    }
+    Ok(FrfTable { series })
+}
+
+/// The table of `frf.csv`: at most [`CSV_MAX_LINES`] of the active lines per pair, evenly spaced
+/// (every `ceil(active / CSV_MAX_LINES)`-th, starting with the first).
+pub fn decimated_table(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> FrfTable {
+    let mut t = FrfTable::from_frf(frf, outputs, inputs);
+    for s in &mut t.series {
+        let stride = s.freq_hz.len().div_ceil(CSV_MAX_LINES).max(1);
+        let pick = |v: &mut Vec<f64>| *v = v.iter().step_by(stride).copied().collect();
+        pick(&mut s.freq_hz);
+        pick(&mut s.magnitude);
+        pick(&mut s.phase_deg);
+        pick(&mut s.coherence);
+    }
+    t
+}
+
+impl RunDir {
+    /// `frf.bin`.
+    pub fn frf_bin(&self) -> PathBuf {
+        self.path().join("frf.bin")
+    }
+
+    /// Writes `frf.bin` (full resolution).
+    pub fn write_frf_bin(&self, frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> crate::Result<()> {
+        crate::write_atomic(&self.frf_bin(), &encode_frf_bin(frf, outputs, inputs))
+    }
+
+    /// The FRF at the best resolution the directory holds: `frf.bin` when present, else
+    /// `frf.csv`; `None` when neither is there.
+    pub fn read_frf_full(&self) -> crate::Result<Option<FrfTable>> {
+        let path = self.frf_bin();
+        if !path.exists() {
+            return self.read_frf();
+        }
+        let bytes =
+            std::fs::read(&path).map_err(|source| RunDirError::Io { op: "read", path: path.clone(), source })?;
+        parse_frf_bin(&bytes, &path).map(Some)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_complex::Complex64;
+
+    fn frf(n: usize) -> FrfMatrix {
+        let lines = n / 2 + 1;
+        let (n_out, n_in) = (2, 1);
+        let mut h = Vec::new();
+        let mut coherence = Vec::new();
+        for k in 0..lines {
+            for p in 0..n_out * n_in {
+                h.push(Complex64::new(1.0 / (1.0 + k as f64), -(p as f64) - 0.5 * k as f64));
+                coherence.push(1.0 - 1e-3 * k as f64);
+            }
+        }
+        FrfMatrix { n_out, n_in, n, dt: 0.01, h, coherence, active: (0..lines).map(|k| k % 3 != 1).collect() }
+    }
+
+    #[test]
+    fn binary_round_trip_equals_the_table_to_f32_precision() {
+        let f = frf(64);
+        let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
+        let bytes = encode_frf_bin(&f, &o, &i);
+        let lines = (0..33).filter(|k| k % 3 != 1).count();
+        assert_eq!(bytes.len(), 40 + (4 + 1) + (4 + 2) + (4 + 1) + lines * (4 + 12 * 2));
+        let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
+        let want = FrfTable::from_frf(&f, &o, &i);
+        assert_eq!(back.series.len(), want.series.len());
+        for (a, b) in back.series.iter().zip(&want.series) {
+            assert_eq!((&a.output, &a.input, &a.freq_hz), (&b.output, &b.input, &b.freq_hz));
+            for r in 0..a.freq_hz.len() {
+                assert!((a.magnitude[r] - b.magnitude[r]).abs() <= 1e-6 * b.magnitude[r]);
+                assert!((a.phase_deg[r] - b.phase_deg[r]).abs() <= 1e-4);
+                assert!((a.coherence[r] - b.coherence[r]).abs() <= 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_files_name_the_offset_and_never_panic() {
+        let f = frf(16);
+        let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
+        let good = encode_frf_bin(&f, &o, &i);
+        for cut in 0..good.len() {
+            assert!(parse_frf_bin(&good[..cut], Path::new("x.bin")).is_err(), "cut at {cut}");
+        }
+        let mut bad = good.clone();
+        bad[0] = b'X';
+        let e = parse_frf_bin(&bad, Path::new("x.bin")).unwrap_err().to_string();
+        assert!(e.contains("x.bin") && e.contains("byte 0"), "{e}");
+        let mut long = good;
+        long.push(0);
+        assert!(parse_frf_bin(&long, Path::new("x.bin")).is_err());
+    }
+
+    #[test]
+    fn decimated_csv_keeps_the_first_line_and_bounds_the_rows() {
+        let f = frf(3 * 2 * CSV_MAX_LINES * 2);
+        let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
+        let full = FrfTable::from_frf(&f, &o, &i);
+        let t = decimated_table(&f, &o, &i);
+        for (d, s) in t.series.iter().zip(&full.series) {
+            assert!(d.freq_hz.len() <= CSV_MAX_LINES && d.freq_hz.len() * 2 >= CSV_MAX_LINES);
+            assert_eq!(d.freq_hz[0], s.freq_hz[0]);
+            assert_eq!(d.magnitude[1], s.magnitude[s.freq_hz.len().div_ceil(CSV_MAX_LINES)]);
+        }
+        // Small FRFs are kept whole.
+        let f = frf(64);
+        assert_eq!(decimated_table(&f, &o, &i), FrfTable::from_frf(&f, &o, &i));
+    }
+}
