@@ -30,6 +30,13 @@ pub struct PipelineArgs {
     /// spin: busy polling (plant and estimator only); event: iceoryx2 events and WaitSet.
     #[arg(long, default_value = "spin", value_parser = ["spin", "event"])]
     pub wait: String,
+    /// Real-time hardening: plant and estimator lock their memory, pre-fault and ask for
+    /// SCHED_FIFO (a warning and normal scheduling when not permitted); also `[realtime]`.
+    #[arg(long)]
+    pub rt: bool,
+    /// SCHED_FIFO priority with --rt (1-99; default the scenario's realtime.priority, 80).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub rt_priority: Option<i32>,
     /// Diagnostics: use this run id (16 hex digits) instead of a fresh one, so the run's
     /// shared-memory prefix is known in advance.
     #[arg(long, hide = true, value_name = "HEX")]
@@ -212,8 +219,16 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             missing.display()
         )));
     }
-    let (dir, target_channels, mut warnings) = match &pipeline.resume {
-        Some(run_dir) => (crate::resume::check(run_dir)?, None, Vec::new()),
+    let (dir, target_channels, mut warnings, rt_spec) = match &pipeline.resume {
+        Some(run_dir) => {
+            let dir = crate::resume::check(run_dir)?;
+            let path = dir.scenario_toml();
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))?;
+            let resumed = rigloop_scenario::Scenario::from_toml_str(&text, &path.display().to_string(), &[])
+                .map_err(|e| CliError::input(e.to_string()))?;
+            (dir, None, Vec::new(), resumed.realtime)
+        }
         None => {
             let prepared = prepare(load(scenario)?)?;
             let name = prepared.setup.scenario.name.clone();
@@ -225,9 +240,11 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
                 .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", pdir.display())))?;
             dir.write_scenario(&prepared.setup.scenario).map_err(CliError::runtime)?;
             dir.write_handover(&prepared.handover()).map_err(CliError::runtime)?;
-            (dir, prepared.target_channels.clone(), prepared.warnings.clone())
+            let rt = prepared.setup.scenario.realtime.clone();
+            (dir, prepared.target_channels.clone(), prepared.warnings.clone(), rt)
         }
     };
+    let rt_priority = (pipeline.rt || rt_spec.enabled).then(|| pipeline.rt_priority.unwrap_or(rt_spec.priority));
     if mode == Mode::Free && pipeline.pace != 1.0 {
         let w = format!("--pace {} is ignored: it applies only with --mode paced", pipeline.pace);
         eprintln!("warning: {w}");
@@ -253,6 +270,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         wait,
         quiet: scenario.quiet,
         skip_sequence: pipeline.test_skip_sequence,
+        rt_priority,
     }
     .to_args();
     install_signal_handlers();
@@ -316,6 +334,10 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     };
     summary.timing = Some(timing.timing);
     summary.deadline_misses = timing.deadline_misses;
+    if let Some(p) = rt_priority {
+        let grant = |role| dir.read_rt_grant(role).map_err(CliError::runtime);
+        summary.rt = Some(rigloop_rundir::RtSummary::merge(p, grant("plant")?, grant("estimator")?));
+    }
     summary.processes = 3;
     summary.run_dir = dir.path().display().to_string();
     summary.target_channels = target_channels;

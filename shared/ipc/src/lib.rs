@@ -22,6 +22,7 @@
 pub mod block;
 pub mod owner;
 pub mod process;
+pub mod realtime;
 pub mod run;
 pub mod runtime;
 pub mod stats;

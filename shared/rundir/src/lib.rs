@@ -5,9 +5,11 @@
 //! the supervisor, the three processes, `rigloop report` and the plots alike.
 
 pub mod convergence;
+pub mod frf_bin;
 pub mod frf_table;
 pub mod handover;
 pub mod results;
+pub mod rt;
 pub use results::Convergence;
 pub mod summary;
 pub mod timing;
@@ -15,6 +17,7 @@ pub mod timing;
 pub use convergence::{ConvergenceTable, ConvergenceWriter};
 pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover};
+pub use rt::{RtGrant, RtSummary};
 pub use summary::{drive_digest, AbortSummary, HistoryEntry, Summary, TargetChannels};
 pub use timing::{TimingReport, TimingStats};
 

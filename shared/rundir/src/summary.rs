@@ -87,6 +87,9 @@ pub struct Summary {
     /// Everything the command line or scenario asked for that was not applied as written.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// Real-time hardening granted (run with `--rt` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rt: Option<crate::RtSummary>,
 }
 
 /// How a measured target's columns were matched to the model's outputs (`docs/cli.md`).
@@ -171,6 +174,7 @@ impl Summary {
                 gain: a.gain,
             }),
             warnings: Vec::new(),
+            rt: None,
         }
     }
 

@@ -8,6 +8,7 @@
 pub mod builtin;
 pub mod keys;
 pub mod play;
+pub mod realtime;
 pub mod rng;
 pub mod scenario;
 
