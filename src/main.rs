@@ -10,7 +10,7 @@ use std::process::ExitCode;
 /// rig's FRF, invert it, iterate drive += gain * H+ * error until the responses match.
 ///
 /// Exit codes: 0 converged (thesis: all ran), 1 finished without converging, 2 bad input or
-/// configuration, 3 runtime failure.
+/// configuration, 3 runtime failure, 130/143 stopped by SIGINT/SIGTERM (results so far written).
 #[derive(Parser)]
 #[command(name = "rigloop", version, propagate_version = true)]
 struct Cli {

@@ -35,10 +35,12 @@ fn set_and_unset_apply_in_order() {
     // Order matters both ways: the later of a set and an unset of one key wins.
     let set = |a: &str| Override::parse_set(a).unwrap();
     let unset = |a: &str| Override::parse_unset(a).unwrap();
-    let s = load_builtin("thesis-2dof-lin", &[unset("iteration.gain"), set("iteration.gain=1.0")]).unwrap();
-    assert_eq!(s.iteration.gain, 1.0);
-    let s = load_builtin("thesis-2dof-lin", &[set("iteration.gain=1.0"), unset("iteration.gain")]).unwrap();
-    assert_eq!(s.iteration.gain, 0.6, "the product default after the unset");
+    let default_gain = rigloop_scenario::scenario::IterationSpec::default().gain;
+    assert_ne!(default_gain, 0.8, "the test needs a set value that differs from the default");
+    let s = load_builtin("thesis-2dof-lin", &[unset("iteration.gain"), set("iteration.gain=0.8")]).unwrap();
+    assert_eq!(s.iteration.gain, 0.8);
+    let s = load_builtin("thesis-2dof-lin", &[set("iteration.gain=0.8"), unset("iteration.gain")]).unwrap();
+    assert_eq!(s.iteration.gain, default_gain, "the product default after the unset");
 }
 
 #[test]
