@@ -7,6 +7,7 @@
 pub mod model;
 pub mod noise;
 pub mod presets;
+pub mod reference;
 pub mod rig;
 pub mod simulator;
 pub mod spec;
