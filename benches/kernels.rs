@@ -1,0 +1,175 @@
+//! Kernel costs against their hand-written floors (issue 10, figures in BENCHMARKS.md):
+//!
+//! - `rk4`: 8192 RK4 steps of every model preset through the generic [`Simulator`], beside the
+//!   hand-written fixed-array RK4 of the cubic half car ([`HalfCarRk4`], same equations and scheme,
+//!   checked against the generic kernel in `plant/tests/reference_rk4.rs`). Goal: generic within
+//!   1.3x of hand-written on the cubic half car.
+//! - `correction`: one correction step of the laws on thesis-4dof-nl's identified FRF (4 outputs,
+//!   2 inputs) at 8192 and 65536 samples, beside the FFTs the circular law needs alone: realfft
+//!   forward of the 4 error channels and inverse of the 2 step channels, planned once, on
+//!   contiguous buffers. Goal: the fixed-FRF law within 1.5x of those FFTs.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use num_complex::Complex64;
+use realfft::RealFftPlanner;
+use rigloop::load::{load, ScenarioArgs};
+use rigloop::prepare::prepare;
+use rigloop_estimator::law::linconv::LinearConvolution;
+use rigloop_estimator::{run_campaign, CorrectionLaw, FixedFrfLaw, LawPlanner, NoObserver, PlayedCycle};
+use rigloop_plant::reference::{HalfCarParams, HalfCarRk4};
+use rigloop_plant::{presets, Simulator};
+use rigloop_scenario::scenario::{CycleKind, LawKind};
+use std::collections::BTreeMap;
+use std::hint::black_box;
+
+/// thesis-4dof-nl's cubic half car.
+fn cubic_half_car() -> BTreeMap<String, f64> {
+    [
+        ("k1", 4600.0),
+        ("k2", 5000.0),
+        ("k3", 55000.0),
+        ("k4", 55000.0),
+        ("k1_3", 27600.0),
+        ("k2_3", 30000.0),
+        ("k3_3", 330000.0),
+        ("k4_3", 330000.0),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// A deterministic force sequence of `n` samples with `channels` interleaved, amplitude `a`.
+fn forces(n: usize, channels: usize, a: f64) -> Vec<f64> {
+    (0..n * channels).map(|i| a * (((i * 7919) % 201) as f64 / 100.0 - 1.0)).collect()
+}
+
+fn rk4(c: &mut Criterion) {
+    const N: usize = 8192;
+    let dt = 0.001;
+    let mut g = c.benchmark_group("rk4");
+    g.throughput(Throughput::Elements(N as u64));
+    let presets: Vec<(&str, &str, BTreeMap<String, f64>)> = vec![
+        ("sdof", "sdof", BTreeMap::new()),
+        ("quarter-car", "quarter-car", BTreeMap::new()),
+        ("half-car", "half-car", BTreeMap::new()),
+        ("half-car cubic", "half-car", cubic_half_car()),
+        ("full-car", "full-car", BTreeMap::new()),
+    ];
+    for (label, preset, params) in presets {
+        let model = presets::build(preset, &params).unwrap();
+        let drive = forces(N, model.n_inputs(), 1000.0);
+        let mut out = vec![0.0; N * model.n_outputs()];
+        let mut sim = Simulator::new(&model, dt);
+        g.bench_function(format!("generic {label}"), |b| {
+            b.iter(|| {
+                sim.reset();
+                sim.run_block(black_box(&drive), &mut out).unwrap();
+                black_box(out[out.len() - 1])
+            })
+        });
+    }
+    let drive = forces(N, 2, 1000.0);
+    let mut out = vec![0.0; N * 4];
+    for (label, params) in [("half-car", BTreeMap::new()), ("half-car cubic", cubic_half_car())] {
+        let mut hand = HalfCarRk4::new(HalfCarParams::preset(&params), dt);
+        g.bench_function(format!("hand-written {label}"), |b| {
+            b.iter(|| {
+                hand.reset();
+                hand.run_block(black_box(&drive), &mut out);
+                black_box(out[out.len() - 1])
+            })
+        });
+    }
+    g.finish();
+}
+
+fn correction(c: &mut Criterion) {
+    let mut g = c.benchmark_group("correction");
+    for n in [8192usize, 65536] {
+        let args = ScenarioArgs {
+            scenario: Some("thesis-4dof-nl".into()),
+            quiet: true,
+            set: vec![format!("samples={n}"), "iteration.max_iterations=1".into()],
+            ..ScenarioArgs::default()
+        };
+        let p = prepare(load(&args).unwrap()).unwrap();
+        let setup = &p.setup;
+        let planner = LawPlanner::from_spec(&setup.scenario.iteration);
+        let result = run_campaign(setup, planner, &mut p.rig(), &mut NoObserver).unwrap();
+        let (n_in, n_out) = (result.frf.n_in, result.frf.n_out);
+        let r = setup.scenario.iteration.regularisation;
+        let target = &setup.target.values;
+        let response = &result.final_response;
+        let drive = &result.final_drive;
+        let error: Vec<f64> = target.iter().zip(response).map(|(t, y)| t - y).collect();
+        let mut step = vec![0.0; n * n_in];
+        g.throughput(Throughput::Elements(n as u64));
+
+        // The floor: the FFTs alone, planned once, contiguous channels, no interleaving.
+        let mut planner = RealFftPlanner::<f64>::new();
+        let fwd = planner.plan_fft_forward(n);
+        let inv = planner.plan_fft_inverse(n);
+        let mut scratch = vec![Complex64::new(0.0, 0.0); fwd.get_scratch_len().max(inv.get_scratch_len())];
+        let err_ch: Vec<Vec<f64>> =
+            (0..n_out).map(|i| error.iter().skip(i).step_by(n_out).copied().collect()).collect();
+        let mut time = vec![0.0; n];
+        let mut spec = vec![vec![Complex64::new(0.0, 0.0); n / 2 + 1]; n_out];
+        let mut freq = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
+        let mut step_ch = vec![vec![0.0; n]; n_in];
+        g.bench_function(format!("FFTs alone ({n_out} forward + {n_in} inverse) n={n}"), |b| {
+            b.iter(|| {
+                for (x, s) in err_ch.iter().zip(spec.iter_mut()) {
+                    time.copy_from_slice(x);
+                    fwd.process_with_scratch(&mut time, s, &mut scratch).unwrap();
+                }
+                for (j, y) in step_ch.iter_mut().enumerate() {
+                    // The inverse consumes its input: a copy, as any caller needs.
+                    freq.copy_from_slice(&spec[j]);
+                    freq[0].im = 0.0;
+                    freq[n / 2].im = 0.0;
+                    inv.process_with_scratch(&mut freq, y, &mut scratch).unwrap();
+                }
+                black_box(step_ch[0][n - 1])
+            })
+        });
+
+        let mut fixed = FixedFrfLaw::new(&result.frf, r);
+        g.bench_function(format!("fixed-frf step n={n}"), |b| {
+            b.iter(|| {
+                let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
+                fixed.step(&cycle, &mut step);
+                black_box(step[0])
+            })
+        });
+
+        // padded/auto on a periodic cycle: the circular correction behind the law's bookkeeping.
+        let mut periodic = LawPlanner::new(LawKind::Padded, r).plan(&result.frf, CycleKind::Periodic);
+        periodic.prepare(target);
+        g.bench_function(format!("padded step, periodic cycle n={n}"), |b| {
+            b.iter(|| {
+                let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
+                periodic.step(&cycle, &mut step);
+                black_box(step[0])
+            })
+        });
+
+        // padded/auto on a transient cycle (thesis-4dof-nl's kind): the linear-convolution
+        // least-squares solve by preconditioned conjugate gradients on the 2n-padded cycle.
+        let mut lin = LinearConvolution::new(&result.frf, r);
+        lin.solve(&error, &mut step);
+        eprintln!("n={n}: linear-convolution solve takes {} CG iterations", lin.last_iterations);
+        g.sample_size(10);
+        g.bench_function(format!("padded solve, transient cycle n={n}"), |b| {
+            b.iter(|| {
+                lin.solve(black_box(&error), &mut step);
+                black_box(step[0])
+            })
+        });
+        g.sample_size(100);
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rk4, correction);
+criterion_main!(benches);
