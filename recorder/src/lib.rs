@@ -6,8 +6,14 @@
 //!
 //! It writes into the run directory: `convergence.csv`, `histograms/<name>.hgrm` (HdrHistogram
 //! percentile distribution text), `histograms/timing.hlog` (HdrHistogram interval log, V2
-//! compressed, one interval per histogram, tagged by name) and `pipeline/timing.json` (the
+//! deflate-compressed, an interval per second and histogram, tagged by name) and `pipeline/timing.json` (the
 //! `timing` and `deadline_misses` members of the summary, merged by the supervisor).
+//!
+//! The interval log grows while the run goes on: every [`hlog_interval`] (1 s by default) the IPC
+//! loop swaps its interval histograms for a spare set and hands the full set to the writer
+//! thread, which appends one tagged entry per histogram that counted something and flushes; the
+//! end of the run appends the last interval. The whole-run histograms are the sum of the
+//! intervals.
 
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use hdrhistogram::serialization::V2DeflateSerializer;
@@ -103,29 +109,131 @@ pub fn percentile_text(h: &Histogram<u64>) -> String {
     s
 }
 
+/// How often the recorder appends an interval to `histograms/timing.hlog` by default.
+pub const HLOG_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// The environment variable that overrides [`HLOG_INTERVAL`] (milliseconds, at least 1), for
+/// tests and for watching short runs closely.
+pub const HLOG_INTERVAL_ENV: &str = "RIGLOOP_HLOG_INTERVAL_MS";
+
+/// The interval period: [`HLOG_INTERVAL_ENV`] when it holds a positive integer, else
+/// [`HLOG_INTERVAL`].
+pub fn hlog_interval() -> std::time::Duration {
+    std::env::var(HLOG_INTERVAL_ENV)
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .filter(|&ms| ms > 0)
+        .map(std::time::Duration::from_millis)
+        .unwrap_or(HLOG_INTERVAL)
+}
+
+/// The histograms of one interval, with its start and end as offsets from the recorder's start.
+struct Interval {
+    histograms: Vec<Histogram<u64>>,
+    start: std::time::Duration,
+    end: std::time::Duration,
+}
+
 enum Msg {
     Convergence { iteration: u32, channel: usize, error_pct: f64 },
     Flush,
-    Finish { histograms: Vec<Histogram<u64>>, mode: Mode, deadline_misses: u64 },
+    Interval(Interval),
+    Finish { last: Interval, deadline_misses: u64 },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RecorderError + '_ {
     move |source| RecorderError::Io { path: path.display().to_string(), source }
 }
 
+fn log_err(path: &Path) -> impl FnOnce(String) -> RecorderError + '_ {
+    move |e| RecorderError::Writer(format!("{}: cannot write the interval log: {e}", path.display()))
+}
+
+/// The histograms a mode fills (indices into [`HISTOGRAMS`]).
+fn used(mode: Mode) -> &'static [usize] {
+    match mode {
+        Mode::Free => &[DRIVE, RESPONSE, COMPUTE, CORRECTION],
+        Mode::Paced => &[DRIVE, RESPONSE, COMPUTE, CORRECTION, LATENESS],
+    }
+}
+
+/// The interval log being written: text of the intervals not yet on disk.
+struct IntervalLog {
+    serializer: V2DeflateSerializer,
+    buf: Vec<u8>,
+    mode: Mode,
+}
+
+impl IntervalLog {
+    /// Appends one interval to the buffer, one entry per used histogram that counted something
+    /// (`all`: every used one, so every histogram of the mode appears in the log), and adds the
+    /// interval's counts to `totals`.
+    fn append(&mut self, iv: &Interval, all: bool, totals: &mut [Histogram<u64>]) -> Result<(), String> {
+        let mut w = IntervalLogWriterBuilder::new()
+            .begin_log_with(&mut self.buf, &mut self.serializer)
+            .map_err(|e| e.to_string())?;
+        for &i in used(self.mode) {
+            let h = &iv.histograms[i];
+            if h.is_empty() && !all {
+                continue;
+            }
+            totals[i].add(h).map_err(|e| format!("{e:?}"))?;
+            w.write_histogram(h, iv.start, iv.end.saturating_sub(iv.start), Tag::new(HISTOGRAMS[i]))
+                .map_err(|e| format!("{e:?}"))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the buffered text to the end of the file and empties the buffer.
+    fn write_to(&mut self, file: &mut std::fs::File) -> std::io::Result<()> {
+        std::io::Write::write_all(file, &self.buf)?;
+        self.buf.clear();
+        Ok(())
+    }
+}
+
+/// The writer thread: the convergence CSV, the interval log (appended and flushed after every
+/// interval, so it can be watched while the run goes on) and, at the end, the whole-run
+/// histograms (the sum of the intervals) and `pipeline/timing.json`. Interval histograms are
+/// reset and handed back through `back` for reuse, so the IPC loop never allocates for them.
 fn writer_thread(
     run_dir: RunDir,
     channels: Vec<String>,
+    mode: Mode,
+    base_time: std::time::SystemTime,
     rx: crossbeam::channel::Receiver<Msg>,
+    back: crossbeam::channel::Sender<Vec<Histogram<u64>>>,
 ) -> Result<(), RecorderError> {
     let mut csv = ConvergenceWriter::create(&run_dir, channels)?;
+    let dir = run_dir.histograms_dir();
+    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    let log_path = dir.join("timing.hlog");
+    let mut file = std::fs::File::create(&log_path).map_err(io_err(&log_path))?;
+    let mut log = IntervalLog { serializer: V2DeflateSerializer::new(), buf: Vec::new(), mode };
+    IntervalLogWriterBuilder::new()
+        .add_comment("rigloop timing histograms, values in ns, one interval per histogram and period")
+        .with_start_time(base_time)
+        .with_base_time(base_time)
+        .begin_log_with(&mut log.buf, &mut log.serializer)
+        .map_err(io_err(&log_path))?;
+    log.write_to(&mut file).map_err(io_err(&log_path))?;
+    let mut totals: Vec<Histogram<u64>> = (0..HISTOGRAMS.len()).map(|_| new_histogram()).collect();
     for msg in rx {
         match msg {
             Msg::Convergence { iteration, channel, error_pct } => csv.push(iteration, channel, error_pct)?,
             Msg::Flush => csv.flush()?,
-            Msg::Finish { histograms, mode, deadline_misses } => {
+            Msg::Interval(mut iv) => {
+                log.append(&iv, false, &mut totals).map_err(log_err(&log_path))?;
+                log.write_to(&mut file).map_err(io_err(&log_path))?;
+                iv.histograms.iter_mut().for_each(Histogram::reset);
+                let _ = back.send(iv.histograms);
+            }
+            Msg::Finish { last, deadline_misses } => {
                 csv.flush()?;
-                return write_histograms(&run_dir, &histograms, mode, deadline_misses);
+                log.append(&last, true, &mut totals).map_err(log_err(&log_path))?;
+                log.write_to(&mut file).map_err(io_err(&log_path))?;
+                file.sync_all().map_err(io_err(&log_path))?;
+                return write_histograms(&run_dir, &totals, mode, deadline_misses);
             }
         }
     }
@@ -139,30 +247,13 @@ fn write_histograms(
     deadline_misses: u64,
 ) -> Result<(), RecorderError> {
     let dir = run_dir.histograms_dir();
-    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
-    let used: Vec<usize> = match mode {
-        Mode::Free => vec![DRIVE, RESPONSE, COMPUTE, CORRECTION],
-        Mode::Paced => vec![DRIVE, RESPONSE, COMPUTE, CORRECTION, LATENESS],
-    };
     let mut timing = BTreeMap::new();
-    let log_path = dir.join("timing.hlog");
-    let mut log = Vec::new();
-    {
-        let mut serializer = V2DeflateSerializer::new();
-        let mut w = IntervalLogWriterBuilder::new()
-            .with_base_time(std::time::SystemTime::now())
-            .begin_log_with(&mut log, &mut serializer)
-            .map_err(|e| RecorderError::Writer(format!("interval log: {e:?}")))?;
-        for &i in &used {
-            let name = HISTOGRAMS[i];
-            let path = dir.join(format!("{name}.hgrm"));
-            std::fs::write(&path, percentile_text(&hs[i])).map_err(io_err(&path))?;
-            timing.insert(name.to_string(), stats_of(&hs[i]));
-            w.write_histogram(&hs[i], std::time::Duration::ZERO, std::time::Duration::ZERO, Tag::new(name))
-                .map_err(|e| RecorderError::Writer(format!("interval log: {e:?}")))?;
-        }
+    for &i in used(mode) {
+        let name = HISTOGRAMS[i];
+        let path = dir.join(format!("{name}.hgrm"));
+        std::fs::write(&path, percentile_text(&hs[i])).map_err(io_err(&path))?;
+        timing.insert(name.to_string(), stats_of(&hs[i]));
     }
-    std::fs::write(&log_path, log).map_err(io_err(&log_path))?;
     let report = TimingReport { timing, deadline_misses: (mode == Mode::Paced).then_some(deadline_misses) };
     Ok(run_dir.write_timing(&report)?)
 }
@@ -175,8 +266,17 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
     let mut plant = run.subscriber(Channel::PlantStats, ServiceSpec::records())?;
     let mut estimator = run.subscriber(Channel::EstimatorStats, ServiceSpec::records())?;
     let (tx, rx) = crossbeam::channel::unbounded();
-    let writer = std::thread::spawn(move || writer_thread(dir, channels, rx));
-    let mut hs: Vec<Histogram<u64>> = (0..HISTOGRAMS.len()).map(|_| new_histogram()).collect();
+    // Two sets of interval histograms: one filled here, one on its way to the writer or back.
+    let (back_tx, back_rx) = crossbeam::channel::bounded(2);
+    let fresh = || -> Vec<Histogram<u64>> { (0..HISTOGRAMS.len()).map(|_| new_histogram()).collect() };
+    let _ = back_tx.send(fresh());
+    let mode = args.mode;
+    let base_time = std::time::SystemTime::now();
+    let started = std::time::Instant::now();
+    let period = hlog_interval();
+    let writer = std::thread::spawn(move || writer_thread(dir, channels, mode, base_time, rx, back_tx));
+    let mut hs = fresh();
+    let mut interval_start = std::time::Duration::ZERO;
     let mut misses = 0u64;
     let mut ended = [false, false];
     let result = (|| -> Result<(), RecorderError> {
@@ -236,10 +336,21 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
             if ended[0] && ended[1] {
                 break;
             }
+            // Hand the interval to the writer once a period has passed, if a spare set is back
+            // (if the writer lags, the interval simply grows: nothing is lost).
+            let now = started.elapsed();
+            if now >= interval_start + period {
+                if let Ok(spare) = back_rx.try_recv() {
+                    let histograms = std::mem::replace(&mut hs, spare);
+                    let _ = tx.send(Msg::Interval(Interval { histograms, start: interval_start, end: now }));
+                    interval_start = now;
+                }
+            }
             if !got {
                 check_peers(&run, "the recorder waited for statistics")?;
             }
-            wait_any(&[&plant, &estimator], LIVENESS_PERIOD)?;
+            let until_tick = (interval_start + period).saturating_sub(started.elapsed());
+            wait_any(&[&plant, &estimator], LIVENESS_PERIOD.min(until_tick.max(std::time::Duration::from_millis(1))))?;
         }
         Ok(())
     })();
@@ -248,7 +359,8 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
         let _ = writer.join();
         return Err(e);
     }
-    let _ = tx.send(Msg::Finish { histograms: hs, mode: args.mode, deadline_misses: misses });
+    let last = Interval { histograms: hs, start: interval_start, end: started.elapsed() };
+    let _ = tx.send(Msg::Finish { last, deadline_misses: misses });
     drop(tx);
     writer.join().map_err(|_| RecorderError::Writer("it panicked".into()))?
 }
