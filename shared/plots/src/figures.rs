@@ -58,23 +58,7 @@ pub fn plot_convergence(
         )
         .with_markers()
     });
-    let hlines = if tolerance_pct.is_finite() && tolerance_pct > 0.0 {
-        vec![HLine { y: tolerance_pct, label: format!("tolerance {}%", fmt_tick(tolerance_pct)), color: DARK_RED }]
-    } else {
-        Vec::new()
-    };
-    let panel = Panel {
-        caption: String::new(),
-        x_desc: "iteration".into(),
-        y_desc: "error %".into(),
-        x_kind: AxisKind::Linear,
-        y_kind: AxisKind::Log10,
-        x_min_step: 1.0,
-        y_fixed: None,
-        lines,
-        hlines,
-    };
-    render(path, DEFAULT_SIZE, title, |area| draw_panel(area, &panel))
+    render_error_panel(path, title, lines, tolerance_pct, "iteration", "error %")
 }
 
 /// Plots a channel's target and final response overlaid against time (top panel) and
@@ -252,6 +236,19 @@ pub fn plot_law_comparison(
             Line { width: 2, ..Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], pts).with_markers() }
         })
         .collect();
+    render_error_panel(path, title, lines, tolerance_pct, "drive cycle", "criterion error %")
+}
+
+/// Draws error-per-cycle `lines` on a log axis with the tolerance as a labelled horizontal line
+/// (none when the tolerance is not a positive number): the panel both convergence figures share.
+fn render_error_panel(
+    path: &Path,
+    title: &str,
+    lines: Vec<Line>,
+    tolerance_pct: f64,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<(), PlotError> {
     let hlines = if tolerance_pct.is_finite() && tolerance_pct > 0.0 {
         vec![HLine { y: tolerance_pct, label: format!("tolerance {}%", fmt_tick(tolerance_pct)), color: DARK_RED }]
     } else {
@@ -259,8 +256,8 @@ pub fn plot_law_comparison(
     };
     let panel = Panel {
         caption: String::new(),
-        x_desc: "drive cycle".into(),
-        y_desc: "criterion error %".into(),
+        x_desc: x_desc.into(),
+        y_desc: y_desc.into(),
         x_kind: AxisKind::Linear,
         y_kind: AxisKind::Log10,
         x_min_step: 1.0,
