@@ -78,5 +78,20 @@ pub fn summary_text(s: &Summary) -> String {
         "  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n",
         s.drive_digest, s.run_dir, s.wall_s, s.processes
     );
+    for f in &s.faults {
+        let block = f.block.map(|b| format!(", block {b}")).unwrap_or_default();
+        out += &format!(
+            "  fault: {} {} at cycle {}{block} ({}), detected after {:.0} ms, {}\n",
+            f.process,
+            f.kind,
+            f.cycle,
+            if f.injected { "injected" } else { "not injected" },
+            f.detected_after_ms,
+            if f.recovered { "recovered" } else { "not recovered" }
+        );
+    }
+    if let Some(n) = s.lost_timing_samples.filter(|&n| n > 0) {
+        out += &format!("  {n} timing record(s) lost to restarts (not in the histograms)\n");
+    }
     out
 }

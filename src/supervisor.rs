@@ -11,12 +11,13 @@
 use crate::error::CliError;
 use crate::load::{load, ScenarioArgs};
 use crate::prepare::prepare;
+use rigloop_ipc::heartbeat::Heartbeat;
 use rigloop_ipc::{cleanup, cleanup_stale_runs, RunIpc};
-use rigloop_protocol::{Mode, ProcessArgs, WaitMode};
-use rigloop_rundir::Summary;
+use rigloop_protocol::{FaultSpec, Mode, ProcessArgs, Role, WaitMode};
+use rigloop_rundir::{FaultRecord, Summary};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Pipeline options of `rigloop run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -45,17 +46,46 @@ pub struct PipelineArgs {
     /// checkpoint (the scenario options are then taken from RUN_DIR and ignored here).
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
+    /// Fault injection: kill-<process>@cycle=N[,block=M] (SIGKILL) or stall-<process>@...
+    /// (SIGSTOP), process plant, estimator or recorder; cycle=0 is identification, block=M the
+    /// M-th drive block of that cycle (default its first). Repeatable; each fires once. A dead
+    /// process is noticed at once, a stalled one when its heartbeat stops for max(5 s, 10 block
+    /// periods); the processes are then restarted from the estimator's checkpoint (at most 3
+    /// restarts per process), also after faults that were not injected.
+    #[arg(long, value_name = "SPEC", value_parser = parse_fault)]
+    pub inject: Vec<FaultSpec>,
     /// Fault injection for tests: the plant skips this response sequence number, which the
     /// estimator must report as lost blocks.
     #[arg(long, hide = true, value_name = "N")]
     pub test_skip_sequence: Option<u64>,
 }
 
+fn parse_fault(s: &str) -> Result<FaultSpec, String> {
+    s.parse::<FaultSpec>().map_err(|e| e.to_string())
+}
+
 /// The pipeline binaries, in start order (the recorder first: the others wait for it).
 pub const PROCESSES: [&str; 3] = ["rigloop-recorder", "rigloop-plant", "rigloop-estimator"];
 
 /// How long the processes may take to wind down after SIGINT/SIGTERM before they are killed.
-const STOP_GRACE: std::time::Duration = std::time::Duration::from_secs(20);
+const STOP_GRACE: Duration = Duration::from_secs(20);
+
+/// Restarts allowed per process after faults; one more fault of that process ends the run.
+pub const MAX_RESTARTS: u32 = 3;
+
+/// The shortest stall deadline: a process whose heartbeat has not moved for this long (or
+/// [`STALL_PERIODS`] block periods, if longer) is stalled.
+pub const STALL_FLOOR: Duration = Duration::from_secs(5);
+
+/// The stall deadline in block periods (`block * dt / pace`).
+pub const STALL_PERIODS: f64 = 10.0;
+
+/// The stall deadline of a run: max([`STALL_FLOOR`], [`STALL_PERIODS`] block periods).
+pub fn stall_deadline(block: usize, dt: f64, pace: f64) -> Duration {
+    let period = block as f64 * dt / pace;
+    let d = Duration::try_from_secs_f64(STALL_PERIODS * period).unwrap_or(STALL_FLOOR);
+    d.max(STALL_FLOOR)
+}
 
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
@@ -88,8 +118,49 @@ pub fn binary_dir() -> Result<PathBuf, CliError> {
 
 struct Child {
     name: &'static str,
+    role: Role,
     pid: libc::pid_t,
     status: Option<libc::c_int>,
+}
+
+/// A process fault the supervisor saw: which child, and how it was noticed.
+#[derive(Debug, Clone, Copy)]
+struct Failure {
+    index: usize,
+    stalled: bool,
+    /// For a stall: how long its heartbeat had not moved.
+    silent: Duration,
+    /// `CLOCK_MONOTONIC` when it was noticed.
+    noticed_ns: u64,
+}
+
+/// Watches the heartbeats of the children for a stall.
+struct StallWatch<'a> {
+    heartbeat: &'a Heartbeat,
+    deadline: Duration,
+    last: [(u64, Instant); 3],
+}
+
+impl StallWatch<'_> {
+    /// The first child (index) whose heartbeat has not moved for the deadline (before its first
+    /// beat: the start-up handshake's time on top), with how long it has been silent.
+    fn stalled(&mut self, children: &[Child]) -> Option<(usize, Duration)> {
+        let now = Instant::now();
+        for (i, c) in children.iter().enumerate() {
+            let slot = &mut self.last[c.role.index()];
+            let beats = self.heartbeat.beats(c.role);
+            if beats != slot.0 {
+                *slot = (beats, now);
+                continue;
+            }
+            let limit =
+                if beats == 0 { self.deadline + rigloop_ipc::process::HANDSHAKE_TIMEOUT } else { self.deadline };
+            if c.status.is_none() && now.duration_since(slot.1) > limit {
+                return Some((i, now.duration_since(slot.1)));
+            }
+        }
+        None
+    }
 }
 
 fn describe(status: libc::c_int) -> String {
@@ -119,8 +190,8 @@ fn kill_all(children: &[Child], sig: libc::c_int) {
 /// SIGINT, SIGTERM and SIGCHLD are blocked and taken with `sigtimedwait`, so a signal that
 /// arrives at any moment is seen (a plain blocking `waitpid` could miss one that lands just
 /// before it is entered); the timeout only bounds how long a missed SIGCHLD could go unnoticed.
-fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
-    let mut failed = None;
+fn supervise(children: &mut [Child], watch: &mut StallWatch<'_>) -> (Option<Failure>, Option<i32>) {
+    let mut failed: Option<Failure> = None;
     let mut interrupted = None;
     // SAFETY: plain signal-set manipulation on a zeroed sigset_t owned here.
     let set = unsafe {
@@ -160,7 +231,10 @@ fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
         if early != 0 {
             forward(children, early, &mut interrupted, &mut stop_deadline);
         }
-        // Reap whatever has exited.
+        // Reap whatever has exited. Of the children that failed in one pass, one killed by a
+        // signal is the cause (the others noticed a dead peer and gave up), so the others are
+        // killed only after the pass.
+        let mut failed_now: Option<usize> = None;
         loop {
             let mut status: libc::c_int = 0;
             // SAFETY: status is a valid out pointer; -1 with WNOHANG polls any child.
@@ -178,9 +252,32 @@ fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
             if let Some(i) = children.iter().position(|c| c.pid == pid) {
                 children[i].status = Some(status);
                 if !ok(status) && failed.is_none() && interrupted.is_none() {
-                    failed = Some(i);
-                    kill_all(children, libc::SIGKILL);
+                    let better = match failed_now {
+                        None => true,
+                        Some(j) => {
+                            libc::WIFSIGNALED(status) && !children[j].status.is_some_and(|s| libc::WIFSIGNALED(s))
+                        }
+                    };
+                    if better {
+                        failed_now = Some(i);
+                    }
                 }
+            }
+        }
+        if let Some(index) = failed_now {
+            failed = Some(Failure {
+                index,
+                stalled: false,
+                silent: Duration::ZERO,
+                noticed_ns: rigloop_ipc::monotonic_ns(),
+            });
+            kill_all(children, libc::SIGKILL);
+        }
+        if failed.is_none() && interrupted.is_none() {
+            if let Some((index, silent)) = watch.stalled(children) {
+                let noticed_ns = rigloop_ipc::monotonic_ns();
+                failed = Some(Failure { index, stalled: true, silent, noticed_ns });
+                kill_all(children, libc::SIGKILL);
             }
         }
         if children.iter().all(|c| c.status.is_some()) {
@@ -203,6 +300,88 @@ fn supervise(children: &mut [Child]) -> (Option<usize>, Option<i32>) {
     (failed, interrupted)
 }
 
+/// One generation of the three processes: starts them, supervises them until every one has
+/// exited (or a fault or signal had them killed) and returns them with what happened.
+fn generation(
+    bins: &[PathBuf],
+    args: &[String],
+    heartbeat: &Heartbeat,
+    deadline: Duration,
+) -> (Vec<Child>, Option<CliError>, Option<Failure>, Option<i32>) {
+    let mut children = Vec::new();
+    let mut spawn_error = None;
+    for ((name, role), bin) in PROCESSES.iter().zip([Role::Recorder, Role::Plant, Role::Estimator]).zip(bins) {
+        match std::process::Command::new(bin)
+            .args(args)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+        {
+            Ok(c) => children.push(Child { name, role, pid: c.id() as libc::pid_t, status: None }),
+            Err(e) => {
+                spawn_error = Some(CliError::runtime(format!("cannot start {}: {e}", bin.display())));
+                kill_all(&children, libc::SIGKILL);
+                break;
+            }
+        }
+    }
+    let now = Instant::now();
+    let mut watch = StallWatch { heartbeat, deadline, last: [(0, now); 3] };
+    let (failed, interrupted) = supervise(&mut children, &mut watch);
+    (children, spawn_error, failed, interrupted)
+}
+
+/// The summary's record of fault `f` of child `c`: injected when a marker of a spec aimed at
+/// that process was left by this generation (`markers`: the run directory and the generation's
+/// start; the point then comes from the marker), else placed at the estimator's current cycle.
+fn fault_record(
+    c: &Child,
+    f: &Failure,
+    status: libc::c_int,
+    heartbeat: &Heartbeat,
+    markers: (&Path, u64),
+    specs: &[FaultSpec],
+    accounted: &mut [bool],
+) -> FaultRecord {
+    let (run_dir, since_ns) = markers;
+    let kind = if f.stalled {
+        "stalled"
+    } else if libc::WIFSIGNALED(status) {
+        "killed"
+    } else {
+        "exited"
+    };
+    let marker = rigloop_ipc::inject::fired(run_dir, specs.len())
+        .into_iter()
+        .find(|m| !accounted[m.index] && m.at_ns >= since_ns && specs[m.index].target == c.role);
+    let mut record = FaultRecord {
+        process: c.role.as_str().to_string(),
+        kind: kind.to_string(),
+        cycle: 0,
+        block: None,
+        injected: false,
+        recovered: false,
+        detected_after_ms: f.silent.as_secs_f64() * 1e3,
+    };
+    match marker {
+        Some(m) => {
+            accounted[m.index] = true;
+            record.cycle = m.cycle;
+            record.block = Some(m.block);
+            record.injected = true;
+            record.detected_after_ms = f.noticed_ns.saturating_sub(m.at_ns) as f64 / 1e6;
+        }
+        None => {
+            // identification counts as cycle 0
+            record.cycle = match heartbeat.position(Role::Estimator) {
+                Some((phase, cycle)) if phase == rigloop_scenario::Phase::Iteration as u32 => cycle,
+                _ => 0,
+            };
+        }
+    }
+    record
+}
+
 /// Runs the campaign as three processes and returns the merged summary (also in `summary.json`).
 pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, CliError> {
     let t0 = Instant::now();
@@ -219,7 +398,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             missing.display()
         )));
     }
-    let (dir, target_channels, mut warnings, rt_spec) = match &pipeline.resume {
+    let (dir, target_channels, mut warnings, rt_spec, (block, dt)) = match &pipeline.resume {
         Some(run_dir) => {
             let dir = crate::resume::check(run_dir)?;
             let path = dir.scenario_toml();
@@ -227,7 +406,8 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
                 .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))?;
             let resumed = rigloop_scenario::Scenario::from_toml_str(&text, &path.display().to_string(), &[])
                 .map_err(|e| CliError::input(e.to_string()))?;
-            (dir, None, Vec::new(), resumed.realtime)
+            let shape = (resumed.block, resumed.dt());
+            (dir, None, Vec::new(), resumed.realtime, shape)
         }
         None => {
             let prepared = prepare(load(scenario)?)?;
@@ -241,7 +421,8 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             dir.write_scenario(&prepared.setup.scenario).map_err(CliError::runtime)?;
             dir.write_handover(&prepared.handover()).map_err(CliError::runtime)?;
             let rt = prepared.setup.scenario.realtime.clone();
-            (dir, prepared.target_channels.clone(), prepared.warnings.clone(), rt)
+            let shape = (prepared.setup.scenario.block, prepared.setup.scenario.dt());
+            (dir, prepared.target_channels.clone(), prepared.warnings.clone(), rt, shape)
         }
     };
     let rt_priority = (pipeline.rt || rt_spec.enabled).then(|| pipeline.rt_priority.unwrap_or(rt_spec.priority));
@@ -271,57 +452,93 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         quiet: scenario.quiet,
         skip_sequence: pipeline.test_skip_sequence,
         rt_priority,
+        inject: pipeline.inject.clone(),
     }
     .to_args();
+    // Markers of faults fired by an earlier run on this directory (`--resume`) do not count.
+    rigloop_ipc::inject::clear(dir.path(), pipeline.inject.len());
+    let deadline = stall_deadline(block, dt, if mode == Mode::Paced { pipeline.pace } else { 1.0 });
     install_signal_handlers();
-    let mut children = Vec::new();
-    let mut spawn_error = None;
-    for (name, bin) in PROCESSES.iter().zip(&bins) {
-        match std::process::Command::new(bin)
-            .args(&args)
-            .stdin(std::process::Stdio::null())
-            .stdout(std::process::Stdio::null())
-            .spawn()
-        {
-            Ok(c) => children.push(Child { name, pid: c.id() as libc::pid_t, status: None }),
-            Err(e) => {
-                spawn_error = Some(CliError::runtime(format!("cannot start {}: {e}", bin.display())));
-                kill_all(&children, libc::SIGKILL);
-                break;
+    let mut faults: Vec<FaultRecord> = Vec::new();
+    let mut restarts = [0u32; 3];
+    let mut accounted = vec![false; pipeline.inject.len()];
+    let mut lost_timing = 0u64;
+    let interrupted = loop {
+        let heartbeat = Heartbeat::create(run_id).map_err(CliError::runtime)?;
+        let started_ns = rigloop_ipc::monotonic_ns();
+        let (children, spawn_error, failed, interrupted) = generation(&bins, &args, &heartbeat, deadline);
+        let cleaned = cleanup(run_id);
+        if let Some(e) = spawn_error {
+            return Err(e);
+        }
+        if let Some(sig) = interrupted {
+            // The estimator wound down and wrote what it finished: merge it like a finished run.
+            let estimator_ok = children.iter().any(|c| c.name == "rigloop-estimator" && c.status.is_some_and(ok));
+            if !(estimator_ok && dir.estimator_summary().is_file()) {
+                let name = rigloop_ipc::stop::signal_name(sig);
+                return Err(CliError {
+                    code: rigloop_ipc::stop::exit_code(sig),
+                    message: format!(
+                        "rigloop run was interrupted by {name} before it could save its results; its processes were stopped and its shared memory removed"
+                    ),
+                });
             }
         }
-    }
-    let (failed, interrupted) = supervise(&mut children);
-    let cleaned = cleanup(run_id);
-    if let Some(e) = spawn_error {
-        return Err(e);
-    }
-    if let Some(sig) = interrupted {
-        // The estimator wound down and wrote what it finished: merge it like a finished run.
-        let estimator_ok = children.iter().any(|c| c.name == "rigloop-estimator" && c.status.is_some_and(ok));
-        if !(estimator_ok && dir.estimator_summary().is_file()) {
-            let name = rigloop_ipc::stop::signal_name(sig);
-            return Err(CliError {
-                code: rigloop_ipc::stop::exit_code(sig),
-                message: format!(
-                    "rigloop run was interrupted by {name} before it could save its results; its processes were stopped and its shared memory removed"
-                ),
-            });
-        }
-    }
-    if let Some(i) = failed {
-        let c = &children[i];
-        let status = c.status.unwrap_or(0);
-        let detail = dir.read_process_error(c.name.trim_start_matches("rigloop-"));
-        let code = if libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 2 { 2 } else { 3 };
-        let message = match detail {
-            Some(d) => format!("the {} process failed: {d}", c.name),
-            None => format!("the {} process {}; the run was stopped", c.name, describe(status)),
+        let Some(f) = failed.filter(|_| interrupted.is_none()) else {
+            if let Err(e) = cleaned {
+                eprintln!("warning: shared memory of run {run_id:016x} not fully removed: {e}");
+            }
+            break interrupted;
         };
-        return Err(CliError { code, message });
-    }
-    if let Err(e) = cleaned {
-        eprintln!("warning: shared memory of run {run_id:016x} not fully removed: {e}");
+        let c = &children[f.index];
+        let status = c.status.unwrap_or(0);
+        let detail = dir.read_process_error(c.role.as_str());
+        let bad_input = !f.stalled && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 2;
+        let mut fault =
+            fault_record(c, &f, status, &heartbeat, (dir.path(), started_ns), &pipeline.inject, &mut accounted);
+        lost_timing += heartbeat.records(Role::Plant) + heartbeat.records(Role::Estimator);
+        drop(heartbeat);
+        let restarted = &mut restarts[c.role.index()];
+        *restarted += 1;
+        if bad_input || *restarted > MAX_RESTARTS {
+            let what = if f.stalled { "stopped answering".to_string() } else { describe(status) };
+            let message = match (bad_input, detail) {
+                (true, Some(d)) => format!("the {} process failed: {d}", c.name),
+                (true, None) => format!("the {} process {what}; the run was stopped", c.name),
+                (false, d) => format!(
+                    "the {} process {what} at cycle {} after {MAX_RESTARTS} restarts{}; the run was stopped (`rigloop run --resume {}` goes on from the last checkpoint)",
+                    c.name,
+                    fault.cycle,
+                    d.map(|d| format!(" ({d})")).unwrap_or_default(),
+                    dir.path().display()
+                ),
+            };
+            return Err(CliError { code: if bad_input { 2 } else { 3 }, message });
+        }
+        fault.recovered = true;
+        if !scenario.quiet {
+            eprintln!(
+                "rigloop: the {} process {} at cycle {}; restarting the processes from the last checkpoint",
+                c.name,
+                if f.stalled { "stopped answering".to_string() } else { describe(status) },
+                fault.cycle
+            );
+        }
+        faults.push(fault);
+        // What the stricken processes left for their supervisor is stale now.
+        for role in Role::ALL {
+            let _ = std::fs::remove_file(dir.process_error(role.as_str()));
+        }
+        let _ = std::fs::remove_file(dir.estimator_summary());
+        let _ = std::fs::remove_file(dir.timing_json());
+    };
+    let fired = rigloop_ipc::inject::fired(dir.path(), pipeline.inject.len());
+    for (i, spec) in pipeline.inject.iter().enumerate() {
+        if !fired.iter().any(|f| f.index == i) {
+            let w = format!("--inject {spec} never fired: the campaign did not reach that point");
+            eprintln!("warning: {w}");
+            warnings.push(w);
+        }
     }
     let mut summary: Summary = rigloop_rundir::read_json(&dir.estimator_summary()).map_err(CliError::runtime)?;
     let timing = match dir.read_timing() {
@@ -343,7 +560,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     summary.target_channels = target_channels;
     summary.warnings.extend(warnings);
     summary.wall_s = t0.elapsed().as_secs_f64();
-    if pipeline.resume.is_some() {
+    summary.faults = faults;
+    summary.lost_timing_samples = Some(lost_timing);
+    if pipeline.resume.is_some() || !summary.faults.is_empty() {
         crate::resume::rewrite_convergence(&dir, &summary)?;
     }
     dir.write_summary(&summary).map_err(CliError::runtime)?;

@@ -281,6 +281,7 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
     let mut ended = [false, false];
     let result = (|| -> Result<(), RecorderError> {
         while !(ended[0] && ended[1]) {
+            rigloop_ipc::heartbeat::beat();
             let mut got = false;
             for (k, sub) in [&mut plant, &mut estimator].into_iter().enumerate() {
                 while let Some(b) = sub.try_receive()? {

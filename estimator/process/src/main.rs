@@ -80,7 +80,11 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
         Mode::Free => 1,
         Mode::Paced => PACED_AHEAD,
     };
-    let mut rig = IpcRig::new(run, PlayStreamer::new(drive, response, args.wait, window), stats);
+    let mut streamer = PlayStreamer::new(drive, response, args.wait, window);
+    if !args.inject.is_empty() {
+        streamer.set_injector(rigloop_ipc::inject::Injector::arm(&args.run_dir, &args.inject));
+    }
+    let mut rig = IpcRig::new(run, streamer, stats);
 
     // A checkpoint in pipeline/ means `rigloop run --resume`: go on where the last estimator
     // stopped (a fresh run starts with an empty pipeline/). It is rewritten atomically after
@@ -105,9 +109,11 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
         Ok(())
     };
     while let Some(play) = campaign.next_play() {
+        rigloop_ipc::heartbeat::beat();
         if rigloop_ipc::stop::requested().is_some() {
             break;
         }
+        rigloop_ipc::heartbeat::set_position(play.request.phase as u32, play.request.cycle);
         if !args.quiet && play.request.phase == Phase::Identification {
             eprintln!("{name}: identification play {}", play.request.cycle + 1);
         }
@@ -117,6 +123,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
             Err(_) if rigloop_ipc::stop::requested().is_some() => break,
             other => other?,
         };
+        rigloop_ipc::heartbeat::beat();
         match completed {
             Some(Event::Identified) if !args.quiet => {
                 let frf = campaign.frf().expect("identified");
@@ -143,6 +150,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     }
     let result = campaign.finish();
     rig.finish(Duration::from_secs(5))?;
+    rigloop_ipc::heartbeat::beat();
     dir.write_results(&setup, &result, &channels, Convergence::Recorded)?;
     let summary = Summary::new(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;

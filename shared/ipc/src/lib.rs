@@ -17,9 +17,12 @@
 //! Modules: [`run`] (a run's config, node, liveness and clean-up), [`block`] (publisher and
 //! subscriber), [`stats`] (batched statistics records), [`process`] (what every pipeline
 //! process does around its loop: arguments, parent death, pinning, handshake), [`runtime`] (the
-//! block loops: serving a [`runtime::BlockTask`] and streaming plays to it).
+//! block loops: serving a [`runtime::BlockTask`] and streaming plays to it), [`heartbeat`]
+//! (progress counters the supervisor watches for stalls) and [`inject`] (`--inject` faults).
 
 pub mod block;
+pub mod heartbeat;
+pub mod inject;
 pub mod owner;
 pub mod process;
 pub mod realtime;

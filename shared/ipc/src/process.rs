@@ -53,6 +53,7 @@ pub fn handshake(
         match connect(Duration::from_millis(200)) {
             Ok(()) => return Ok(()),
             Err(IpcError::HandshakeTimeout { found, .. }) => {
+                crate::heartbeat::beat();
                 check_peers(run, &format!("connecting to {service}"))?;
                 if start.elapsed() > HANDSHAKE_TIMEOUT {
                     return Err(IpcError::HandshakeTimeout { service: service.to_string(), expected, found });
@@ -68,6 +69,7 @@ pub fn handshake(
 pub fn wait_until_unsubscribed(publisher: &BlockPublisher, timeout: Duration) {
     let start = Instant::now();
     while publisher.subscriber_count() > 0 && start.elapsed() < timeout {
+        crate::heartbeat::beat();
         std::thread::sleep(Duration::from_micros(500));
     }
 }
@@ -127,6 +129,11 @@ pub fn process_main<E: std::fmt::Display>(
         }
     };
     die_with_parent();
+    // The supervisor watches this process's heartbeat for stalls; started by anything else
+    // there is none, and beats do nothing.
+    if let Some(r) = rigloop_protocol::Role::from_name(role) {
+        let _ = crate::heartbeat::attach(args.run_id, r);
+    }
     match body(&args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -68,6 +68,7 @@ pub fn receive(run: &RunIpc, sub: &mut BlockSubscriber, wait: WaitMode, doing: &
         if let Some(b) = sub.receive(wait, Instant::now() + LIVENESS_PERIOD)? {
             return Ok(b);
         }
+        crate::heartbeat::beat();
         check_peers(run, doing)?;
     }
 }
@@ -217,6 +218,7 @@ pub fn serve<T: BlockTask>(
             RecordKind::PlantBlock,
             [recv_ns.saturating_sub(h.publish_ns) as f64, compute_ns as f64, late, miss],
         )?;
+        crate::heartbeat::beat_records(1);
         play_index += 1;
         if h.ends_play() {
             stats.flush()?;
@@ -242,6 +244,7 @@ pub struct PlayStreamer {
     response: BlockSubscriber,
     wait: WaitMode,
     window: usize,
+    injector: Option<crate::inject::Injector>,
 }
 
 impl std::fmt::Debug for PlayStreamer {
@@ -253,7 +256,12 @@ impl std::fmt::Debug for PlayStreamer {
 impl PlayStreamer {
     /// A streamer over the run's drive publisher and response subscriber.
     pub fn new(drive: BlockPublisher, response: BlockSubscriber, wait: WaitMode, window: usize) -> PlayStreamer {
-        PlayStreamer { drive, response, wait, window: window.max(1) }
+        PlayStreamer { drive, response, wait, window: window.max(1), injector: None }
+    }
+
+    /// Fires `injector`'s faults before the drive blocks they name (`rigloop run --inject`).
+    pub fn set_injector(&mut self, injector: crate::inject::Injector) {
+        self.injector = Some(injector);
     }
 
     /// The drive publisher (handshake, fault injection, waiting until the plant left).
@@ -291,6 +299,10 @@ impl PlayStreamer {
                     // A polite stop ends the play between blocks (`crate::stop`).
                     return Err(IpcError::Interrupted { service: self.drive.service().to_string() });
                 }
+                if let Some(injector) = &mut self.injector {
+                    injector.before_block(run, request);
+                }
+                crate::heartbeat::beat();
                 let (rep, b) = (sent / bpc, sent % bpc);
                 let start = b * block;
                 let valid = block.min(n - start);
@@ -323,6 +335,7 @@ impl PlayStreamer {
             }
             drop(blk);
             stats.push(RecordKind::Response, [recv_ns.saturating_sub(h.publish_ns) as f64, 0.0, 0.0, 0.0])?;
+            crate::heartbeat::beat_records(1);
             received += 1;
         }
         stats.flush()?;

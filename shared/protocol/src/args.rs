@@ -1,6 +1,6 @@
 //! The command line the supervisor (`rigloop run`) gives every pipeline process:
 //! `--run-id HEX --run-dir DIR --mode free|paced --pace X --wait spin|event [--quiet]
-//! [--skip-sequence N]`. One type writes it ([`ProcessArgs::to_args`]) and reads it
+//! [--skip-sequence N] [--rt-priority P] [--inject SPEC]...`. One type writes it ([`ProcessArgs::to_args`]) and reads it
 //! ([`ProcessArgs::parse`]), so the two sides cannot drift apart.
 
 use std::path::PathBuf;
@@ -73,6 +73,9 @@ pub struct ProcessArgs {
     /// Real-time hardening (`rigloop run --rt`): the plant and the estimator lock their memory
     /// and ask for `SCHED_FIFO` at this priority.
     pub rt_priority: Option<i32>,
+    /// Fault injection (`rigloop run --inject`): the specs in command-line order; spec `i` fires
+    /// once per run, also across restarts (the estimator fires them, `rigloop_ipc::inject`).
+    pub inject: Vec<crate::FaultSpec>,
 }
 
 impl ProcessArgs {
@@ -101,6 +104,10 @@ impl ProcessArgs {
             v.push("--rt-priority".into());
             v.push(p.to_string());
         }
+        for f in &self.inject {
+            v.push("--inject".into());
+            v.push(f.to_string());
+        }
         v
     }
 
@@ -115,6 +122,7 @@ impl ProcessArgs {
         let mut quiet = false;
         let mut skip_sequence = None;
         let mut rt_priority = None;
+        let mut inject = Vec::new();
         let mut it = args.iter();
         while let Some(a) = it.next() {
             if a == "--quiet" {
@@ -160,6 +168,7 @@ impl ProcessArgs {
                             .ok_or_else(|| bad(format!("--rt-priority {v} is not a priority from 1 to 99")))?,
                     )
                 }
+                "--inject" => inject.push(v.parse().map_err(|e: crate::FaultSpecError| bad(e.to_string()))?),
                 _ => return Err(bad(format!("unknown option {a}"))),
             }
         }
@@ -172,6 +181,7 @@ impl ProcessArgs {
             quiet,
             skip_sequence,
             rt_priority,
+            inject,
         })
     }
 }
@@ -191,6 +201,7 @@ mod tests {
             quiet: true,
             skip_sequence: Some(7),
             rt_priority: Some(80),
+            inject: vec!["kill-plant@cycle=2,block=1".parse().unwrap(), "stall-recorder@cycle=0".parse().unwrap()],
         };
         assert_eq!(ProcessArgs::parse(&a.to_args()).unwrap(), a);
         assert!(ProcessArgs::parse(&["--run-id".into(), "xyz".into()]).is_err());

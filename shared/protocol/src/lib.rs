@@ -7,11 +7,13 @@
 //! The protocol is described in `docs/protocol.md`.
 
 pub mod args;
+pub mod fault;
 pub mod header;
 pub mod record;
 pub mod service;
 
 pub use args::{ArgsError, Mode, ProcessArgs, WaitMode};
+pub use fault::{FaultAction, FaultSpec, FaultSpecError, Role};
 pub use header::{BlockHeader, BlockKind, HeaderError};
 pub use record::RecordKind;
 pub use service::{Channel, ServiceSpec, BLOCK_QUEUE, PACED_AHEAD};

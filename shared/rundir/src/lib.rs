@@ -18,7 +18,7 @@ pub use convergence::{ConvergenceTable, ConvergenceWriter};
 pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover};
 pub use rt::{RtGrant, RtSummary};
-pub use summary::{drive_digest, AbortSummary, HistoryEntry, Summary, TargetChannels};
+pub use summary::{drive_digest, AbortSummary, FaultRecord, HistoryEntry, Summary, TargetChannels};
 pub use timing::{TimingReport, TimingStats};
 
 use std::path::{Path, PathBuf};

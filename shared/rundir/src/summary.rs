@@ -90,6 +90,34 @@ pub struct Summary {
     /// Real-time hardening granted (run with `--rt` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rt: Option<crate::RtSummary>,
+    /// Process faults the run saw (crashed, stalled, failed), injected or not, and whether the
+    /// campaign recovered from each (`docs/reliability.md`); empty when none.
+    #[serde(default)]
+    pub faults: Vec<FaultRecord>,
+    /// Timing records (drive and response blocks) that are not in the timing histograms because
+    /// the processes that measured them were restarted after a fault (run only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost_timing_samples: Option<u64>,
+}
+
+/// One process fault of a `rigloop run` (`faults` of the summary).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct FaultRecord {
+    /// plant | estimator | recorder.
+    pub process: String,
+    /// killed (by a signal) | stalled (stopped answering) | exited (with a failure code).
+    pub kind: String,
+    /// The cycle in progress: 0 during identification, N for drive cycle N.
+    pub cycle: u32,
+    /// The drive block of that cycle, when known (injected faults).
+    pub block: Option<u32>,
+    /// Whether `rigloop run --inject` caused it.
+    pub injected: bool,
+    /// Whether the campaign went on after it (the processes restarted from the checkpoint).
+    pub recovered: bool,
+    /// From the fault (injected: the moment it fired; stalled: the last heartbeat) to the
+    /// supervisor noticing it, ms.
+    pub detected_after_ms: f64,
 }
 
 /// How a measured target's columns were matched to the model's outputs (`docs/cli.md`).
@@ -175,6 +203,8 @@ impl Summary {
             }),
             warnings: Vec::new(),
             rt: None,
+            faults: Vec::new(),
+            lost_timing_samples: None,
         }
     }
 
