@@ -1,0 +1,191 @@
+//! Fault injection and recovery (`docs/reliability.md`): `rigloop run --inject` kills (SIGKILL)
+//! or freezes (SIGSTOP) a pipeline process at an exact block; the supervisor notices, restarts
+//! the processes from the estimator's checkpoint and the campaign ends with the drive digest of
+//! an undisturbed `solo`, every fault listed in the summary, and nothing of the run left in
+//! `/dev/shm` or the iceoryx2 base directory. They start the real binaries (`cargo build
+//! --release --workspace --bins` first). No assertion depends on wall-clock time.
+//!
+//! The scenario is thesis-2dof-lin with blocks of 50 samples (0.5 s at dt = 0.01), so the stall
+//! deadline is its 5 s floor; event waits keep the parallel tests from spinning on 2 cores.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::OnceLock;
+
+const SCENARIO: [&str; 4] = ["--scenario", "thesis-2dof-lin", "--set", "block=50"];
+
+fn rigloop() -> PathBuf {
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
+    let dir = bin.parent().expect("binary directory").to_path_buf();
+    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
+        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build the workspace bins first", bin.display());
+    }
+    bin
+}
+
+fn run_id() -> u64 {
+    static N: AtomicU64 = AtomicU64::new(1);
+    (0xfa17u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
+}
+
+fn shm_of(id: u64) -> Vec<String> {
+    let prefix = format!("rl{id:016x}_");
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The digest of the undisturbed campaign (solo, one process).
+fn fault_free_digest() -> &'static str {
+    static DIGEST: OnceLock<String> = OnceLock::new();
+    DIGEST.get_or_init(|| {
+        let out = tempfile::tempdir().unwrap();
+        let o = Command::new(rigloop())
+            .arg("solo")
+            .args(SCENARIO)
+            .args(["--json", "--quiet", "--out"])
+            .arg(out.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "solo failed: {}", stderr(&o));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(j["faults"], serde_json::json!([]), "solo lists no faults");
+        j["drive_digest"].as_str().unwrap().to_string()
+    })
+}
+
+/// What a run with faults left.
+struct Faulted {
+    output: Output,
+    out: tempfile::TempDir,
+}
+
+/// `rigloop run` of the test scenario with `--inject` for each spec, in its own iceoryx2 base
+/// directory; checks that nothing of the run is left in /dev/shm or the base directory.
+fn run_with(specs: &[&str]) -> Faulted {
+    let out = tempfile::tempdir().unwrap();
+    let base = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let mut c = Command::new(rigloop());
+    c.arg("run").args(SCENARIO).args(["--wait", "event", "--json", "--quiet", "--force"]);
+    c.args(["--run-id", &format!("{id:016x}"), "--out"]).arg(out.path());
+    for s in specs {
+        c.args(["--inject", s]);
+    }
+    let output = c.env("RIGLOOP_IPC_ROOT", base.path()).output().unwrap();
+    assert_eq!(shm_of(id), Vec::<String>::new(), "/dev/shm holds files of the run");
+    let left: Vec<_> = std::fs::read_dir(base.path()).unwrap().flatten().map(|e| e.file_name()).collect();
+    assert!(left.is_empty(), "the iceoryx2 base directory holds {left:?}");
+    Faulted { output, out }
+}
+
+fn convergence_rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("convergence.csv"))
+        .map(|t| t.lines().skip(1).filter(|l| !l.is_empty()).count())
+        .unwrap_or(0)
+}
+
+/// Runs with `specs`, expects the fault-free digest and one recovered, injected fault per spec
+/// of `process` and `kind` at the spec's point, and a complete convergence.csv.
+fn recovers(specs: &[&str], process: &str, kind: &str, points: &[(u64, u64)]) -> serde_json::Value {
+    let r = run_with(specs);
+    assert_eq!(r.output.status.code(), Some(0), "stderr: {}", stderr(&r.output));
+    let j: serde_json::Value = serde_json::from_slice(&r.output.stdout).expect("one JSON summary");
+    assert_eq!(j["drive_digest"], fault_free_digest(), "the drive differs from the undisturbed campaign's");
+    let faults = j["faults"].as_array().expect("faults is a list");
+    assert_eq!(faults.len(), points.len(), "{faults:?}");
+    for (f, (cycle, block)) in faults.iter().zip(points) {
+        assert_eq!(f["process"], process, "{f}");
+        assert_eq!(f["kind"], kind, "{f}");
+        assert_eq!(f["injected"], true, "{f}");
+        assert_eq!(f["recovered"], true, "{f}");
+        assert_eq!(f["cycle"].as_u64(), Some(*cycle), "{f}");
+        assert_eq!(f["block"].as_u64(), Some(*block), "{f}");
+        assert!(f["detected_after_ms"].as_f64().is_some_and(|ms| ms >= 0.0), "{f}");
+    }
+    // no convergence record is lost: every cycle of the history, 2 channels each
+    let cycles = j["history"].as_array().unwrap().len();
+    assert_eq!(j["iterations"].as_u64(), Some(cycles as u64));
+    assert_eq!(convergence_rows(r.out.path()), 2 * cycles, "convergence.csv lacks cycles");
+    assert!(j["lost_timing_samples"].as_u64().is_some(), "lost_timing_samples is reported");
+    j
+}
+
+#[test]
+fn a_killed_plant_is_restarted_during_identification_and_mid_cycle() {
+    let j =
+        recovers(&["kill-plant@cycle=0,block=3", "kill-plant@cycle=3,block=5"], "plant", "killed", &[(0, 3), (3, 5)]);
+    assert!(j["lost_timing_samples"].as_u64().unwrap() > 0, "the restarted recorders lost timing records");
+}
+
+#[test]
+fn a_killed_estimator_is_restarted_during_identification_and_mid_cycle() {
+    recovers(
+        &["kill-estimator@cycle=0,block=7", "kill-estimator@cycle=2,block=11"],
+        "estimator",
+        "killed",
+        &[(0, 7), (2, 11)],
+    );
+}
+
+#[test]
+fn a_killed_recorder_is_restarted_during_identification_and_at_a_cycle_start() {
+    recovers(&["kill-recorder@cycle=0,block=1", "kill-recorder@cycle=4"], "recorder", "killed", &[(0, 1), (4, 0)]);
+}
+
+#[test]
+fn a_stopped_plant_is_detected_and_restarted() {
+    let j = recovers(&["stall-plant@cycle=2,block=4"], "plant", "stalled", &[(2, 4)]);
+    // detected after the stall deadline (5 s here), not before
+    assert!(j["faults"][0]["detected_after_ms"].as_f64().unwrap() >= 5000.0, "{}", j["faults"]);
+}
+
+#[test]
+fn a_stopped_estimator_is_detected_and_restarted() {
+    let j = recovers(&["stall-estimator@cycle=0,block=2"], "estimator", "stalled", &[(0, 2)]);
+    assert!(j["faults"][0]["detected_after_ms"].as_f64().unwrap() >= 5000.0, "{}", j["faults"]);
+}
+
+#[test]
+fn a_process_killed_on_every_restart_ends_the_run_with_3_after_the_cap() {
+    // each spec fires once: the fourth death of the plant at the same point is one too many
+    let spec = "kill-plant@cycle=1,block=2";
+    let r = run_with(&[spec, spec, spec, spec]);
+    assert_eq!(r.output.status.code(), Some(3), "stderr: {}", stderr(&r.output));
+    let j: serde_json::Value = serde_json::from_slice(&r.output.stdout).expect("one JSON object");
+    let message = j["message"].as_str().unwrap();
+    assert!(message.contains("rigloop-plant") && message.contains("after 3 restarts"), "{message}");
+    assert!(!r.out.path().join("summary.json").exists());
+    // the checkpoint is still there, so the campaign can be resumed
+    assert!(r.out.path().join("pipeline/estimator.ckpt").is_file());
+}
+
+#[test]
+fn a_spec_that_never_fires_is_a_warning() {
+    let r = run_with(&["kill-recorder@cycle=99"]);
+    assert_eq!(r.output.status.code(), Some(0), "stderr: {}", stderr(&r.output));
+    let j: serde_json::Value = serde_json::from_slice(&r.output.stdout).unwrap();
+    assert_eq!(j["faults"], serde_json::json!([]));
+    assert_eq!(j["lost_timing_samples"], 0);
+    let w = j["warnings"].as_array().unwrap();
+    assert!(w.iter().any(|w| w.as_str().unwrap().contains("kill-recorder@cycle=99 never fired")), "{w:?}");
+}
+
+#[test]
+fn bad_specs_exit_2_naming_the_spec() {
+    for spec in ["kill-plant", "kill-supervisor@cycle=1", "stall-plant@cycle=1,blk=2", "freeze-plant@cycle=1"] {
+        let o = Command::new(rigloop()).arg("run").args(SCENARIO).args(["--quiet", "--inject", spec]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{spec}: {}", stderr(&o));
+        assert!(stderr(&o).contains(spec), "{spec}: {}", stderr(&o));
+    }
+}
