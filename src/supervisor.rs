@@ -3,9 +3,11 @@
 //! The supervisor loads the scenario exactly as `solo` does, writes the resolved scenario (and a
 //! measured target) into the run directory, cleans stale runs, starts `rigloop-recorder`,
 //! `rigloop-plant` and `rigloop-estimator` from the directory of its own executable, and then
-//! blocks in `waitpid` (never spins). SIGINT/SIGTERM are forwarded to the children; when a child
-//! fails or dies the others are killed and the run fails (exit 3, or 2 for bad input). Whatever
-//! happens, the run's shared memory and iceoryx2 root path are removed at the end. On success it
+//! blocks in `waitpid` (never spins). SIGINT/SIGTERM are forwarded to the children. When a child
+//! dies, fails or stalls (its heartbeat stops, [`stall_deadline`]), the others are killed, the
+//! run's shared memory removed and all three started again from the estimator's checkpoint, up to
+//! [`MAX_RESTARTS`] times per process; then, or for bad input, the run fails (exit 3, or 2).
+//! Whatever happens, the run's shared memory and iceoryx2 root path are removed at the end. On success it
 //! merges the estimator's results and the recorder's timing into `summary.json`.
 
 use crate::error::CliError;
