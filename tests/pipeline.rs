@@ -208,7 +208,7 @@ fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
 }
 
 #[test]
-fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
+fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
     let (c, plant) = start_slow_run(id, dir.path());
@@ -218,8 +218,14 @@ fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
     }
     let o = c.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
-    assert!(err.contains("plant"), "the message does not name the plant: {err}");
+    assert_eq!(o.status.code(), Some(0), "want the campaign recovered, stderr: {err}");
+    let j = json(&o);
+    // a real (not injected) crash: noticed, the processes restarted from the checkpoint
+    let faults = j["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!((faults[0]["process"].as_str(), faults[0]["kind"].as_str()), (Some("plant"), Some("killed")));
+    assert_eq!((faults[0]["injected"].as_bool(), faults[0]["recovered"].as_bool()), (Some(false), Some(true)));
+    assert_eq!(j["drive_digest"].as_str(), Some(solo_digest("thesis-4dof-nl").as_str()), "the recovered drive differs");
     assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the plant was killed");
 }
 
