@@ -180,12 +180,12 @@ fn child_pid(parent: u32, name: &str) -> Option<u32> {
         .find(|p| std::fs::read_to_string(format!("/proc/{p}/comm")).map(|c| c.trim() == name).unwrap_or(false))
 }
 
-/// Starts thesis-4dof-nl paced at 20x real time (long enough to be interrupted mid-run) and
-/// returns once its plant has been running for a moment, with the plant's pid.
-fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
+/// Starts thesis-4dof-nl paced at `pace` times real time (20: long enough to be interrupted
+/// mid-run) and returns once its plant has been running for a moment, with the plant's pid.
+fn start_slow_run(id: u64, out: &Path, pace: &str) -> (std::process::Child, u32) {
     let c = command(
         id,
-        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"],
+        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", pace, "--wait", "event"],
         out,
     )
     .stdout(Stdio::piped())
@@ -211,7 +211,8 @@ fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
 fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
-    let (c, plant) = start_slow_run(id, dir.path());
+    // the campaign is played to its end after the restart: faster than the interrupted runs
+    let (c, plant) = start_slow_run(id, dir.path(), "100");
     // SAFETY: plain kill(2) of the plant child found above.
     unsafe {
         libc_kill(plant as i32, 9);
@@ -238,7 +239,7 @@ extern "C" {
 fn sigint_stops_the_run_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
-    let (c, _) = start_slow_run(id, dir.path());
+    let (c, _) = start_slow_run(id, dir.path(), "20");
     let supervisor = c.id();
     // SAFETY: plain kill(2) of the supervisor we started, with SIGINT (2) as Ctrl-C would send.
     unsafe {
