@@ -73,11 +73,16 @@ struct Faulted {
 /// `rigloop run` of the test scenario with `--inject` for each spec, in its own iceoryx2 base
 /// directory; checks that nothing of the run is left in /dev/shm or the base directory.
 fn run_with(specs: &[&str]) -> Faulted {
+    run_with_options(specs, &["--wait", "event"])
+}
+
+/// [`run_with`] with other pipeline options.
+fn run_with_options(specs: &[&str], options: &[&str]) -> Faulted {
     let out = tempfile::tempdir().unwrap();
     let base = tempfile::tempdir().unwrap();
     let id = run_id();
     let mut c = Command::new(rigloop());
-    c.arg("run").args(SCENARIO).args(["--wait", "event", "--json", "--quiet", "--force"]);
+    c.arg("run").args(SCENARIO).args(options).args(["--json", "--quiet", "--force"]);
     c.args(["--run-id", &format!("{id:016x}"), "--out"]).arg(out.path());
     for s in specs {
         c.args(["--inject", s]);
@@ -154,6 +159,32 @@ fn a_stopped_plant_is_detected_and_restarted() {
 fn a_stopped_estimator_is_detected_and_restarted() {
     let j = recovers(&["stall-estimator@cycle=0,block=2"], "estimator", "stalled", &[(0, 2)]);
     assert!(j["faults"][0]["detected_after_ms"].as_f64().unwrap() >= 5000.0, "{}", j["faults"]);
+}
+
+#[test]
+fn faults_of_every_process_in_one_paced_run_are_all_recovered() {
+    // paced: several drive blocks are in flight when the plant dies
+    let specs = ["kill-plant@cycle=1,block=3", "kill-recorder@cycle=0,block=5", "kill-estimator@cycle=5,block=1"];
+    let r = run_with_options(&specs, &["--mode", "paced", "--pace", "50", "--wait", "event"]);
+    assert_eq!(r.output.status.code(), Some(0), "stderr: {}", stderr(&r.output));
+    let j: serde_json::Value = serde_json::from_slice(&r.output.stdout).unwrap();
+    assert_eq!(j["drive_digest"], fault_free_digest(), "the drive differs from the undisturbed campaign's");
+    let seen: Vec<(&str, u64, u64, bool)> = j["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            assert_eq!((f["kind"].as_str(), f["injected"].as_bool()), (Some("killed"), Some(true)), "{f}");
+            (
+                f["process"].as_str().unwrap(),
+                f["cycle"].as_u64().unwrap(),
+                f["block"].as_u64().unwrap(),
+                f["recovered"] == true,
+            )
+        })
+        .collect();
+    assert_eq!(seen, [("recorder", 0, 5, true), ("plant", 1, 3, true), ("estimator", 5, 1, true)]);
+    assert!(j["deadline_misses"].as_u64().is_some(), "a paced summary counts deadline misses");
 }
 
 #[test]
