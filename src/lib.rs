@@ -13,6 +13,7 @@ pub mod prepare;
 pub mod progress;
 pub mod report;
 pub mod resume;
+pub mod soak;
 pub mod solo;
 pub mod supervisor;
 pub mod thesis;

@@ -103,6 +103,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run campaigns back to back for a given time (`rigloop run` each, optionally with random
+    /// faults) and report digests, faults, lost blocks, leaked files, memory and open-file
+    /// growth and drive latency (soak.json, soak.csv, campaigns.csv, soak.svg). Successful
+    /// campaigns' run directories are deleted once their figures are taken (failed ones are
+    /// kept; --keep-runs keeps all). Exit 0 when every check held, 1 otherwise, 130/143 when
+    /// stopped by SIGINT/SIGTERM (the report covers what was done).
+    Soak(rigloop::soak::SoakArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -164,6 +171,7 @@ fn main() -> ExitCode {
             scenario.json
         }
         (Command::Thesis { json, .. }, _) => *json,
+        (Command::Soak(args), _) => args.json,
         (Command::Bench { which: BenchCommand::Latency { json, .. } }, _) => *json,
         _ => false,
     };
@@ -271,6 +279,7 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             Ok(0)
         }
         Command::Clean { dry_run, json } => rigloop::clean::clean(dry_run, json),
+        Command::Soak(args) => rigloop::soak::soak(&args),
         Command::Bench { which: BenchCommand::Latency { sizes, iterations, touch, transport, json } } => {
             rigloop::bench::latency(&sizes, iterations, &touch, &transport, json)?;
             Ok(0)

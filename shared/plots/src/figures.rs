@@ -1,5 +1,5 @@
-//! The five figures of `rigloop report`, each a pure function from in-memory data
-//! to one SVG file.
+//! The figures of `rigloop report` (and `compare`, `soak`), each a pure function from in-memory
+//! data to one SVG file.
 
 use std::path::Path;
 
@@ -266,4 +266,70 @@ fn render_error_panel(
         hlines,
     };
     render(path, DEFAULT_SIZE, title, |area| draw_panel(area, &panel))
+}
+
+/// Time series of `(x, y)` points, one per named line (what [`plot_soak`] draws).
+pub type NamedSeries = Vec<(String, Vec<(f64, f64)>)>;
+
+/// Plots a soak (`rigloop soak`) in two panels sharing the time axis (minutes since the start):
+/// resident memory per process in MiB (top), so growth shows as a rising line, and drive latency
+/// percentiles per campaign in µs on a log axis (bottom).
+///
+/// `memory` is `(process, [(minutes, MiB)])`, `latency` is `(percentile name, [(minutes, ns)])`.
+/// Long series are decimated with [`decimate_min_max`] (peaks kept); non-finite points and, on
+/// the log axis, non-positive ones are skipped.
+pub fn plot_soak(
+    path: &Path,
+    title: &str,
+    memory: &[(String, Vec<(f64, f64)>)],
+    latency: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), PlotError> {
+    let thin = |pts: &[(f64, f64)]| -> Vec<(f64, f64)> {
+        if pts.len() <= 2 * DECIMATION_BUCKETS {
+            return pts.to_vec();
+        }
+        let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        decimate_min_max(&ys, DECIMATION_BUCKETS).into_iter().map(|(i, y)| (pts[i].0, y)).collect()
+    };
+    let lines = |series: &[(String, Vec<(f64, f64)>)], scale: f64, markers: bool| -> Vec<Line> {
+        series
+            .iter()
+            .enumerate()
+            .map(|(i, (name, pts))| {
+                let pts: Vec<(f64, f64)> = pts.iter().map(|&(x, y)| (x, y * scale)).collect();
+                let line = Line { width: 2, ..Line::new(Some(name.clone()), PALETTE[i % PALETTE.len()], thin(&pts)) };
+                if markers && pts.len() <= 200 {
+                    line.with_markers()
+                } else {
+                    line
+                }
+            })
+            .collect()
+    };
+    let mem = Panel {
+        caption: "resident memory per process".into(),
+        x_desc: String::new(),
+        y_desc: "resident memory (MiB)".into(),
+        x_kind: AxisKind::Linear,
+        y_kind: AxisKind::Linear,
+        x_min_step: 0.0,
+        y_fixed: None,
+        lines: lines(memory, 1.0, false),
+        hlines: Vec::new(),
+    };
+    let lat = Panel {
+        caption: "drive latency per campaign".into(),
+        x_desc: "time since the start of the soak (min)".into(),
+        y_desc: "drive latency (µs)".into(),
+        y_kind: AxisKind::Log10,
+        lines: lines(latency, 1e-3, true),
+        ..mem.clone()
+    };
+    let x_range = shared_x_range(&[&mem, &lat]);
+    render(path, TALL_SIZE, title, |area| {
+        let h = area.dim_in_pixel().1 as f64;
+        let (top, bottom) = area.split_vertically((h * 0.5) as i32);
+        draw_panel_with_x(&top, &mem, x_range)?;
+        draw_panel_with_x(&bottom, &lat, x_range)
+    })
 }

@@ -5,7 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use rigloop_plots::{plot_convergence, plot_drive_vs_force, plot_frf, plot_latency, plot_overlay, PlotError};
+use rigloop_plots::{
+    plot_convergence, plot_drive_vs_force, plot_frf, plot_latency, plot_overlay, plot_soak, PlotError,
+};
 
 fn read_svg(path: &Path) -> String {
     let s = std::fs::read_to_string(path).expect("svg written");
@@ -251,4 +253,27 @@ fn write_error_names_the_file() {
     let err = plot_latency(path, "t", &latency_series()).unwrap_err();
     assert!(matches!(err, PlotError::Io { .. }));
     assert!(err.to_string().contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
+}
+
+#[test]
+fn soak_has_both_panels_and_survives_long_and_bad_series() {
+    let (_tmp, dir) = out_dir();
+    let path = dir.join("soak.svg");
+    // a long memory series (decimated) and a short latency one
+    let mem: Vec<(f64, f64)> = (0..50_000).map(|i| (i as f64 / 600.0, 20.0 + (i % 7) as f64 * 0.01)).collect();
+    let memory = vec![("rigloop-plant".to_string(), mem), ("soak".to_string(), vec![(0.0, 5.0), (80.0, 5.1)])];
+    let latency = vec![
+        ("p50".to_string(), vec![(1.0, 20_000.0), (2.0, 21_000.0), (3.0, f64::NAN)]),
+        ("p99.9".to_string(), vec![(1.0, 90_000.0), (2.0, 0.0), (3.0, 95_000.0)]),
+    ];
+    plot_soak(&path, "soak — 1 h", &memory, &latency).unwrap();
+    let s = read_svg(&path);
+    for label in ["resident memory (MiB)", "drive latency (µs)", "rigloop-plant", "soak", "p99.9", "(min)"] {
+        assert!(s.contains(label), "missing label {label}");
+    }
+    assert!(has_line(&s));
+    assert!(s.len() < 1_000_000, "decimated: {} bytes", s.len());
+    let path = dir.join("soak_empty.svg");
+    plot_soak(&path, "soak", &[], &[]).unwrap();
+    assert!(read_svg(&path).contains("no data"));
 }
