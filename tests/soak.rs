@@ -1,0 +1,289 @@
+//! `rigloop soak` (`docs/reliability.md#soak`): a short soak runs campaigns, checks their digests
+//! and leftovers and writes a complete report; bad options exit 2; SIGINT ends it with 130 and
+//! a report; with random faults (once `rigloop run --inject` exists) every injected fault is
+//! recovered with the fault-free digest. They start the real binaries (`cargo build --release
+//! --workspace --bins` first), each with its own `RIGLOOP_IPC_ROOT`. No assertion depends on
+//! wall-clock time; waits have generous "it did not hang" bounds.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+
+fn rigloop() -> PathBuf {
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
+    let dir = bin.parent().expect("binary directory").to_path_buf();
+    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
+        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build the workspace bins first", bin.display());
+    }
+    bin
+}
+
+/// `rigloop soak ARGS` with its own iceoryx2 base directory `ipc`.
+fn soak_cmd(ipc: &Path, args: &[&str]) -> Command {
+    let mut c = Command::new(rigloop());
+    c.arg("soak").args(args).env("RIGLOOP_IPC_ROOT", ipc).stdin(Stdio::null());
+    c
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The fields every soak.json has (docs/cli.md).
+const FIELDS: [&str; 27] = [
+    "status",
+    "exit_code",
+    "message",
+    "soak_dir",
+    "started_utc",
+    "duration_s",
+    "elapsed_s",
+    "scenarios",
+    "parallel",
+    "mode",
+    "inject_random",
+    "reference_digests",
+    "campaigns",
+    "campaigns_failed",
+    "campaigns_interrupted",
+    "faults_scheduled",
+    "faults_injected",
+    "faults_recovered",
+    "lost_blocks",
+    "deadline_misses",
+    "leaked_files",
+    "digest_mismatches",
+    "drive_latency",
+    "rss_growth_kib_per_hour",
+    "open_files_growth_per_hour",
+    "peak_rss_kib",
+    "failures",
+];
+
+/// Reads `soak.json` of `dir` and checks it has every field and agrees with campaigns.csv.
+fn read_report(dir: &Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("soak.json")).expect("soak.json written");
+    let r: Value = serde_json::from_str(&text).expect("soak.json is JSON");
+    for f in FIELDS {
+        assert!(r.get(f).is_some(), "soak.json lacks {f}: {text}");
+    }
+    let rows = std::fs::read_to_string(dir.join("campaigns.csv")).expect("campaigns.csv written");
+    let finished = rows.lines().skip(1).filter(|l| !l.contains(",interrupted,")).count() as u64;
+    assert_eq!(finished, r["campaigns"].as_u64().unwrap(), "one campaigns.csv row per campaign");
+    let svg = std::fs::read_to_string(dir.join("soak.svg")).expect("soak.svg written");
+    assert!(svg.trim_start().starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    r
+}
+
+/// Run ids of the campaigns in campaigns.csv (none while it does not exist).
+fn run_ids(dir: &Path) -> Vec<String> {
+    let rows = std::fs::read_to_string(dir.join("campaigns.csv")).unwrap_or_default();
+    rows.lines().skip(1).filter_map(|l| l.split(',').nth(2).map(str::to_string)).collect()
+}
+
+fn assert_no_shm_of(dir: &Path) {
+    let names: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    for id in run_ids(dir) {
+        let prefix = format!("rl{id}_");
+        assert!(!names.iter().any(|n| n.starts_with(&prefix)), "shared memory of run {id} left in /dev/shm");
+    }
+}
+
+#[test]
+fn short_soak_passes_and_reports_every_field() {
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("soak");
+    let o = soak_cmd(ipc.path(), &["--duration", "8s", "--json", "--out", dir.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    let printed: Value = serde_json::from_slice(&o.stdout).expect("--json prints one object");
+    let r = read_report(&dir);
+    assert_eq!(printed, r, "stdout and soak.json agree");
+    assert_eq!(r["status"], "passed");
+    assert!(r["campaigns"].as_u64().unwrap() >= 1, "{r}");
+    for k in ["campaigns_failed", "digest_mismatches", "leaked_files", "lost_blocks", "faults_injected"] {
+        assert_eq!(r[k].as_u64(), Some(0), "{k}: {r}");
+    }
+    assert_eq!(r["scenarios"], serde_json::json!(["thesis-2dof-nl"]));
+    assert_eq!(r["reference_digests"]["thesis-2dof-nl"].as_str().map(str::len), Some(64));
+    assert!(r["drive_latency"]["count"].as_u64().unwrap() > 0, "{r}");
+    // the soak and, with 100 ms samples over 8 s, at least one campaign's processes were sampled
+    assert!(r["peak_rss_kib"]["soak"].as_u64().unwrap() > 0, "{r}");
+    assert!(r["peak_rss_kib"].as_object().unwrap().keys().any(|k| k.starts_with("rigloop-")), "{r}");
+    let samples = std::fs::read_to_string(dir.join("soak.csv")).unwrap();
+    assert!(samples.starts_with("t_s,campaign,process,pid,rss_kib,hwm_kib,open_files\n"));
+    assert!(samples.lines().any(|l| l.contains(",soak,")));
+    // successful campaigns' run directories are gone, the reference stays
+    let left: Vec<_> = std::fs::read_dir(dir.join("campaigns")).unwrap().flatten().collect();
+    assert!(left.is_empty(), "{left:?}");
+    assert!(dir.join("reference/thesis-2dof-nl/summary.json").is_file());
+    assert_no_shm_of(&dir);
+}
+
+#[test]
+fn parallel_soak_keeps_runs_when_asked() {
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("soak");
+    let o = soak_cmd(
+        ipc.path(),
+        &[
+            "--duration",
+            "3s",
+            "--parallel",
+            "2",
+            "--wait",
+            "event",
+            "--keep-runs",
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    assert!(stderr(&o).is_empty(), "--quiet: {}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.starts_with("soak passed: "), "{text}");
+    let r = read_report(&dir);
+    let n = r["campaigns"].as_u64().unwrap();
+    assert!(n >= 2, "two started at once: {r}");
+    assert_eq!(r["parallel"], 2);
+    let kept = std::fs::read_dir(dir.join("campaigns"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().join("summary.json").is_file())
+        .count();
+    assert_eq!(kept as u64, n, "--keep-runs keeps every campaign's run directory");
+    assert_no_shm_of(&dir);
+}
+
+#[test]
+fn bad_options_exit_2_with_one_sentence() {
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let used = out.path().join("used");
+    std::fs::create_dir_all(&used).unwrap();
+    std::fs::write(used.join("x"), "x").unwrap();
+    let fresh = out.path().join("fresh");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--duration", "5x"], "--duration '5x'"),
+        (vec!["--duration", "0s"], "--duration '0s'"),
+        (vec!["--duration", "1.5h"], "--duration '1.5h'"),
+        (vec!["--duration", "10s", "--scenario", "no-such-case"], "no-such-case"),
+        (vec!["--duration", "10s", "--parallel", "0"], "--parallel"),
+        (vec!["--duration", "10s", "--out", used.to_str().unwrap()], "not empty"),
+    ];
+    for (args, needle) in cases {
+        let mut a = args.clone();
+        if !a.contains(&"--out") {
+            a.extend(["--out", fresh.to_str().unwrap()]);
+        }
+        a.push("--json");
+        let o = soak_cmd(ipc.path(), &a).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.starts_with("rigloop: ") && e.contains(needle) && e.trim_end().lines().count() == 1, "{args:?}: {e}");
+        let v: Value = serde_json::from_slice(&o.stdout).expect("--json prints an error object");
+        assert_eq!(v["exit_code"], 2);
+        assert!(!fresh.exists(), "{args:?}: nothing is created for bad input");
+    }
+    // a missing --duration is a usage error (clap), also 2
+    let o = soak_cmd(ipc.path(), &[]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn sigint_ends_the_soak_with_130_and_a_report() {
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("soak");
+    let mut child = soak_cmd(ipc.path(), &["--duration", "10m", "--json", "--quiet", "--out", dir.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait for the first finished campaign
+    let t = Instant::now();
+    while run_ids(&dir).is_empty() {
+        assert!(t.elapsed() < Duration::from_secs(120), "no campaign finished");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // SAFETY: kill(2) of the soak this test started.
+    unsafe {
+        libc_kill(child.id() as i32, 2);
+    }
+    let t = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        assert!(t.elapsed() < Duration::from_secs(120), "the soak did not stop after SIGINT");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "stderr: {}", stderr(&o));
+    let r = read_report(&dir);
+    assert_eq!(r["status"], "interrupted");
+    assert_eq!(r["exit_code"], 130);
+    assert!(r["campaigns"].as_u64().unwrap() >= 1);
+    let printed: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(printed["status"], "interrupted");
+    assert!(stderr(&o).contains("interrupted by SIGINT"));
+    assert_no_shm_of(&dir);
+}
+
+/// Whether this build's `rigloop run` can inject faults.
+fn run_has_inject() -> bool {
+    let o = Command::new(rigloop()).args(["run", "--help"]).output().unwrap();
+    String::from_utf8_lossy(&o.stdout).contains("--inject")
+}
+
+#[test]
+fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
+    if !run_has_inject() {
+        eprintln!("skipped: `rigloop run --help` does not mention --inject (fault injection is not in this build)");
+        return;
+    }
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("soak");
+    let o =
+        soak_cmd(ipc.path(), &["--duration", "20s", "--inject-random", "1", "--json", "--out", dir.to_str().unwrap()])
+            .output()
+            .unwrap();
+    let r = read_report(&dir);
+    assert_eq!(o.status.code(), Some(0), "{r}\nstderr: {}", stderr(&o));
+    assert_eq!(r["inject_random"], 1);
+    assert!(r["faults_scheduled"].as_u64().unwrap() > 0, "{r}");
+    assert_eq!(r["faults_injected"], r["faults_scheduled"], "{r}");
+    assert_eq!(r["faults_recovered"], r["faults_injected"], "{r}");
+    for k in ["campaigns_failed", "digest_mismatches", "leaked_files", "lost_blocks"] {
+        assert_eq!(r[k].as_u64(), Some(0), "{k}: {r}");
+    }
+    assert_no_shm_of(&dir);
+}
+
+#[test]
+fn inject_random_without_fault_injection_is_refused() {
+    if run_has_inject() {
+        eprintln!("skipped: this build's `rigloop run` has --inject (fault_soak_recovers_every_fault... covers it)");
+        return;
+    }
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let o = soak_cmd(
+        ipc.path(),
+        &["--duration", "10s", "--inject-random", "1", "--out", out.path().join("s").to_str().unwrap()],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--inject"), "{}", stderr(&o));
+}
