@@ -219,7 +219,18 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
             continue;
         }
         say(&format!("fault-free reference of {n} (rigloop solo)"));
-        refs.push(reference(&exe, n, &dir.join("reference").join(n))?);
+        let r = reference(&exe, n, &dir.join("reference").join(n));
+        if let Some(sig) = rigloop_ipc::stop::requested() {
+            // a terminal's Ctrl-C also reached the reference run: stop here, nothing to report
+            return Err(CliError {
+                code: rigloop_ipc::stop::exit_code(sig),
+                message: format!(
+                    "the soak was interrupted by {} while computing the fault-free references; no campaign ran",
+                    rigloop_ipc::stop::signal_name(sig)
+                ),
+            });
+        }
+        refs.push(r?);
     }
     let scenario_of: Vec<usize> = names.iter().map(|n| refs.iter().position(|r| &r.name == n).unwrap_or(0)).collect();
 
