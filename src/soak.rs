@@ -40,6 +40,9 @@ const PROGRESS_PERIOD: Duration = Duration::from_secs(10);
 /// How long a campaign asked to stop (a signal, its timeout) may take before its process group
 /// is killed.
 const STOP_GRACE: Duration = Duration::from_secs(30);
+/// At most this many failed campaigns are described in `soak.json` `failures` (all are counted
+/// and listed in `campaigns.csv`), so the report stays small whatever goes wrong.
+const MAX_FAILURES_LISTED: usize = 100;
 /// The process names reported, in report order: the soak itself, each campaign's supervisor
 /// (`rigloop run`) and its pipeline processes.
 pub const PROCESS_NAMES: [&str; 5] = ["soak", "supervisor", "rigloop-plant", "rigloop-estimator", "rigloop-recorder"];
@@ -807,7 +810,7 @@ fn finish_campaign(
     // a finished campaign whose digest or clean-up is wrong is kept and listed with the failures
     let clean = outcome == Outcome::Ok && digest_ok == Some(true) && leaked.is_empty();
     let kept = !clean || keep_runs;
-    if !clean && outcome != Outcome::Interrupted {
+    if !clean && outcome != Outcome::Interrupted && totals.failures.len() < MAX_FAILURES_LISTED {
         totals.failures.push(json!({
             "campaign": r.index,
             "scenario": reference.name,
