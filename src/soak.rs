@@ -672,6 +672,35 @@ pub fn leftovers(run_id: u64) -> Vec<PathBuf> {
     out
 }
 
+/// What a campaign's summary says about its faults.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FaultCounts {
+    /// Entries of `faults` with `injected` true.
+    pub injected: u64,
+    /// Of those, entries with `recovered` true.
+    pub recovered: u64,
+    /// The largest `detected_after_ms` of any entry.
+    pub detected_after_ms_max: Option<f64>,
+}
+
+/// Counts the summary's `faults` list (`[{"process", "kind", "cycle", "block", "injected",
+/// "recovered", "detected_after_ms"}]`); a summary without one has no faults.
+pub fn fault_counts(summary: &Value) -> FaultCounts {
+    let mut c = FaultCounts::default();
+    for f in summary["faults"].as_array().map(Vec::as_slice).unwrap_or_default() {
+        if f["injected"].as_bool() == Some(true) {
+            c.injected += 1;
+            if f["recovered"].as_bool() == Some(true) {
+                c.recovered += 1;
+            }
+        }
+        if let Some(ms) = f["detected_after_ms"].as_f64() {
+            c.detected_after_ms_max = Some(c.detected_after_ms_max.map_or(ms, |m| m.max(ms)));
+        }
+    }
+    c
+}
+
 /// Blocks lost according to a failed run's message (`sequence gap on service S: expected block
 /// E, got G`), 0 when it names no gap.
 pub fn gap_in_message(message: &str) -> u64 {
@@ -739,18 +768,10 @@ fn finish_campaign(
         }
         lost += summary["lost_blocks"].as_u64().unwrap_or(0);
         misses = summary["deadline_misses"].as_u64().unwrap_or(0);
-        if let Some(faults) = summary["faults"].as_array() {
-            for f in faults {
-                if f["injected"].as_bool().unwrap_or(false) {
-                    injected += 1;
-                    if f["recovered"].as_bool().unwrap_or(false) {
-                        recovered += 1;
-                    }
-                }
-                if let Some(ms) = f["detected_after_ms"].as_f64() {
-                    totals.detect_ms_max = Some(totals.detect_ms_max.map_or(ms, |m: f64| m.max(ms)));
-                }
-            }
+        let f = fault_counts(&summary);
+        (injected, recovered) = (f.injected, f.recovered);
+        if let Some(ms) = f.detected_after_ms_max {
+            totals.detect_ms_max = Some(totals.detect_ms_max.map_or(ms, |m: f64| m.max(ms)));
         }
         let hlog = r.run_dir.join("histograms").join("timing.hlog");
         campaign_histogram.reset();
@@ -1033,7 +1054,25 @@ mod tests {
     }
 
     #[test]
-    fn leftovers_of_an_unused_run_id() {
-        assert!(leftovers(0x7e57_0000_dead_beef).is_empty());
+    fn faults_of_a_summary() {
+        assert_eq!(fault_counts(&json!({"status": "converged"})), FaultCounts::default());
+        let s = json!({"faults": [
+            {"process": "plant", "kind": "kill", "cycle": 0, "block": 1, "injected": true, "recovered": true, "detected_after_ms": 12.5},
+            {"process": "estimator", "kind": "stall", "cycle": 2, "block": 0, "injected": true, "recovered": false, "detected_after_ms": 250},
+            {"process": "recorder", "kind": "kill", "cycle": 9, "block": 0, "injected": false, "recovered": false, "detected_after_ms": null},
+        ]});
+        assert_eq!(fault_counts(&s), FaultCounts { injected: 2, recovered: 1, detected_after_ms_max: Some(250.0) });
+    }
+
+    #[test]
+    fn leftovers_are_found_by_run_id() {
+        let id = 0x7e57_0000_0000_0000 | u64::from(std::process::id());
+        assert!(leftovers(id).is_empty());
+        let shm = PathBuf::from(format!("/dev/shm/{}soaktest", rigloop_ipc::prefix_for(id)));
+        if std::fs::write(&shm, b"x").is_ok() {
+            let found = leftovers(id);
+            let _ = std::fs::remove_file(&shm);
+            assert_eq!(found, vec![shm]);
+        }
     }
 }
