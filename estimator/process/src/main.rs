@@ -102,11 +102,14 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
         }
         Err(_) => Campaign::new(&setup, planner),
     };
+    // written with fsync: a slow disk must not look like a stall
     let save = |campaign: &Campaign<'_>| -> Result<(), EstimatorError> {
-        if let Some(bytes) = campaign.checkpoint() {
-            rigloop_rundir::write_atomic(&checkpoint, &bytes)?;
-        }
-        Ok(())
+        rigloop_ipc::heartbeat::busy(|| {
+            if let Some(bytes) = campaign.checkpoint() {
+                rigloop_rundir::write_atomic(&checkpoint, &bytes)?;
+            }
+            Ok(())
+        })
     };
     while let Some(play) = campaign.next_play() {
         rigloop_ipc::heartbeat::beat();
@@ -118,7 +121,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
             eprintln!("{name}: identification play {}", play.request.cycle + 1);
         }
         let outcome = rig.play(&play.request, play.drive, play.response);
-        let completed = match campaign.complete(outcome) {
+        let completed = match rigloop_ipc::heartbeat::busy(|| campaign.complete(outcome)) {
             // SIGINT/SIGTERM: the interrupted play is dropped, everything finished is kept.
             Err(_) if rigloop_ipc::stop::requested().is_some() => break,
             other => other?,
@@ -151,7 +154,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let result = campaign.finish();
     rig.finish(Duration::from_secs(5))?;
     rigloop_ipc::heartbeat::beat();
-    dir.write_results(&setup, &result, &channels, Convergence::Recorded)?;
+    rigloop_ipc::heartbeat::busy(|| dir.write_results(&setup, &result, &channels, Convergence::Recorded))?;
     let summary = Summary::new(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;
     Ok(())

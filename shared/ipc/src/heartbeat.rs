@@ -177,6 +177,29 @@ pub fn beat_records(n: u64) {
     }
 }
 
+/// Runs `work` (a long computation or file write between blocks: the correction, a checkpoint's
+/// `fsync`, the results) while a helper thread beats every 200 ms, so a slow disk or a large
+/// cycle is not taken for a stall. A frozen process (SIGSTOP) freezes the helper too, so it is
+/// still noticed; a main loop that hangs inside `work` is not.
+pub fn busy<T>(work: impl FnOnce() -> T) -> T {
+    if ATTACHED.get().is_none() {
+        return work();
+    }
+    let done = std::sync::atomic::AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let helper = s.spawn(|| {
+            while !done.load(Ordering::Acquire) {
+                beat();
+                std::thread::park_timeout(std::time::Duration::from_millis(200));
+            }
+        });
+        let out = work();
+        done.store(true, Ordering::Release);
+        helper.thread().unpark();
+        out
+    })
+}
+
 /// Notes the play this process is at (the estimator, so a fault can be placed in the campaign).
 pub fn set_position(phase: u32, cycle: u32) {
     if let Some((h, role)) = ATTACHED.get() {

@@ -129,10 +129,12 @@ pub fn process_main<E: std::fmt::Display>(
         }
     };
     die_with_parent();
-    // The supervisor watches this process's heartbeat for stalls; started by anything else
-    // there is none, and beats do nothing.
+    // The supervisor watches this process's heartbeat for stalls (without one, beats do
+    // nothing, and the supervisor takes the silent process for stalled after its deadline).
     if let Some(r) = rigloop_protocol::Role::from_name(role) {
-        let _ = crate::heartbeat::attach(args.run_id, r);
+        if let Err(e) = crate::heartbeat::attach(args.run_id, r) {
+            eprintln!("rigloop-{role}: warning: no heartbeat: {e}");
+        }
     }
     match body(&args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
