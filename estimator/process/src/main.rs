@@ -104,7 +104,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     };
     // written with fsync: a slow disk must not look like a stall
     let save = |campaign: &Campaign<'_>| -> Result<(), EstimatorError> {
-        rigloop_ipc::heartbeat::busy(|| {
+        rigloop_ipc::heartbeat::busy(|| -> Result<(), EstimatorError> {
             if let Some(bytes) = campaign.checkpoint() {
                 rigloop_rundir::write_atomic(&checkpoint, &bytes)?;
             }
