@@ -52,7 +52,7 @@ pub struct PipelineArgs {
     /// (SIGSTOP), process plant, estimator or recorder; cycle=0 is identification, block=M the
     /// M-th drive block of that cycle (default its first). Repeatable; each fires once. A dead
     /// process is noticed at once, a stalled one when its heartbeat stops for max(5 s, 10 block
-    /// periods); the processes are then restarted from the estimator's checkpoint (at most 3
+    /// periods of block * dt / pace); the processes are then restarted from the estimator's checkpoint (at most 3
     /// restarts per process), also after faults that were not injected.
     #[arg(long, value_name = "SPEC", value_parser = parse_fault)]
     pub inject: Vec<FaultSpec>,
