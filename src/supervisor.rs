@@ -51,9 +51,10 @@ pub struct PipelineArgs {
     /// Fault injection: kill-<process>@cycle=N[,block=M] (SIGKILL) or stall-<process>@...
     /// (SIGSTOP), process plant, estimator or recorder; cycle=0 is identification, block=M the
     /// M-th drive block of that cycle (default its first). Repeatable; each fires once. A dead
-    /// process is noticed at once, a stalled one when its heartbeat stops for max(5 s, 10 block
-    /// periods of block * dt / pace); the processes are then restarted from the estimator's checkpoint (at most 3
-    /// restarts per process), also after faults that were not injected.
+    /// process is noticed at once, a stalled one when its heartbeat stops for 5 s (paced mode:
+    /// max(5 s, 10 block periods of block * dt / pace)); the processes are then restarted from
+    /// the estimator's checkpoint (at most 3 restarts per process), also after faults that were
+    /// not injected.
     #[arg(long, value_name = "SPEC", value_parser = parse_fault)]
     pub inject: Vec<FaultSpec>,
     /// Fault injection for tests: the plant skips this response sequence number, which the
@@ -79,11 +80,14 @@ pub const MAX_RESTARTS: u32 = 3;
 /// [`STALL_PERIODS`] block periods, if longer) is stalled.
 pub const STALL_FLOOR: Duration = Duration::from_secs(5);
 
-/// The stall deadline in block periods (`block * dt / pace`).
+/// The stall deadline in block periods (`block * dt / pace`) of a paced run.
 pub const STALL_PERIODS: f64 = 10.0;
 
-/// The stall deadline of a run: max([`STALL_FLOOR`], [`STALL_PERIODS`] block periods).
-pub fn stall_deadline(block: usize, dt: f64, pace: f64) -> Duration {
+/// The stall deadline of a run: in paced mode max([`STALL_FLOOR`], [`STALL_PERIODS`] block
+/// periods), since a paced plant sleeps up to a block period between blocks; in free mode, where
+/// nothing waits for the clock, [`STALL_FLOOR`] (`pace = None`).
+pub fn stall_deadline(block: usize, dt: f64, pace: Option<f64>) -> Duration {
+    let Some(pace) = pace else { return STALL_FLOOR };
     let period = block as f64 * dt / pace;
     let d = Duration::try_from_secs_f64(STALL_PERIODS * period).unwrap_or(STALL_FLOOR);
     d.max(STALL_FLOOR)
@@ -459,7 +463,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     .to_args();
     // Markers of faults fired by an earlier run on this directory (`--resume`) do not count.
     rigloop_ipc::inject::clear(dir.path(), pipeline.inject.len());
-    let deadline = stall_deadline(block, dt, if mode == Mode::Paced { pipeline.pace } else { 1.0 });
+    let deadline = stall_deadline(block, dt, (mode == Mode::Paced).then_some(pipeline.pace));
     install_signal_handlers();
     let mut faults: Vec<FaultRecord> = Vec::new();
     let mut restarts = [0u32; 3];
