@@ -1,6 +1,8 @@
 //! `rigloop bench latency`: two-process ping-pong of rigloop's block type over iceoryx2 beside
 //! a Unix-socket baseline; this binary re-executes itself as the pong side.
 
+pub mod pipeline;
+
 use crate::error::CliError;
 use rigloop_latency::{self as bench, BenchOptions, PongArgs};
 use std::process::Command;
@@ -73,4 +75,21 @@ fn install_stop_handlers() {
 pub fn pong(args: &[String]) -> Result<(), CliError> {
     let a = PongArgs::from_args(args).map_err(CliError::input)?;
     bench::run_pong(&a).map_err(CliError::runtime)
+}
+
+/// `rigloop bench pipeline`: runs the sweep and prints the table, the JSON object or the
+/// Markdown rows (the plots' paths go to stderr).
+pub fn pipeline(opts: &pipeline::SweepOptions, json: bool, markdown: bool) -> Result<(), CliError> {
+    let report = pipeline::run(opts)?;
+    if json {
+        println!("{}", serde_json::to_string(&report).map_err(CliError::runtime)?);
+    } else if markdown {
+        print!("{}", pipeline::markdown(&report));
+    } else {
+        print!("{}", pipeline::table(&report));
+    }
+    for p in &report.plots {
+        eprintln!("plot {p}");
+    }
+    Ok(())
 }

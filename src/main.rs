@@ -137,6 +137,48 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The real plant/estimator/recorder pipeline (`rigloop run` children, spin wait) in paced
+    /// mode over sample rates x block sizes, with and without --rt: paced lateness
+    /// p50/p99/p99.9/max, deadline misses and drive latency per point, a plot per --rt setting;
+    /// then free mode: sustained samples/s of the whole loop per model preset. The sweep runs
+    /// the built-in thesis-4dof-nl (cubic half car) with --set dt=1/RATE, block=B,
+    /// samples=DURATION*RATE (whole blocks) and iteration.max_iterations=1: 7 paced plays per
+    /// point (target, settling, identification, one drive cycle).
+    Pipeline {
+        /// Sample rates in Hz (a k suffix means kHz).
+        #[arg(long, default_value = "1k,2k,5k,10k")]
+        rates: String,
+        /// Block sizes in samples.
+        #[arg(long, default_value = "1,2,4,8,16,32,64,128,256")]
+        blocks: String,
+        /// Run every point without --rt (off), with it (on) or both.
+        #[arg(long, default_value = "both")]
+        rt: String,
+        /// Length of one play of a paced point, seconds.
+        #[arg(long, default_value_t = 1.0)]
+        duration_s: f64,
+        /// Samples per cycle of each free-mode run; 0 skips the free-mode part.
+        #[arg(long, default_value_t = 65536)]
+        free_samples: u64,
+        /// Directory for pipeline.json and the plots (default runs/bench-pipeline-<UTC time>-<pid>/).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Keep every point's run directory under DIR/points/.
+        #[arg(long)]
+        keep_runs: bool,
+        /// No per-point progress on stderr.
+        #[arg(long)]
+        quiet: bool,
+        /// Print one JSON object on stdout (the same as DIR/pipeline.json).
+        #[arg(long, conflicts_with = "markdown")]
+        json: bool,
+        /// Print Markdown tables (the rows BENCHMARKS.md keeps).
+        #[arg(long)]
+        markdown: bool,
+        /// Tests: the run id of the first point (16 hex digits), the next ones count up.
+        #[arg(long, hide = true, value_name = "HEX")]
+        run_id: Option<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -165,6 +207,7 @@ fn main() -> ExitCode {
         }
         (Command::Thesis { json, .. }, _) => *json,
         (Command::Bench { which: BenchCommand::Latency { json, .. } }, _) => *json,
+        (Command::Bench { which: BenchCommand::Pipeline { json, .. } }, _) => *json,
         _ => false,
     };
     match dispatch(cli.command) {
@@ -273,6 +316,43 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
         Command::Clean { dry_run, json } => rigloop::clean::clean(dry_run, json),
         Command::Bench { which: BenchCommand::Latency { sizes, iterations, touch, transport, json } } => {
             rigloop::bench::latency(&sizes, iterations, &touch, &transport, json)?;
+            Ok(0)
+        }
+        Command::Bench {
+            which:
+                BenchCommand::Pipeline {
+                    rates,
+                    blocks,
+                    rt,
+                    duration_s,
+                    free_samples,
+                    out,
+                    keep_runs,
+                    quiet,
+                    json,
+                    markdown,
+                    run_id,
+                },
+        } => {
+            let run_id = match run_id {
+                Some(h) => Some(
+                    u64::from_str_radix(&h, 16)
+                        .map_err(|_| CliError::input(format!("--run-id: '{h}' is not 16 hex digits")))?,
+                ),
+                None => None,
+            };
+            let opts = rigloop::bench::pipeline::SweepOptions {
+                rates_hz: rigloop::bench::pipeline::parse_rates(&rates).map_err(CliError::input)?,
+                blocks: rigloop::bench::pipeline::parse_blocks(&blocks).map_err(CliError::input)?,
+                rt: rigloop::bench::pipeline::parse_rt(&rt).map_err(CliError::input)?,
+                duration_s,
+                free_samples,
+                out: out.unwrap_or_else(|| rigloop::default_run_dir("bench-pipeline")),
+                keep_runs,
+                quiet,
+                run_id,
+            };
+            rigloop::bench::pipeline(&opts, json, markdown)?;
             Ok(0)
         }
         Command::BenchPong { args } => {

@@ -218,6 +218,40 @@ pub fn plot_latency(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>
     render(path, DEFAULT_SIZE, title, |area| draw_panel(area, &panel))
 }
 
+/// One line of [`plot_lateness_sweep`]: a name (e.g. `2 kHz p99.9`), its points
+/// `(block period in ms, lateness in ns)`, and whether it is drawn dashed.
+pub type SweepLine = (String, Vec<(f64, f64)>, bool);
+
+/// Plots paced lateness against block period (`rigloop bench pipeline`), both axes log10, so a
+/// reader sees at which block period each sample rate's tail falls below a budget. `group`
+/// decides the colour of each line (lines of one sample rate share it; a dashed line is the
+/// median, a solid one a tail percentile).
+///
+/// Non-finite and non-positive points are skipped.
+pub fn plot_lateness_sweep(path: &Path, title: &str, lines: &[(usize, SweepLine)]) -> Result<(), PlotError> {
+    let lines = lines
+        .iter()
+        .map(|(group, (name, pts, dashed))| {
+            let mut pts: Vec<(f64, f64)> = pts.iter().map(|&(ms, ns)| (ms, ns / 1000.0)).collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let line = Line::new(Some(name.clone()), PALETTE[group % PALETTE.len()], pts).with_markers();
+            Line { dashed: *dashed, width: if *dashed { 1 } else { 2 }, ..line }
+        })
+        .collect();
+    let panel = Panel {
+        caption: String::new(),
+        x_desc: "block period (ms)".into(),
+        y_desc: "paced lateness (µs)".into(),
+        x_kind: AxisKind::Log10,
+        y_kind: AxisKind::Log10,
+        x_min_step: 0.0,
+        y_fixed: None,
+        lines,
+        hlines: Vec::new(),
+    };
+    render(path, DEFAULT_SIZE, title, |area| draw_panel(area, &panel))
+}
+
 /// Plots the criterion error against drive cycle for several correction laws on one case
 /// (`rigloop compare`), one line per law, log-scale y axis, the tolerance as a horizontal line.
 ///

@@ -24,7 +24,7 @@ mod style;
 
 pub use decimate::{decimate_min_max, DECIMATION_BUCKETS};
 pub use figures::{
-    plot_convergence, plot_drive_vs_force, plot_frf, plot_latency, plot_law_comparison, plot_overlay,
-    ConvergenceHistory, DEFAULT_SIZE, FRF_SIZE, TALL_SIZE,
+    plot_convergence, plot_drive_vs_force, plot_frf, plot_latency, plot_lateness_sweep, plot_law_comparison,
+    plot_overlay, ConvergenceHistory, SweepLine, DEFAULT_SIZE, FRF_SIZE, TALL_SIZE,
 };
 pub use render::PlotError;
