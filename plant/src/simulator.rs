@@ -19,26 +19,91 @@ pub struct Diverged {
 /// A state magnitude past which the plant is taken to have diverged.
 const BLOW_UP: f64 = 1.0e100;
 
-/// One spring-damper element in kernel form: dense coupling over the (padded) coordinates.
+/// A non-zero entry of a coupling, input or selection vector: its index and value.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    i: usize,
+    a: f64,
+}
+
+/// Rows of non-zero entries, each in increasing index order: row `r` is
+/// `entries[start[r]..start[r + 1]]`. Built once with the kernel, so the per-sample path visits
+/// only the couplings that exist.
+#[derive(Debug, Clone, Default)]
+struct SparseRows {
+    entries: Vec<Entry>,
+    start: Vec<usize>,
+}
+
+impl SparseRows {
+    /// The non-zero entries of `rows` (each row indexed by position).
+    fn from_rows<'a>(rows: impl IntoIterator<Item = &'a [f64]>) -> SparseRows {
+        let mut r = SparseRows { entries: Vec::new(), start: vec![0] };
+        for row in rows {
+            r.entries.extend(row.iter().enumerate().filter(|(_, a)| **a != 0.0).map(|(i, &a)| Entry { i, a }));
+            r.start.push(r.entries.len());
+        }
+        r
+    }
+
+    /// The transpose: row `c` lists, in increasing row order, the rows with a non-zero entry in
+    /// column `c` (for `cols` columns).
+    fn transpose(&self, cols: usize) -> SparseRows {
+        let mut t = SparseRows { entries: Vec::new(), start: vec![0] };
+        for c in 0..cols {
+            for r in 0..self.start.len() - 1 {
+                if let Some(e) = self.row(r).iter().find(|e| e.i == c) {
+                    t.entries.push(Entry { i: r, a: e.a });
+                }
+            }
+            t.start.push(t.entries.len());
+        }
+        t
+    }
+
+    #[inline(always)]
+    fn row(&self, r: usize) -> &[Entry] {
+        &self.entries[self.start[r]..self.start[r + 1]]
+    }
+
+    fn len(&self) -> usize {
+        self.start.len() - 1
+    }
+}
+
+/// The stiffness and damping of one spring-damper element.
 #[derive(Debug, Clone)]
-struct El<const N: usize> {
-    a: [f64; N],
+struct El {
     k: f64,
     k3: f64,
     c: f64,
 }
 
 /// The integrator for models of at most `N` coordinates; unused coordinates are padded with unit
-/// mass and no coupling, so they stay exactly zero. Fixed-size arrays keep the per-sample path
-/// free of bounds checks and allocation.
+/// mass and no coupling, so they stay exactly zero. Fixed-size state arrays keep the per-sample
+/// path free of allocation.
+///
+/// Couplings, input and selection vectors are kept sparse (non-zero entries only, in index
+/// order): every sum visits its non-zero terms in the same order as the dense sum over all
+/// coordinates would, and skips only products with an exact zero factor. For a finite state such
+/// a product is `+-0`, and adding it never changes a sum that started at `+0` (no partial sum is
+/// ever `-0`), so the results are bit-identical to the dense kernel's.
 #[derive(Debug, Clone)]
 struct Kernel<const N: usize> {
     n: usize,
     dt: f64,
     inv_mass: [f64; N],
-    elements: Vec<El<N>>,
-    b: Vec<[f64; N]>,
-    s: Vec<[f64; N]>,
+    elements: Vec<El>,
+    /// Per element: its coupling's non-zero entries over the coordinates.
+    couplings: SparseRows,
+    /// Per coordinate: the elements acting on it, in element order, with the coupling entry.
+    acting: SparseRows,
+    /// Per input: its vector's non-zero entries.
+    b: SparseRows,
+    /// Per output: its selection vector's non-zero entries.
+    s: SparseRows,
+    /// Element forces of the stage being evaluated (scratch, one per element).
+    fe: Vec<f64>,
     q: [f64; N],
     v: [f64; N],
     g0: [f64; N],
@@ -49,26 +114,21 @@ struct Kernel<const N: usize> {
 impl<const N: usize> Kernel<N> {
     fn new(model: &Model, dt: f64) -> Self {
         let n = model.n_dofs();
-        let pad = |v: &[f64]| {
-            let mut a = [0.0; N];
-            a[..n].copy_from_slice(v);
-            a
-        };
         let mut inv_mass = [1.0; N];
         for (im, m) in inv_mass.iter_mut().zip(&model.mass) {
             *im = 1.0 / m;
         }
+        let couplings = SparseRows::from_rows(model.elements.iter().map(|e| e.coupling.as_slice()));
         Kernel {
             n,
             dt,
             inv_mass,
-            elements: model
-                .elements
-                .iter()
-                .map(|e| El { a: pad(&e.coupling), k: e.k, k3: e.k_cubic, c: e.c })
-                .collect(),
-            b: model.inputs.iter().map(|i| pad(&i.vector)).collect(),
-            s: model.outputs.iter().map(|o| pad(&o.vector)).collect(),
+            elements: model.elements.iter().map(|e| El { k: e.k, k3: e.k_cubic, c: e.c }).collect(),
+            acting: couplings.transpose(n),
+            couplings,
+            b: SparseRows::from_rows(model.inputs.iter().map(|i| i.vector.as_slice())),
+            s: SparseRows::from_rows(model.outputs.iter().map(|o| o.vector.as_slice())),
+            fe: vec![0.0; model.elements.len()],
             q: [0.0; N],
             v: [0.0; N],
             g0: [0.0; N],
@@ -77,21 +137,27 @@ impl<const N: usize> Kernel<N> {
         }
     }
 
-    /// Generalised accelerations at (q, v) under input forces g.
+    /// Generalised accelerations at (q, v) under input forces g; `fe` is scratch for the
+    /// element forces. The forces are applied per coordinate in element order, exactly the
+    /// order of the dense `for e { for i { f[i] -= a_e[i] * fe } }`.
     #[inline(always)]
-    fn accel(&self, q: &[f64; N], v: &[f64; N], g: &[f64; N]) -> [f64; N] {
-        let mut f = *g;
-        for e in &self.elements {
+    fn accel(&self, q: &[f64; N], v: &[f64; N], g: &[f64; N], fe: &mut [f64]) -> [f64; N] {
+        for (e, (el, f_e)) in self.elements.iter().zip(fe.iter_mut()).enumerate() {
             let mut d = 0.0;
             let mut dv = 0.0;
-            for i in 0..N {
-                d += e.a[i] * q[i];
-                dv += e.a[i] * v[i];
+            for c in self.couplings.row(e) {
+                d += c.a * q[c.i];
+                dv += c.a * v[c.i];
             }
-            let fe = e.k * d + e.k3 * d * d * d + e.c * dv;
-            for i in 0..N {
-                f[i] -= e.a[i] * fe;
+            *f_e = el.k * d + el.k3 * d * d * d + el.c * dv;
+        }
+        let mut f = *g;
+        for i in 0..self.n {
+            let mut fi = f[i];
+            for c in self.acting.row(i) {
+                fi -= c.a * fe[c.i];
             }
+            f[i] = fi;
         }
         for i in 0..N {
             f[i] *= self.inv_mass[i];
@@ -101,35 +167,35 @@ impl<const N: usize> Kernel<N> {
 
     /// One RK4 step from forces g0 (previous sample) to g1 (this sample), midpoint in between.
     #[inline(always)]
-    fn step(&mut self, g1: &[f64; N]) {
+    fn step(&mut self, g1: &[f64; N], fe: &mut [f64]) {
         let h = self.dt;
         let (q, v) = (self.q, self.v);
         let mut gm = [0.0; N];
         for i in 0..N {
             gm[i] = 0.5 * (self.g0[i] + g1[i]);
         }
-        let k1v = self.accel(&q, &v, &self.g0);
+        let k1v = self.accel(&q, &v, &self.g0, fe);
         let k1q = v;
         let (mut q2, mut v2) = ([0.0; N], [0.0; N]);
         for i in 0..N {
             q2[i] = q[i] + 0.5 * h * k1q[i];
             v2[i] = v[i] + 0.5 * h * k1v[i];
         }
-        let k2v = self.accel(&q2, &v2, &gm);
+        let k2v = self.accel(&q2, &v2, &gm, fe);
         let k2q = v2;
         let (mut q3, mut v3) = ([0.0; N], [0.0; N]);
         for i in 0..N {
             q3[i] = q[i] + 0.5 * h * k2q[i];
             v3[i] = v[i] + 0.5 * h * k2v[i];
         }
-        let k3v = self.accel(&q3, &v3, &gm);
+        let k3v = self.accel(&q3, &v3, &gm, fe);
         let k3q = v3;
         let (mut q4, mut v4) = ([0.0; N], [0.0; N]);
         for i in 0..N {
             q4[i] = q[i] + h * k3q[i];
             v4[i] = v[i] + h * k3v[i];
         }
-        let k4v = self.accel(&q4, &v4, g1);
+        let k4v = self.accel(&q4, &v4, g1, fe);
         let k4q = v4;
         let h6 = h / 6.0;
         for i in 0..N {
@@ -140,27 +206,31 @@ impl<const N: usize> Kernel<N> {
 
     fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
         let (n_in, n_out) = (self.b.len(), self.s.len());
+        // The scratch leaves `self` for the block so that `step` may borrow both (a move, no
+        // allocation).
+        let mut fe = std::mem::take(&mut self.fe);
         for (u, y) in drive.chunks_exact(n_in).zip(response.chunks_exact_mut(n_out)) {
             let mut g1 = [0.0; N];
-            for (bj, uj) in self.b.iter().zip(u) {
-                for i in 0..N {
-                    g1[i] += bj[i] * uj;
+            for (j, uj) in u.iter().enumerate() {
+                for b in self.b.row(j) {
+                    g1[b.i] += b.a * uj;
                 }
             }
             if self.has_prev {
-                self.step(&g1);
+                self.step(&g1, &mut fe);
             }
             self.g0 = g1;
             self.has_prev = true;
             self.samples += 1;
-            for (yi, si) in y.iter_mut().zip(&self.s) {
+            for (o, yi) in y.iter_mut().enumerate() {
                 let mut acc = 0.0;
-                for i in 0..N {
-                    acc += si[i] * self.q[i];
+                for s in self.s.row(o) {
+                    acc += s.a * self.q[s.i];
                 }
                 *yi = acc;
             }
         }
+        self.fe = fe;
         if self.q.iter().chain(&self.v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP) {
             return Err(Diverged { sample: self.samples });
         }
