@@ -19,6 +19,10 @@ pub struct Diverged {
 /// A state magnitude past which the plant is taken to have diverged.
 const BLOW_UP: f64 = 1.0e100;
 
+/// Kernels for more coordinates than this visit only the non-zero couplings (sparse rows);
+/// smaller ones run dense fixed-size loops, which measured faster there (`BENCHMARKS.md`).
+const SPARSE_FROM: usize = 4;
+
 /// A non-zero entry of a coupling, input or selection vector: its index and value.
 #[derive(Debug, Clone, Copy)]
 struct Entry {
@@ -104,6 +108,13 @@ struct Kernel<const N: usize> {
     s: SparseRows,
     /// Element forces of the stage being evaluated (scratch, one per element).
     fe: Vec<f64>,
+    /// Dense form of the same vectors (padded to `N`): couplings per element, inputs, outputs.
+    dense_a: Vec<[f64; N]>,
+    dense_b: Vec<[f64; N]>,
+    dense_s: Vec<[f64; N]>,
+    /// Whether the sparse rows are used (larger models) or the dense arrays (small ones, where
+    /// fully unrolled fixed-size loops beat index lists); both give the same bits.
+    sparse: bool,
     q: [f64; N],
     v: [f64; N],
     g0: [f64; N],
@@ -119,7 +130,16 @@ impl<const N: usize> Kernel<N> {
             *im = 1.0 / m;
         }
         let couplings = SparseRows::from_rows(model.elements.iter().map(|e| e.coupling.as_slice()));
+        let pad = |v: &[f64]| {
+            let mut a = [0.0; N];
+            a[..n].copy_from_slice(v);
+            a
+        };
         Kernel {
+            dense_a: model.elements.iter().map(|e| pad(&e.coupling)).collect(),
+            dense_b: model.inputs.iter().map(|i| pad(&i.vector)).collect(),
+            dense_s: model.outputs.iter().map(|o| pad(&o.vector)).collect(),
+            sparse: N > SPARSE_FROM,
             n,
             dt,
             inv_mass,
@@ -141,7 +161,10 @@ impl<const N: usize> Kernel<N> {
     /// element forces. The forces are applied per coordinate in element order, exactly the
     /// order of the dense `for e { for i { f[i] -= a_e[i] * fe } }`.
     #[inline(always)]
-    fn accel(&self, q: &[f64; N], v: &[f64; N], g: &[f64; N], fe: &mut [f64]) -> [f64; N] {
+    fn accel<const SPARSE: bool>(&self, q: &[f64; N], v: &[f64; N], g: &[f64; N], fe: &mut [f64]) -> [f64; N] {
+        if !SPARSE {
+            return self.accel_dense(q, v, g);
+        }
         for (e, (el, f_e)) in self.elements.iter().zip(fe.iter_mut()).enumerate() {
             let mut d = 0.0;
             let mut dv = 0.0;
@@ -165,37 +188,60 @@ impl<const N: usize> Kernel<N> {
         f
     }
 
+    /// [`accel`](Self::accel) over the dense padded couplings (the same sums with the zero
+    /// terms included).
+    #[inline(always)]
+    fn accel_dense(&self, q: &[f64; N], v: &[f64; N], g: &[f64; N]) -> [f64; N] {
+        let mut f = *g;
+        for (el, a) in self.elements.iter().zip(&self.dense_a) {
+            let mut d = 0.0;
+            let mut dv = 0.0;
+            for i in 0..N {
+                d += a[i] * q[i];
+                dv += a[i] * v[i];
+            }
+            let fe = el.k * d + el.k3 * d * d * d + el.c * dv;
+            for i in 0..N {
+                f[i] -= a[i] * fe;
+            }
+        }
+        for i in 0..N {
+            f[i] *= self.inv_mass[i];
+        }
+        f
+    }
+
     /// One RK4 step from forces g0 (previous sample) to g1 (this sample), midpoint in between.
     #[inline(always)]
-    fn step(&mut self, g1: &[f64; N], fe: &mut [f64]) {
+    fn step<const SPARSE: bool>(&mut self, g1: &[f64; N], fe: &mut [f64]) {
         let h = self.dt;
         let (q, v) = (self.q, self.v);
         let mut gm = [0.0; N];
         for i in 0..N {
             gm[i] = 0.5 * (self.g0[i] + g1[i]);
         }
-        let k1v = self.accel(&q, &v, &self.g0, fe);
+        let k1v = self.accel::<SPARSE>(&q, &v, &self.g0, fe);
         let k1q = v;
         let (mut q2, mut v2) = ([0.0; N], [0.0; N]);
         for i in 0..N {
             q2[i] = q[i] + 0.5 * h * k1q[i];
             v2[i] = v[i] + 0.5 * h * k1v[i];
         }
-        let k2v = self.accel(&q2, &v2, &gm, fe);
+        let k2v = self.accel::<SPARSE>(&q2, &v2, &gm, fe);
         let k2q = v2;
         let (mut q3, mut v3) = ([0.0; N], [0.0; N]);
         for i in 0..N {
             q3[i] = q[i] + 0.5 * h * k2q[i];
             v3[i] = v[i] + 0.5 * h * k2v[i];
         }
-        let k3v = self.accel(&q3, &v3, &gm, fe);
+        let k3v = self.accel::<SPARSE>(&q3, &v3, &gm, fe);
         let k3q = v3;
         let (mut q4, mut v4) = ([0.0; N], [0.0; N]);
         for i in 0..N {
             q4[i] = q[i] + h * k3q[i];
             v4[i] = v[i] + h * k3v[i];
         }
-        let k4v = self.accel(&q4, &v4, g1, fe);
+        let k4v = self.accel::<SPARSE>(&q4, &v4, g1, fe);
         let k4q = v4;
         let h6 = h / 6.0;
         for i in 0..N {
@@ -205,36 +251,60 @@ impl<const N: usize> Kernel<N> {
     }
 
     fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
+        if self.sparse {
+            self.run_samples::<true>(drive, response);
+        } else {
+            self.run_samples::<false>(drive, response);
+        }
+        if self.q.iter().chain(&self.v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP) {
+            return Err(Diverged { sample: self.samples });
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn run_samples<const SPARSE: bool>(&mut self, drive: &[f64], response: &mut [f64]) {
         let (n_in, n_out) = (self.b.len(), self.s.len());
         // The scratch leaves `self` for the block so that `step` may borrow both (a move, no
         // allocation).
         let mut fe = std::mem::take(&mut self.fe);
         for (u, y) in drive.chunks_exact(n_in).zip(response.chunks_exact_mut(n_out)) {
             let mut g1 = [0.0; N];
-            for (j, uj) in u.iter().enumerate() {
-                for b in self.b.row(j) {
-                    g1[b.i] += b.a * uj;
+            if SPARSE {
+                for (j, uj) in u.iter().enumerate() {
+                    for b in self.b.row(j) {
+                        g1[b.i] += b.a * uj;
+                    }
+                }
+            } else {
+                for (bj, uj) in self.dense_b.iter().zip(u) {
+                    for i in 0..N {
+                        g1[i] += bj[i] * uj;
+                    }
                 }
             }
             if self.has_prev {
-                self.step(&g1, &mut fe);
+                self.step::<SPARSE>(&g1, &mut fe);
             }
             self.g0 = g1;
             self.has_prev = true;
             self.samples += 1;
             for (o, yi) in y.iter_mut().enumerate() {
                 let mut acc = 0.0;
-                for s in self.s.row(o) {
-                    acc += s.a * self.q[s.i];
+                if SPARSE {
+                    for s in self.s.row(o) {
+                        acc += s.a * self.q[s.i];
+                    }
+                } else {
+                    let si = &self.dense_s[o];
+                    for i in 0..N {
+                        acc += si[i] * self.q[i];
+                    }
                 }
                 *yi = acc;
             }
         }
         self.fe = fe;
-        if self.q.iter().chain(&self.v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP) {
-            return Err(Diverged { sample: self.samples });
-        }
-        Ok(())
     }
 
     fn reset(&mut self) {
