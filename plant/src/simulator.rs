@@ -403,3 +403,42 @@ impl Simulator {
         with_kernel!(&mut self.engine, k => k.run_block(drive, response))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets;
+    use std::collections::BTreeMap;
+
+    /// Runs `model` in a kernel of `N` coordinates with the sparse rows forced on or off.
+    fn run<const N: usize>(model: &Model, sparse: bool, drive: &[f64]) -> Vec<f64> {
+        let mut k = Kernel::<N>::new(model, 0.001);
+        k.sparse = sparse;
+        let mut out = vec![0.0; drive.len() / model.n_inputs() * model.n_outputs()];
+        k.run_block(drive, &mut out).unwrap();
+        out.extend_from_slice(&k.q);
+        out.extend_from_slice(&k.v);
+        out
+    }
+
+    #[test]
+    fn sparse_and_dense_kernels_give_the_same_bits() {
+        let cubic: BTreeMap<String, f64> =
+            [("k1_3", 27600.0), ("k3_3", 330000.0)].iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        for preset in presets::PRESETS {
+            for params in [BTreeMap::new(), cubic.clone()] {
+                let Ok(model) = presets::build(preset, &params) else { continue };
+                let n_in = model.n_inputs();
+                let drive: Vec<f64> =
+                    (0..3000 * n_in).map(|i| 800.0 * ((i as f64) * 0.013).sin() * ((i % 5) as f64 - 2.0)).collect();
+                let dense = run::<8>(&model, false, &drive);
+                let sparse = run::<8>(&model, true, &drive);
+                assert!(dense.iter().any(|x| *x != 0.0), "{preset}: nothing moved");
+                let same = dense.iter().zip(&sparse).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "{preset} {params:?}: sparse rows changed a result");
+                // The padded size does not matter either.
+                assert_eq!(run::<16>(&model, true, &drive)[..dense.len() - 16], dense[..dense.len() - 16], "{preset}");
+            }
+        }
+    }
+}
