@@ -5,7 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use rigloop_plots::{plot_convergence, plot_drive_vs_force, plot_frf, plot_latency, plot_overlay, PlotError};
+use rigloop_plots::{
+    plot_convergence, plot_drive_vs_force, plot_frf, plot_latency, plot_lateness_sweep, plot_overlay, PlotError,
+};
 
 fn read_svg(path: &Path) -> String {
     let s = std::fs::read_to_string(path).expect("svg written");
@@ -251,4 +253,26 @@ fn write_error_names_the_file() {
     let err = plot_latency(path, "t", &latency_series()).unwrap_err();
     assert!(matches!(err, PlotError::Io { .. }));
     assert!(err.to_string().contains("/nonexistent-dir-for-rigloop-plots/x.svg"));
+}
+
+#[test]
+fn lateness_sweep_has_log_axes_legend_and_skips_bad_points() {
+    let (_tmp, dir) = out_dir();
+    let path = dir.join("sweep.svg");
+    let tail = vec![(0.5, 180_000.0), (4.0, 4_000.0), (128.0, 9_000.0), (f64::NAN, 1.0), (8.0, 0.0)];
+    let median = vec![(0.5, 900.0), (4.0, 4_500.0), (128.0, 8_800.0)];
+    let lines = vec![
+        (0, ("2 kHz p99.9".to_string(), tail, false)),
+        (0, ("2 kHz p50".to_string(), median, true)),
+        (1, ("10 kHz p99.9".to_string(), vec![(0.1, 60_000.0), (0.8, 1_050.0)], false)),
+    ];
+    plot_lateness_sweep(&path, "Paced lateness", &lines).unwrap();
+    let s = read_svg(&path);
+    for label in ["block period (ms)", "paced lateness (µs)", "2 kHz p99.9", "2 kHz p50", "10 kHz p99.9"] {
+        assert!(s.contains(label), "missing label {label}");
+    }
+    assert!(has_line(&s));
+    let path = dir.join("sweep_empty.svg");
+    plot_lateness_sweep(&path, "Paced lateness", &[]).unwrap();
+    assert!(read_svg(&path).contains("no data"));
 }
