@@ -92,6 +92,10 @@ pub struct SoakArgs {
     /// No progress lines on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Tests and diagnostics: pass ARG to every `rigloop run` as well (repeatable, in order),
+    /// e.g. `--run-arg=--test-skip-sequence --run-arg=5` to make every campaign lose a block.
+    #[arg(long, hide = true, value_name = "ARG", allow_hyphen_values = true)]
+    pub run_arg: Vec<String>,
 }
 
 /// A scenario of the soak and its fault-free reference.
@@ -609,6 +613,7 @@ fn start_campaign(
     for f in &faults {
         cmd.arg("--inject").arg(f.spec());
     }
+    cmd.args(&args.run_arg);
     let child = cmd
         .stdin(Stdio::null())
         .stdout(file(&stdout)?)

@@ -287,3 +287,43 @@ fn inject_random_without_fault_injection_is_refused() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--inject"), "{}", stderr(&o));
 }
+
+#[test]
+fn failed_campaigns_make_the_soak_exit_1_and_are_kept() {
+    // every campaign's plant skips response block 5: the estimator reports a sequence gap and
+    // the run fails (exit 3), which the soak must count, keep and report
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("soak");
+    let o = soak_cmd(
+        ipc.path(),
+        &[
+            "--duration",
+            "2s",
+            "--json",
+            "--out",
+            dir.to_str().unwrap(),
+            "--run-arg=--test-skip-sequence",
+            "--run-arg=5",
+        ],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(o.status.code(), Some(1), "stderr: {}", stderr(&o));
+    let r = read_report(&dir);
+    assert_eq!(r["status"], "failed");
+    let n = r["campaigns"].as_u64().unwrap();
+    assert!(n >= 1);
+    assert_eq!(r["campaigns_failed"].as_u64(), Some(n), "{r}");
+    assert_eq!(r["lost_blocks"].as_u64(), Some(n), "one block lost per campaign: {r}");
+    assert_eq!(r["leaked_files"].as_u64(), Some(0), "{r}");
+    let e = stderr(&o);
+    assert!(e.contains(&format!("rigloop: the soak failed: {n} campaign(s) failed")), "{e}");
+    let first = &r["failures"][0];
+    assert!(first["error"].as_str().unwrap().contains("sequence gap"), "{first}");
+    let kept = PathBuf::from(first["run_dir"].as_str().unwrap());
+    assert!(kept.is_dir(), "a failed campaign's run directory is kept");
+    let captured = std::fs::read_to_string(kept.with_extension("stderr")).expect("its stderr is kept beside it");
+    assert!(captured.contains("sequence gap"), "{captured}");
+    assert_no_shm_of(&dir);
+}
