@@ -180,12 +180,12 @@ fn child_pid(parent: u32, name: &str) -> Option<u32> {
         .find(|p| std::fs::read_to_string(format!("/proc/{p}/comm")).map(|c| c.trim() == name).unwrap_or(false))
 }
 
-/// Starts thesis-4dof-nl paced at 20x real time (long enough to be interrupted mid-run) and
-/// returns once its plant has been running for a moment, with the plant's pid.
-fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
+/// Starts thesis-4dof-nl paced at `pace` times real time (20: long enough to be interrupted
+/// mid-run) and returns once its plant has been running for a moment, with the plant's pid.
+fn start_slow_run(id: u64, out: &Path, pace: &str) -> (std::process::Child, u32) {
     let c = command(
         id,
-        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"],
+        &["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", pace, "--wait", "event"],
         out,
     )
     .stdout(Stdio::piped())
@@ -208,18 +208,25 @@ fn start_slow_run(id: u64, out: &Path) -> (std::process::Child, u32) {
 }
 
 #[test]
-fn killed_plant_fails_the_run_and_leaves_no_shared_memory() {
+fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
-    let (c, plant) = start_slow_run(id, dir.path());
+    // the campaign is played to its end after the restart: faster than the interrupted runs
+    let (c, plant) = start_slow_run(id, dir.path(), "100");
     // SAFETY: plain kill(2) of the plant child found above.
     unsafe {
         libc_kill(plant as i32, 9);
     }
     let o = c.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
-    assert!(err.contains("plant"), "the message does not name the plant: {err}");
+    assert_eq!(o.status.code(), Some(0), "want the campaign recovered, stderr: {err}");
+    let j = json(&o);
+    // a real (not injected) crash: noticed, the processes restarted from the checkpoint
+    let faults = j["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!((faults[0]["process"].as_str(), faults[0]["kind"].as_str()), (Some("plant"), Some("killed")));
+    assert_eq!((faults[0]["injected"].as_bool(), faults[0]["recovered"].as_bool()), (Some(false), Some(true)));
+    assert_eq!(j["drive_digest"].as_str(), Some(solo_digest("thesis-4dof-nl").as_str()), "the recovered drive differs");
     assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the plant was killed");
 }
 
@@ -232,7 +239,7 @@ extern "C" {
 fn sigint_stops_the_run_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id();
-    let (c, _) = start_slow_run(id, dir.path());
+    let (c, _) = start_slow_run(id, dir.path(), "20");
     let supervisor = c.id();
     // SAFETY: plain kill(2) of the supervisor we started, with SIGINT (2) as Ctrl-C would send.
     unsafe {
