@@ -5,17 +5,19 @@
 //!
 //! | offset | size | field |
 //! | --- | --- | --- |
-//! | 0 | 8 | magic `RLFRF001` |
+//! | 0 | 8 | magic `RLFRF002` |
 //! | 8 | 4 + 4 | `n_out`, `n_in` (u32) |
 //! | 16 | 8 | `n`, samples per cycle (u64; lines are `0..=n/2`, line `k` at `k / (n dt)` Hz) |
 //! | 24 | 8 | `dt`, s (f64) |
 //! | 32 | 8 | `lines`: number of identified (active) lines stored (u64) |
 //! | 40 | | `n_out` output names then `n_in` input names, each a u32 byte length and UTF-8 |
 //! | | 4 * lines | the line indices (u32, increasing) |
-//! | | 12 * lines * n_out * n_in | per line, per (output, input) row-major: `Re H`, `Im H`, coherence (f32) |
+//! | | (4 n_out + 8 n_out n_in) * lines | per line: the coherence of each output (f32), then per (output, input) row-major `Re H`, `Im H` (f32) |
 //!
 //! 32-bit floats halve the size against f64 and keep seven significant digits, more than an
-//! identified FRF carries. Only active lines are stored.
+//! identified FRF carries. Only active lines are stored. The coherence is the multiple coherence
+//! of each output, so it is stored once per output, not once per pair. Files of the first
+//! version (`RLFRF001`: `Re H`, `Im H`, coherence per pair) are still read.
 
 use crate::frf_table::{FrfSeries, FrfTable};
 use crate::{RunDir, RunDirError};
@@ -23,7 +25,10 @@ use rigloop_estimator::FrfMatrix;
 use std::path::{Path, PathBuf};
 
 /// The file's first eight bytes.
-pub const MAGIC: &[u8; 8] = b"RLFRF001";
+pub const MAGIC: &[u8; 8] = b"RLFRF002";
+
+/// The first version's magic (coherence repeated per pair), still read.
+pub const MAGIC_V1: &[u8; 8] = b"RLFRF001";
 
 /// Most rows per (output, input) pair in the decimated `frf.csv`.
 pub const CSV_MAX_LINES: usize = 2048;
@@ -33,7 +38,7 @@ pub fn encode_frf_bin(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) ->
     let m = frf.n_out * frf.n_in;
     let active: Vec<u32> = (0..frf.lines()).filter(|&k| frf.active[k]).map(|k| k as u32).collect();
     let names: usize = outputs.iter().chain(inputs).map(|s| 4 + s.len()).sum();
-    let mut out = Vec::with_capacity(40 + names + active.len() * (4 + 12 * m));
+    let mut out = Vec::with_capacity(40 + names + active.len() * (4 + 4 * frf.n_out + 8 * m));
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&(frf.n_out as u32).to_le_bytes());
     out.extend_from_slice(&(frf.n_in as u32).to_le_bytes());
@@ -49,10 +54,13 @@ pub fn encode_frf_bin(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) ->
     }
     for &k in &active {
         let (h, c) = (frf.at(k as usize), frf.coherence_at(k as usize));
-        for p in 0..m {
-            out.extend_from_slice(&(h[p].re as f32).to_le_bytes());
-            out.extend_from_slice(&(h[p].im as f32).to_le_bytes());
-            out.extend_from_slice(&(c[p] as f32).to_le_bytes());
+        // the coherence of a row is the same for every input: its first entry
+        for o in 0..frf.n_out {
+            out.extend_from_slice(&(c[o * frf.n_in] as f32).to_le_bytes());
+        }
+        for z in &h[..m] {
+            out.extend_from_slice(&(z.re as f32).to_le_bytes());
+            out.extend_from_slice(&(z.im as f32).to_le_bytes());
         }
     }
     out
@@ -94,10 +102,14 @@ impl<'a> Cursor<'a> {
 /// errors name the file and the byte offset.
 pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError> {
     let mut c = Cursor { bytes, pos: 0, path };
-    if c.take(8, "the magic")? != MAGIC {
-        c.pos = 0;
-        return Err(c.err("not an rigloop FRF file (magic RLFRF001 missing)".into()));
-    }
+    let v1 = match c.take(8, "the magic")? {
+        m if m == MAGIC => false,
+        m if m == MAGIC_V1 => true,
+        _ => {
+            c.pos = 0;
+            return Err(c.err("not an rigloop FRF file (magic RLFRF002 or RLFRF001 missing)".into()));
+        }
+    };
     let n_out = c.u32("n_out")? as usize;
     let n_in = c.u32("n_in")? as usize;
     let n = c.u64("n")?;
@@ -108,7 +120,8 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
     let lines = c.u64("lines")?;
     let m = n_out.checked_mul(n_in).filter(|&m| m > 0).ok_or_else(|| c.err("no channels".into()))?;
     // Bound every count by the file size before allocating.
-    let need = lines.checked_mul(4 + 12 * m as u64).filter(|&b| b <= bytes.len() as u64);
+    let per_line = if v1 { 4 + 12 * m as u64 } else { 4 + 4 * n_out as u64 + 8 * m as u64 };
+    let need = lines.checked_mul(per_line).filter(|&b| b <= bytes.len() as u64);
     if need.is_none() || n_out + n_in > bytes.len() {
         return Err(c.err(format!("{lines} lines of {n_out} x {n_in} do not fit in {} bytes", bytes.len())));
     }
@@ -140,9 +153,16 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
             });
         }
     }
+    let mut row_coherence = vec![0.0; n_out];
     for _ in 0..lines {
-        for s in series.iter_mut() {
-            let (re, im, coh) = (c.f32("H")? as f64, c.f32("H")? as f64, c.f32("coherence")? as f64);
+        if !v1 {
+            for r in row_coherence.iter_mut() {
+                *r = c.f32("coherence")? as f64;
+            }
+        }
+        for (p, s) in series.iter_mut().enumerate() {
+            let (re, im) = (c.f32("H")? as f64, c.f32("H")? as f64);
+            let coh = if v1 { c.f32("coherence")? as f64 } else { row_coherence[p / n_in] };
             s.magnitude.push(re.hypot(im));
             s.phase_deg.push(im.atan2(re).to_degrees());
             s.coherence.push(coh);
@@ -218,7 +238,7 @@ mod tests {
         let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
         let bytes = encode_frf_bin(&f, &o, &i);
         let lines = (0..33).filter(|k| k % 3 != 1).count();
-        assert_eq!(bytes.len(), 40 + (4 + 1) + (4 + 2) + (4 + 1) + lines * (4 + 12 * 2));
+        assert_eq!(bytes.len(), 40 + (4 + 1) + (4 + 2) + (4 + 1) + lines * (4 + 4 * 2 + 8 * 2));
         let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
         let want = FrfTable::from_frf(&f, &o, &i);
         assert_eq!(back.series.len(), want.series.len());
@@ -230,6 +250,71 @@ mod tests {
                 assert!((a.coherence[r] - b.coherence[r]).abs() <= 1e-6);
             }
         }
+    }
+
+    /// A 2 x 2 FRF whose coherence differs per output and is repeated across the row's inputs.
+    fn mimo(n: usize) -> FrfMatrix {
+        let lines = n / 2 + 1;
+        let (n_out, n_in) = (2, 2);
+        let (mut h, mut coherence) = (Vec::new(), Vec::new());
+        for k in 0..lines {
+            for o in 0..n_out {
+                for i in 0..n_in {
+                    h.push(Complex64::new(1.0 + (o * 2 + i) as f64, 0.25 * k as f64 - i as f64));
+                    coherence.push(0.9 - 0.1 * o as f64 - 1e-3 * k as f64);
+                }
+            }
+        }
+        FrfMatrix { n_out, n_in, n, dt: 0.002, h, coherence, active: (0..lines).map(|k| k != 0).collect() }
+    }
+
+    #[test]
+    fn mimo_coherence_is_stored_once_per_output_and_read_back_per_pair() {
+        let f = mimo(32);
+        let (o, i) = (vec!["a".to_string(), "b".to_string()], vec!["f".to_string(), "r".to_string()]);
+        let bytes = encode_frf_bin(&f, &o, &i);
+        assert_eq!(bytes.len(), 40 + 4 * 4 + 4 + 16 * (4 + 4 * 2 + 8 * 4));
+        let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
+        let want = FrfTable::from_frf(&f, &o, &i);
+        for (a, b) in back.series.iter().zip(&want.series) {
+            for r in 0..a.freq_hz.len() {
+                assert!((a.coherence[r] - b.coherence[r]).abs() <= 1e-6, "{} {}: {r}", a.output, a.input);
+                assert!((a.magnitude[r] - b.magnitude[r]).abs() <= 1e-6 * b.magnitude[r]);
+            }
+        }
+    }
+
+    #[test]
+    fn first_version_files_are_still_read() {
+        // RLFRF001 by hand: per line and pair Re H, Im H, coherence.
+        let f = mimo(8);
+        let (o, i) = (vec!["a".to_string(), "b".to_string()], vec!["f".to_string(), "r".to_string()]);
+        let active: Vec<u32> = (1..5).collect();
+        let mut v1 = Vec::new();
+        v1.extend_from_slice(MAGIC_V1);
+        v1.extend_from_slice(&2u32.to_le_bytes());
+        v1.extend_from_slice(&2u32.to_le_bytes());
+        v1.extend_from_slice(&8u64.to_le_bytes());
+        v1.extend_from_slice(&0.002f64.to_le_bytes());
+        v1.extend_from_slice(&(active.len() as u64).to_le_bytes());
+        for s in o.iter().chain(&i) {
+            v1.extend_from_slice(&(s.len() as u32).to_le_bytes());
+            v1.extend_from_slice(s.as_bytes());
+        }
+        for k in &active {
+            v1.extend_from_slice(&k.to_le_bytes());
+        }
+        for &k in &active {
+            let (h, c) = (f.at(k as usize), f.coherence_at(k as usize));
+            for p in 0..4 {
+                for x in [h[p].re as f32, h[p].im as f32, c[p] as f32] {
+                    v1.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+        }
+        let old = parse_frf_bin(&v1, Path::new("old.bin")).unwrap();
+        let new = parse_frf_bin(&encode_frf_bin(&f, &o, &i), Path::new("new.bin")).unwrap();
+        assert_eq!(old, new);
     }
 
     #[test]

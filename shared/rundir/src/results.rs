@@ -52,9 +52,15 @@ impl RunDir {
         if let Some(f) = &setup.target.force {
             write_history(&self.force_drv(), dt, ins, f, TimeType::Drive)?;
         }
-        if let Some(c) = &setup.target.clean {
+        // Only when noise was added: a noise-free target would be written twice.
+        if let Some(c) = setup.target.clean.as_ref().filter(|c| !same_bits(c, &setup.target.values)) {
             write_history(&self.clean_target_rsp(), dt, outs, c, TimeType::Response)?;
         }
         Ok(())
     }
+}
+
+/// Whether two sample sets hold exactly the same numbers (bit patterns).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
 }
