@@ -15,7 +15,7 @@ use crate::load::{load, ScenarioArgs};
 use crate::prepare::prepare;
 use rigloop_ipc::heartbeat::Heartbeat;
 use rigloop_ipc::{cleanup, cleanup_stale_runs, RunIpc};
-use rigloop_protocol::{FaultSpec, Mode, ProcessArgs, Role, WaitMode};
+use rigloop_protocol::{FaultAction, FaultSpec, Mode, ProcessArgs, Role, WaitMode};
 use rigloop_rundir::{FaultRecord, Summary};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -531,6 +531,30 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             );
         }
         faults.push(fault);
+        // Faults injected in this generation that had not shown yet (a recorder stalled shortly
+        // before the estimator was killed): the restart ended them too, so they count as seen
+        // and recovered, at the moment the generation's failure was noticed.
+        for m in rigloop_ipc::inject::fired(dir.path(), pipeline.inject.len()) {
+            if accounted[m.index] || m.at_ns < started_ns {
+                continue;
+            }
+            accounted[m.index] = true;
+            let spec = &pipeline.inject[m.index];
+            restarts[spec.target.index()] += 1;
+            faults.push(FaultRecord {
+                process: spec.target.as_str().to_string(),
+                kind: match spec.action {
+                    FaultAction::Kill => "killed",
+                    FaultAction::Stall => "stalled",
+                }
+                .to_string(),
+                cycle: m.cycle,
+                block: Some(m.block),
+                injected: true,
+                recovered: true,
+                detected_after_ms: f.noticed_ns.saturating_sub(m.at_ns) as f64 / 1e6,
+            });
+        }
         // What the stricken processes left for their supervisor is stale now.
         for role in Role::ALL {
             let _ = std::fs::remove_file(dir.process_error(role.as_str()));

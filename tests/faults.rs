@@ -220,3 +220,29 @@ fn bad_specs_exit_2_naming_the_spec() {
         assert!(stderr(&o).contains(spec), "{spec}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn a_fault_ended_by_another_faults_restart_is_still_listed() {
+    // The recorder freezes at the first identification block; the estimator is killed at cycle 2,
+    // usually before the recorder's stall deadline: the restart ends the stall too, and both
+    // faults are listed (in either order: on a slow machine the stall may be noticed first).
+    let r = run_with(&["stall-recorder@cycle=0,block=0", "kill-estimator@cycle=2,block=1"]);
+    assert_eq!(r.output.status.code(), Some(0), "stderr: {}", stderr(&r.output));
+    let j: serde_json::Value = serde_json::from_slice(&r.output.stdout).expect("one JSON summary");
+    assert_eq!(j["drive_digest"], fault_free_digest());
+    let faults = j["faults"].as_array().expect("faults is a list");
+    let mut seen: Vec<(String, String, u64, u64)> = faults
+        .iter()
+        .map(|f| {
+            assert_eq!((f["injected"].as_bool(), f["recovered"].as_bool()), (Some(true), Some(true)), "{f}");
+            let s = |k: &str| f[k].as_str().unwrap().to_string();
+            (s("process"), s("kind"), f["cycle"].as_u64().unwrap(), f["block"].as_u64().unwrap())
+        })
+        .collect();
+    seen.sort();
+    assert_eq!(
+        seen,
+        vec![("estimator".into(), "killed".into(), 2, 1), ("recorder".into(), "stalled".into(), 0, 0)],
+        "{faults:?}"
+    );
+}
