@@ -201,11 +201,6 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
     }
     let exe =
         std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find the rigloop executable: {e}")))?;
-    if args.inject_random.is_some() && !run_supports_inject(&exe)? {
-        return Err(CliError::input(
-            "--inject-random needs `rigloop run --inject`, which this build of rigloop does not have",
-        ));
-    }
     let dir = soak_dir(args.out.as_deref())?;
     let campaigns_dir = dir.join("campaigns");
     std::fs::create_dir_all(&campaigns_dir)
@@ -494,16 +489,6 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
         eprintln!("rigloop: {message}");
     }
     Ok(code)
-}
-
-/// Whether `rigloop run` of this executable offers `--inject` (fault injection).
-fn run_supports_inject(exe: &Path) -> Result<bool, CliError> {
-    let out = Command::new(exe)
-        .args(["run", "--help"])
-        .stdin(Stdio::null())
-        .output()
-        .map_err(|e| CliError::runtime(format!("cannot start {} run --help: {e}", exe.display())))?;
-    Ok(String::from_utf8_lossy(&out.stdout).contains("--inject"))
 }
 
 /// The soak directory: `out` or `runs/soak-<UTC timestamp>`, absolute, absent or empty (exit 2

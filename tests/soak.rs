@@ -240,17 +240,8 @@ fn sigint_ends_the_soak_with_130_and_a_report() {
 }
 
 /// Whether this build's `rigloop run` can inject faults.
-fn run_has_inject() -> bool {
-    let o = Command::new(rigloop()).args(["run", "--help"]).output().unwrap();
-    String::from_utf8_lossy(&o.stdout).contains("--inject")
-}
-
 #[test]
 fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
-    if !run_has_inject() {
-        eprintln!("skipped: `rigloop run --help` does not mention --inject (fault injection is not in this build)");
-        return;
-    }
     let ipc = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().join("soak");
@@ -270,24 +261,6 @@ fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
         assert_eq!(r[k].as_u64(), Some(0), "{k}: {r}");
     }
     assert_no_shm_of(&dir);
-}
-
-#[test]
-fn inject_random_without_fault_injection_is_refused() {
-    if run_has_inject() {
-        eprintln!("skipped: this build's `rigloop run` has --inject (fault_soak_recovers_every_fault... covers it)");
-        return;
-    }
-    let ipc = tempfile::tempdir().unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let o = soak_cmd(
-        ipc.path(),
-        &["--duration", "10s", "--inject-random", "1", "--out", out.path().join("s").to_str().unwrap()],
-    )
-    .output()
-    .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--inject"), "{}", stderr(&o));
 }
 
 #[test]
