@@ -152,6 +152,8 @@ pub struct Campaign<'s> {
     accumulator: Option<H1Accumulator>,
     ident_drive: Vec<f64>,
     ident_response: Vec<f64>,
+    /// The identification plays (drive, measured periods), kept for a law that learns from them.
+    ident_plays: Vec<(Vec<f64>, Vec<f64>)>,
     frf: Option<FrfMatrix>,
     // iteration
     law: Option<Box<dyn CorrectionLaw>>,
@@ -190,6 +192,7 @@ impl<'s> Campaign<'s> {
             ident_drive: vec![0.0; n * n_in],
             ident_response: vec![0.0; n * n_out * scn.identification.periods as usize],
             plan,
+            ident_plays: Vec::new(),
             frf: None,
             law: None,
             drive: vec![0.0; n * n_in],
@@ -304,6 +307,9 @@ impl<'s> Campaign<'s> {
                 let len = request.measured as usize * self.setup.n * self.setup.n_out;
                 let acc = self.accumulator.as_mut().expect("identification keeps its accumulator");
                 acc.add(&request, &self.ident_drive, &self.ident_response[..len]);
+                if self.planner.wants_identification() {
+                    self.ident_plays.push((self.ident_drive.clone(), self.ident_response[..len].to_vec()));
+                }
                 if index + 1 < self.plan.requests.len() {
                     self.stage = Stage::Identify(index + 1);
                     return Ok(None);
@@ -312,6 +318,9 @@ impl<'s> Campaign<'s> {
                 self.release_identification();
                 let mut law = self.planner.plan(&frf, self.setup.scenario.cycle);
                 law.prepare(&self.setup.target.values);
+                for (drive, response) in std::mem::take(&mut self.ident_plays) {
+                    law.observe_identification(&drive, &response);
+                }
                 self.frf = Some(frf);
                 let t0 = std::time::Instant::now();
                 let first =

@@ -76,6 +76,14 @@ impl CampaignSetup {
                 ));
             }
         }
+        if scenario.iteration.structure.is_some() && (n_in, n_out) != (1, 1) {
+            return Err(invalid(
+                "iteration.structure",
+                format!(
+                    "declares a one-input, one-output lumped model, but the rig has {n_in} inputs and {n_out} outputs"
+                ),
+            ));
+        }
         let id = &scenario.identification;
         if let Some(r) = id.realisations {
             if id.mode == IdentMode::Mimo && (r as usize) < n_in {

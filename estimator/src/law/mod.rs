@@ -11,12 +11,14 @@ mod auto;
 mod fixed_frf;
 pub mod linconv;
 pub mod noise;
+pub mod restoring;
 
 pub use auto::AutoLaw;
 pub use fixed_frf::FixedFrfLaw;
+pub use restoring::RestoringForceLaw;
 
 use crate::frf::FrfMatrix;
-use rigloop_scenario::scenario::{CycleKind, IterationSpec, LawKind};
+use rigloop_scenario::scenario::{CycleKind, IterationSpec, LawKind, Structure};
 
 /// What a law sees of a cycle: the target, and the drive just played with its measured
 /// response (`None` before the first drive, when the drive is zero).
@@ -46,6 +48,13 @@ pub trait CorrectionLaw {
     /// in the same state as one that never stopped.
     fn prepare(&mut self, target: &[f64]) {
         let _ = target;
+    }
+
+    /// One identification play (handed over right after planning when the planner says
+    /// [`LawPlanner::wants_identification`]): its drive (one cycle, inputs interleaved) and its measured
+    /// periods (outputs interleaved, one cycle after the other).
+    fn observe_identification(&mut self, drive: &[f64], response: &[f64]) {
+        let _ = (drive, response);
     }
 
     /// The estimated noise floor per output channel, percent, when the law acts on it (known
@@ -151,12 +160,25 @@ pub struct LawPlanner {
     kind: LawKind,
     regularisation: f64,
     tolerance_pct: f64,
+    structure: Option<Structure>,
 }
 
 impl LawPlanner {
     /// A planner for `kind` with the relative Tikhonov regularisation `regularisation`.
     pub fn new(kind: LawKind, regularisation: f64) -> LawPlanner {
-        LawPlanner { kind, regularisation, tolerance_pct: 1.5 }
+        LawPlanner { kind, regularisation, tolerance_pct: 1.5, structure: None }
+    }
+
+    /// The same planner with a declared lumped structure (`iteration.structure`), which the
+    /// `restoring-force` law fits.
+    pub fn with_structure(self, structure: Option<Structure>) -> LawPlanner {
+        LawPlanner { structure, ..self }
+    }
+
+    /// True when the planned law learns from the identification plays (the campaign keeps
+    /// them for it).
+    pub fn wants_identification(&self) -> bool {
+        matches!(self.kind, LawKind::RestoringForce | LawKind::Auto) && self.structure.is_some()
     }
 
     /// The same planner with the campaign's tolerance (noise-aware laws compare their noise
@@ -167,7 +189,8 @@ impl LawPlanner {
 
     /// The planner a scenario's `[iteration]` section asks for.
     pub fn from_spec(spec: &IterationSpec) -> LawPlanner {
-        LawPlanner::new(spec.law, spec.regularisation).with_tolerance(spec.tolerance_pct)
+        let structure = spec.structure.as_ref().and_then(|s| Structure::parse(s).ok());
+        LawPlanner::new(spec.law, spec.regularisation).with_tolerance(spec.tolerance_pct).with_structure(structure)
     }
 
     /// The law kind this planner builds.
@@ -181,7 +204,13 @@ impl LawPlanner {
         let r = self.regularisation;
         match self.kind {
             LawKind::FixedFrf => Box::new(FixedFrfLaw::new(frf, r)),
-            LawKind::Padded | LawKind::Auto => Box::new(AutoLaw::new(self.kind, frf, cycle, r, self.tolerance_pct)),
+            LawKind::Padded => Box::new(AutoLaw::new(self.kind, frf, cycle, r, self.tolerance_pct)),
+            // A declared structure is the strongest knowledge of the rig there is: auto fits it.
+            LawKind::Auto | LawKind::RestoringForce => match self.structure {
+                Some(s) if frf.n_in == 1 && frf.n_out == 1 => Box::new(RestoringForceLaw::new(frf, s, cycle, r)),
+                // No structure declared (or a rig setup refuses for one): the usual auto law.
+                _ => Box::new(AutoLaw::new(LawKind::Auto, frf, cycle, r, self.tolerance_pct)),
+            },
         }
     }
 }

@@ -44,6 +44,7 @@ pub const KEYS: &[&str] = &[
     "iteration.max_iterations",
     "iteration.regularisation",
     "iteration.drive_limit",
+    "iteration.structure",
 ];
 
 /// True when `key` is a key of the schema; `model.params.<name>` is one for any name (the

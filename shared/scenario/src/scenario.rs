@@ -390,11 +390,14 @@ pub enum LawKind {
     /// noise floor), with a line search that backs off when the error grows.
     #[default]
     Auto,
+    /// A declared lumped restoring-force model (`iteration.structure`) fitted by least squares
+    /// to the played drives and measured responses, and inverted on the target.
+    RestoringForce,
 }
 
 impl LawKind {
     /// Every law, in the order `rigloop scenarios` documents them.
-    pub const ALL: &'static [LawKind] = &[LawKind::FixedFrf, LawKind::Padded, LawKind::Auto];
+    pub const ALL: &'static [LawKind] = &[LawKind::FixedFrf, LawKind::Padded, LawKind::Auto, LawKind::RestoringForce];
 
     /// The scenario spelling.
     pub fn as_str(self) -> &'static str {
@@ -402,6 +405,7 @@ impl LawKind {
             LawKind::FixedFrf => "fixed-frf",
             LawKind::Padded => "padded",
             LawKind::Auto => "auto",
+            LawKind::RestoringForce => "restoring-force",
         }
     }
 }
@@ -434,6 +438,144 @@ pub struct IterationSpec {
     /// Peak drive per input; a drive over it is never played.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drive_limit: Option<Vec<f64>>,
+    /// The declared lumped structure of a one-input, one-output rig, for the `restoring-force`
+    /// law: a preset name or a list of term names ([`Structure`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structure: Option<StructureSpec>,
+}
+
+/// `iteration.structure` as written: a preset name (`"sdof-cubic"`) or a list of term names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum StructureSpec {
+    /// A preset: `sdof-linear` or `sdof-cubic`.
+    Preset(String),
+    /// Term names, see [`Term`].
+    Terms(Vec<String>),
+}
+
+/// One lumped term of a declared restoring-force model `f = sum theta_j phi_j(y, v, a)` of the
+/// measured response `y`, its velocity `v` and acceleration `a`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Term {
+    /// `a`: a mass.
+    Acceleration,
+    /// `v`: a linear damper.
+    Velocity,
+    /// `y`: a linear spring.
+    Displacement,
+    /// `y^3`: a cubic spring.
+    CubicDisplacement,
+    /// `y|y|`: a quadratic spring.
+    QuadraticDisplacement,
+    /// `v^3`: a cubic damper.
+    CubicVelocity,
+    /// `v|v|`: a quadratic damper.
+    QuadraticVelocity,
+    /// `1`: a constant force (preload).
+    Constant,
+}
+
+impl Term {
+    /// Every term, in the order a [`Structure`] holds them.
+    pub const ALL: [Term; 8] = [
+        Term::Acceleration,
+        Term::Velocity,
+        Term::Displacement,
+        Term::CubicDisplacement,
+        Term::QuadraticDisplacement,
+        Term::CubicVelocity,
+        Term::QuadraticVelocity,
+        Term::Constant,
+    ];
+
+    /// The scenario spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Term::Acceleration => "a",
+            Term::Velocity => "v",
+            Term::Displacement => "y",
+            Term::CubicDisplacement => "y^3",
+            Term::QuadraticDisplacement => "y|y|",
+            Term::CubicVelocity => "v^3",
+            Term::QuadraticVelocity => "v|v|",
+            Term::Constant => "1",
+        }
+    }
+
+    /// True for the terms linear in the response (`a`, `v`, `y`, `1`): small identification
+    /// plays determine these, never a nonlinear one.
+    pub fn is_linear(self) -> bool {
+        matches!(self, Term::Acceleration | Term::Velocity | Term::Displacement | Term::Constant)
+    }
+
+    /// The term's value at response `y`, velocity `v`, acceleration `a`.
+    pub fn eval(self, y: f64, v: f64, a: f64) -> f64 {
+        match self {
+            Term::Acceleration => a,
+            Term::Velocity => v,
+            Term::Displacement => y,
+            Term::CubicDisplacement => y * y * y,
+            Term::QuadraticDisplacement => y * y.abs(),
+            Term::CubicVelocity => v * v * v,
+            Term::QuadraticVelocity => v * v.abs(),
+            Term::Constant => 1.0,
+        }
+    }
+}
+
+/// A declared set of [`Term`]s (a bit set, so laws and planners stay `Copy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Structure {
+    bits: u8,
+}
+
+impl Structure {
+    /// The structure `spec` names, or why not (one sentence for `iteration.structure`).
+    pub fn parse(spec: &StructureSpec) -> Result<Structure, String> {
+        let names: Vec<&str> = match spec {
+            StructureSpec::Preset(p) => match p.as_str() {
+                "sdof-linear" => vec!["a", "v", "y"],
+                "sdof-cubic" => vec!["a", "v", "y", "y^3"],
+                other => {
+                    return Err(format!(
+                        "unknown preset '{other}' (known: \"sdof-linear\", \"sdof-cubic\", or a list of terms)"
+                    ))
+                }
+            },
+            StructureSpec::Terms(t) => t.iter().map(String::as_str).collect(),
+        };
+        let mut bits = 0u8;
+        for name in names {
+            let Some(i) = Term::ALL.iter().position(|t| t.as_str() == name) else {
+                let known: Vec<&str> = Term::ALL.iter().map(|t| t.as_str()).collect();
+                return Err(format!("unknown term '{name}' (known: {})", known.join(", ")));
+            };
+            if bits & (1 << i) != 0 {
+                return Err(format!("term '{name}' is listed twice"));
+            }
+            bits |= 1 << i;
+        }
+        if bits == 0 {
+            return Err("declares no term".into());
+        }
+        Ok(Structure { bits })
+    }
+
+    /// The declared terms, in [`Term::ALL`] order.
+    pub fn terms(self) -> impl Iterator<Item = Term> {
+        Term::ALL.into_iter().enumerate().filter(move |(i, _)| self.bits & (1 << i) != 0).map(|(_, t)| t)
+    }
+
+    /// How many terms are declared.
+    pub fn len(self) -> usize {
+        self.bits.count_ones() as usize
+    }
+
+    /// True when no term is declared.
+    pub fn is_empty(self) -> bool {
+        self.bits == 0
+    }
 }
 
 impl Default for IterationSpec {
@@ -447,6 +589,7 @@ impl Default for IterationSpec {
             max_iterations: default_max_iterations(),
             regularisation: default_regularisation(),
             drive_limit: None,
+            structure: None,
         }
     }
 }
@@ -691,6 +834,21 @@ impl Scenario {
             if let Some(x) = l.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
                 return bad("iteration.drive_limit", format!("entries must be positive numbers, not {x}"));
             }
+        }
+        match &it.structure {
+            Some(spec) => {
+                if let Err(m) = Structure::parse(spec) {
+                    return bad("iteration.structure", m);
+                }
+            }
+            None if it.law == LawKind::RestoringForce => {
+                return bad(
+                    "iteration.structure",
+                    "is required by law = \"restoring-force\" (for example \"sdof-cubic\" or [\"a\", \"v\", \"y\", \"y^3\"])"
+                        .into(),
+                )
+            }
+            None => {}
         }
         Ok(())
     }
