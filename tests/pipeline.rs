@@ -330,3 +330,18 @@ fn auto_law_run_equals_solo() {
     assert_eq!(run["drive_digest"], solo["drive_digest"]);
     assert_eq!(run["history"], solo["history"]);
 }
+
+#[test]
+fn restoring_force_law_run_equals_solo() {
+    let sets = ["--set", "iteration.law=\"restoring-force\"", "--set", "iteration.structure=\"sdof-cubic\""];
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec!["solo", "--scenario", "thesis-1dof-nl-cosine"];
+    args.extend_from_slice(&sets);
+    let o = command(0, &args, dir.path()).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "solo failed: {}", String::from_utf8_lossy(&o.stderr));
+    let solo = json(&o);
+    assert_eq!(solo["law"], "restoring-force");
+    let run = run_ok("thesis-1dof-nl-cosine", &sets);
+    assert_eq!(run["drive_digest"], solo["drive_digest"], "three processes drive differently from one");
+    assert_eq!(run["iterations"], solo["iterations"]);
+}

@@ -16,7 +16,8 @@
 //! cycle piles it up there.
 //!
 //! Velocities and accelerations are derived from the measured channel numerically, as a lab
-//! would (central differences, see [`Differentiator`]). Every play counts with the weight of its
+//! would (central differences, [`central_differences`], fitted in the hat-weighted form of
+//! `Differentiator`). Every play counts with the weight of its
 //! drive's energy (a relative least-squares fit), so the small identification plays pin the
 //! linear terms and the cycles played at the operating level the nonlinear ones. The normal
 //! equations are accumulated (a few numbers), which is also the law's checkpointed state.
@@ -41,8 +42,8 @@ const MAX_TERMS: usize = Term::ALL.len();
 /// Relative ridge of the normalised normal equations (keeps a collinear pair solvable).
 const RIDGE: f64 = 1e-10;
 
-/// Derives velocity and acceleration from a measured channel, and applies the hat weights
-/// `S x[t] = (x[t-1] + 4 x[t] + x[t+1]) / 6` and their inverse.
+/// The hat weights `S x[t] = (x[t-1] + 4 x[t] + x[t+1]) / 6` and their inverse, with the
+/// derivatives of [`central_differences`].
 ///
 /// The rig's actuator follows its drive samples linearly between them (first-order hold), and
 /// for such a force the central second difference of the response is exactly the hat-weighted
@@ -68,26 +69,6 @@ impl Differentiator {
         let fft = CycleFft::new(n);
         let lines = fft.lines();
         Differentiator { periodic, dt, fft, spec: vec![Complex64::new(0.0, 0.0); lines], c_prime: vec![0.0; n] }
-    }
-
-    /// `v = y'` (central differences) and `a = D2 y` of one cycle `y`.
-    fn derive(&mut self, y: &[f64], v: &mut [f64], a: &mut [f64]) {
-        let n = y.len();
-        let dt = self.dt;
-        if n < 3 {
-            v.iter_mut().for_each(|x| *x = 0.0);
-            a.iter_mut().for_each(|x| *x = 0.0);
-            return;
-        }
-        for t in 1..n - 1 {
-            v[t] = (y[t + 1] - y[t - 1]) / (2.0 * dt);
-            a[t] = (y[t + 1] - 2.0 * y[t] + y[t - 1]) / (dt * dt);
-        }
-        // One-sided second-order differences at the ends.
-        v[0] = (-3.0 * y[0] + 4.0 * y[1] - y[2]) / (2.0 * dt);
-        v[n - 1] = (3.0 * y[n - 1] - 4.0 * y[n - 2] + y[n - 3]) / (2.0 * dt);
-        a[0] = a[1];
-        a[n - 1] = a[n - 2];
     }
 
     /// Solves `S x = r` for `x` in place: circularly on periodic cycles (the drive repeats),
@@ -130,6 +111,26 @@ impl Differentiator {
             }
         }
     }
+}
+
+/// `v = y'` (central differences) and `a = D2 y` (the central second difference) of one
+/// cycle `y` sampled at `dt`; one-sided at the cycle's ends, never wrapping around it.
+pub fn central_differences(y: &[f64], dt: f64, v: &mut [f64], a: &mut [f64]) {
+    let n = y.len();
+    if n < 3 {
+        v.iter_mut().for_each(|x| *x = 0.0);
+        a.iter_mut().for_each(|x| *x = 0.0);
+        return;
+    }
+    for t in 1..n - 1 {
+        v[t] = (y[t + 1] - y[t - 1]) / (2.0 * dt);
+        a[t] = (y[t + 1] - 2.0 * y[t] + y[t - 1]) / (dt * dt);
+    }
+    // One-sided second-order differences at the ends.
+    v[0] = (-3.0 * y[0] + 4.0 * y[1] - y[2]) / (2.0 * dt);
+    v[n - 1] = (3.0 * y[n - 1] - 4.0 * y[n - 2] + y[n - 3]) / (2.0 * dt);
+    a[0] = a[1];
+    a[n - 1] = a[n - 2];
 }
 
 fn hat(x: &[f64], t: usize) -> f64 {
@@ -329,7 +330,7 @@ impl CorrectionLaw for RestoringForceLaw {
 
     fn prepare(&mut self, target: &[f64]) {
         self.frf_step.prepare(target);
-        self.diff.derive(target, &mut self.v, &mut self.a);
+        central_differences(target, self.diff.dt, &mut self.v, &mut self.a);
         let p = self.fit.terms().len();
         for t in 0..target.len() {
             for (j, term) in self.fit.terms().iter().enumerate() {
@@ -341,7 +342,7 @@ impl CorrectionLaw for RestoringForceLaw {
     fn observe_identification(&mut self, drive: &[f64], response: &[f64]) {
         let n = drive.len();
         for y in response.chunks_exact(n) {
-            self.diff.derive(y, &mut self.v, &mut self.a);
+            central_differences(y, self.diff.dt, &mut self.v, &mut self.a);
             self.fit.add(drive, y, &self.v, &self.a);
         }
     }
@@ -353,7 +354,7 @@ impl CorrectionLaw for RestoringForceLaw {
             // plays are small by design: they pin the linear terms, never a nonlinear one.
             None => self.fit.solve_subset(Term::is_linear, &mut self.theta),
             Some(y) => {
-                self.diff.derive(y, &mut self.v, &mut self.a);
+                central_differences(y, self.diff.dt, &mut self.v, &mut self.a);
                 self.fit.add(cycle.drive, y, &self.v, &self.a);
                 self.fit.solve(&mut self.theta)
             }
