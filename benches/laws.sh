@@ -12,6 +12,11 @@ for s in thesis-2dof-lin thesis-2dof-nl thesis-4dof-lin thesis-4dof-nl thesis-2d
     thesis-1dof-nl-random thesis-1dof-nl-chirp thesis-1dof-nl-cosine; do
     row "$s" --scenario "$s"
 done
+# The cubic 1-DOF rows again with the structure declared: auto then fits and inverts it
+# (the restoring-force law); fixed-frf ignores the declaration.
+for s in thesis-1dof-nl-random thesis-1dof-nl-chirp thesis-1dof-nl-cosine; do
+    row "$s, structure sdof-cubic" --scenario "$s" --set 'iteration.structure="sdof-cubic"'
+done
 for seed in 1 2 3; do
     for band in 20 30; do
         row "halfcar-3x seed $seed 0-$band Hz" --config benches/laws/halfcar-3x.toml --set "seed=$seed" \
