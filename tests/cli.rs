@@ -325,3 +325,30 @@ fn compare_runs_every_law_side_by_side_and_auto_is_the_default_law() {
     assert_eq!(json(&out)["law"], "auto", "{}", stderr(&out));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn restoring_force_structure_is_checked_naming_the_key() {
+    let law = "iteration.law=\"restoring-force\"";
+    for (sets, says) in [
+        (vec![law], "is required by law = \"restoring-force\""),
+        (vec![law, "iteration.structure=[\"a\", \"y^4\"]"], "unknown term 'y^4'"),
+        (vec![law, "iteration.structure=\"sdof-quintic\""], "unknown preset 'sdof-quintic'"),
+        (vec![law, "iteration.structure=[\"y\", \"y\"]"], "listed twice"),
+    ] {
+        let mut args = vec!["solo", "--scenario", "thesis-1dof-nl-cosine", "--quiet"];
+        for s in &sets {
+            args.extend(["--set", s]);
+        }
+        let out = rigloop(&args);
+        assert_eq!(out.status.code(), Some(2), "{sets:?}");
+        let err = stderr(&out);
+        assert!(err.contains("iteration.structure") && err.contains(says), "{sets:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one sentence: {err}");
+    }
+    // a lumped one-input, one-output structure on the two-output quarter car
+    let out =
+        rigloop(&["solo", "--scenario", "thesis-2dof-nl", "--quiet", "--set", "iteration.structure=\"sdof-cubic\""]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(err.contains("iteration.structure") && err.contains("2 outputs"), "{err}");
+}

@@ -166,9 +166,10 @@ impl RestoringFit {
     /// `a`, in the hat-weighted form `S f = theta_a a + sum_j theta_j S phi_j` on the interior
     /// samples, weighted by the inverse of the drive's energy. A zero or non-finite cycle is
     /// skipped.
+    #[allow(clippy::needless_range_loop)]
     pub fn add(&mut self, f: &[f64], y: &[f64], v: &[f64], a: &[f64]) {
         let energy: f64 = f.iter().map(|x| x * x).sum();
-        if !(energy > 0.0 && energy.is_finite()) || !y.iter().chain(v).chain(a).all(|x| x.is_finite()) {
+        if !(energy > 0.0 && energy.is_finite() && y.iter().chain(v).chain(a).all(|x| x.is_finite())) {
             return;
         }
         let w = 1.0 / energy;
@@ -201,6 +202,7 @@ impl RestoringFit {
     }
 
     /// The least-squares parameters of the terms `keep` selects, the others held at zero.
+    #[allow(clippy::needless_range_loop)]
     pub fn solve_subset(&self, keep: impl Fn(Term) -> bool, theta: &mut [f64]) -> Option<()> {
         let full = self.terms.len();
         if self.plays == 0 {
@@ -328,6 +330,7 @@ impl CorrectionLaw for RestoringForceLaw {
         LawKind::RestoringForce
     }
 
+    #[allow(clippy::needless_range_loop)]
     fn prepare(&mut self, target: &[f64]) {
         self.frf_step.prepare(target);
         central_differences(target, self.diff.dt, &mut self.v, &mut self.a);

@@ -81,6 +81,7 @@ fn the_unset_key_list_is_the_schema() {
             Override::parse_set("identification.dc_offset=1.0").unwrap(),
             Override::parse_set("iteration.first_gain=0.5").unwrap(),
             Override::parse_set("iteration.drive_limit=[1.0e5]").unwrap(),
+            Override::parse_set("iteration.structure=\"sdof-cubic\"").unwrap(),
             Override::parse_set("target.file=\"x.rsp\"").unwrap(),
             Override::parse_set("model.params.ks=1.0").unwrap(),
         ],
