@@ -70,6 +70,10 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let outcome = run_prepared(prepared, &mut progress)?;
     progress.finish();
     let run_dir = dir.path().display().to_string();
+    if !args.quiet {
+        // long cycles take seconds to write: say what is going on
+        eprintln!("{}: writing the run directory {run_dir}", outcome.prepared.setup.scenario.name);
+    }
     let summary = write_run_dir(&dir, &outcome, || {
         let mut s = Summary::new(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir);
         outcome.prepared.annotate(&mut s);

@@ -105,8 +105,8 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     // written with fsync: a slow disk must not look like a stall
     let save = |campaign: &Campaign<'_>| -> Result<(), EstimatorError> {
         rigloop_ipc::heartbeat::busy(|| -> Result<(), EstimatorError> {
-            if let Some(bytes) = campaign.checkpoint() {
-                rigloop_rundir::write_atomic(&checkpoint, &bytes)?;
+            if campaign.checkpointable() {
+                rigloop_rundir::write_atomic_with(&checkpoint, |w| campaign.write_checkpoint(w).map(|_| ()))?;
             }
             Ok(())
         })
@@ -154,6 +154,9 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let result = campaign.finish();
     rig.finish(Duration::from_secs(5))?;
     rigloop_ipc::heartbeat::beat();
+    if !args.quiet {
+        eprintln!("{name}: writing the results to {}", args.run_dir.display());
+    }
     rigloop_ipc::heartbeat::busy(|| dir.write_results(&setup, &result, &channels, Convergence::Recorded))?;
     let summary = Summary::new(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;

@@ -30,14 +30,34 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-struct Writer(Vec<u8>);
+/// Streams the body to a sink, hashing it on the way, so a large checkpoint (the FRF of a long
+/// cycle is hundreds of MB) is never held in memory a second time.
+struct Writer<W: std::io::Write> {
+    sink: W,
+    hash: u64,
+    error: Option<std::io::Error>,
+}
 
-impl Writer {
+impl<W: std::io::Write> Writer<W> {
+    fn raw(&mut self, b: &[u8]) {
+        if self.error.is_none() {
+            if let Err(e) = self.sink.write_all(b) {
+                self.error = Some(e);
+            }
+        }
+    }
+    fn put(&mut self, b: &[u8]) {
+        for x in b {
+            self.hash ^= *x as u64;
+            self.hash = self.hash.wrapping_mul(0x0100_0000_01b3);
+        }
+        self.raw(b);
+    }
     fn u64(&mut self, x: u64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
+        self.put(&x.to_le_bytes());
     }
     fn f64(&mut self, x: f64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
+        self.put(&x.to_le_bytes());
     }
     fn f64s(&mut self, xs: &[f64]) {
         self.u64(xs.len() as u64);
@@ -47,7 +67,7 @@ impl Writer {
     }
     fn bytes(&mut self, b: &[u8]) {
         self.u64(b.len() as u64);
-        self.0.extend_from_slice(b);
+        self.put(b);
     }
 }
 
@@ -128,15 +148,30 @@ impl<'s> Campaign<'s> {
         self.frf.is_some() && !matches!(self.stage, Stage::Identify(_))
     }
 
+    /// Whether there is a state to save: past identification and no play pending.
+    pub fn checkpointable(&self) -> bool {
+        self.identified() && self.pending.is_none()
+    }
+
     /// The campaign's state between plays as bytes (see the module documentation); `None`
     /// during identification or with a play pending.
     pub fn checkpoint(&self) -> Option<Vec<u8>> {
-        if !self.identified() || self.pending.is_some() {
-            return None;
+        let mut out = Vec::new();
+        match self.write_checkpoint(&mut out) {
+            Ok(true) => Some(out),
+            _ => None,
         }
-        let frf = self.frf.as_ref()?;
+    }
+
+    /// Streams the checkpoint (the bytes of [`Campaign::checkpoint`]) into `sink`; `Ok(false)`,
+    /// writing nothing, when there is nothing to save yet.
+    pub fn write_checkpoint<W: std::io::Write>(&self, sink: W) -> std::io::Result<bool> {
+        let Some(frf) = self.frf.as_ref().filter(|_| self.checkpointable()) else {
+            return Ok(false);
+        };
         let (n, n_in, n_out) = (self.setup.n, self.setup.n_in, self.setup.n_out);
-        let mut w = Writer(Vec::with_capacity(64 + 8 * (4 * n * (n_in + n_out) + 3 * frf.h.len())));
+        let mut w = Writer { sink, hash: 0xcbf2_9ce4_8422_2325, error: None };
+        w.raw(MAGIC);
         w.u64(n as u64);
         w.u64(n_in as u64);
         w.u64(n_out as u64);
@@ -160,7 +195,10 @@ impl<'s> Campaign<'s> {
             w.f64(c.im);
         }
         w.f64s(&frf.coherence);
-        w.bytes(&frf.active.iter().map(|a| *a as u8).collect::<Vec<_>>());
+        w.u64(frf.active.len() as u64);
+        for a in &frf.active {
+            w.put(&[*a as u8]);
+        }
         w.u64(self.history.len() as u64);
         for r in &self.history {
             w.u64(r.iteration as u64);
@@ -170,11 +208,12 @@ impl<'s> Campaign<'s> {
             w.f64s(&r.error_pct);
         }
         w.bytes(&self.law.as_ref().map(|l| l.save_state()).unwrap_or_default());
-        let mut out = Vec::with_capacity(w.0.len() + 16);
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&w.0);
-        out.extend_from_slice(&fnv1a(&w.0).to_le_bytes());
-        Some(out)
+        let hash = w.hash;
+        w.raw(&hash.to_le_bytes());
+        match w.error {
+            Some(e) => Err(e),
+            None => w.sink.flush().map(|_| true),
+        }
     }
 
     /// A campaign on `setup` resumed from `bytes` (what [`Campaign::checkpoint`] returned for a
