@@ -1,5 +1,6 @@
 //! `rigloop bench latency`: two-process ping-pong of rigloop's block type over iceoryx2 beside
-//! a Unix-socket baseline; this binary re-executes itself as the pong side.
+//! a Unix-socket baseline (this binary re-executes itself as the pong side) and, with
+//! `--transport zenoh`, over Zenoh on loopback TCP (run by `rigloop-bridge`).
 
 use crate::error::CliError;
 use rigloop_latency::{self as bench, BenchOptions, PongArgs};
@@ -10,43 +11,79 @@ use std::process::Command;
 /// `transports` is the `--transport` list (`iceoryx2,uds`): the transports run alternately in
 /// rounds within one invocation, one result row each per size.
 pub fn latency(sizes: &str, iterations: u64, touch: &str, transports: &str, json: bool) -> Result<(), CliError> {
-    let mut opts = BenchOptions {
-        sizes: bench::parse_sizes(sizes).map_err(CliError::input)?,
-        transports: bench::parse_transports(transports).map_err(CliError::input)?,
-        ..BenchOptions::default()
-    };
+    // zenoh runs in rigloop-bridge (the only binary linking Zenoh); the others here
+    let names: Vec<&str> = transports.split(',').map(str::trim).collect();
+    let zenoh = names.contains(&"zenoh");
+    let local: Vec<&str> = names.iter().copied().filter(|n| *n != "zenoh").collect();
+    let sizes = bench::parse_sizes(sizes).map_err(CliError::input)?;
     if iterations == 0 {
         return Err(CliError::input("--iterations: must be at least 1"));
     }
-    opts.iterations = iterations as _;
-    opts.touch = touch.parse().map_err(CliError::input)?;
-    let exe = std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
-    install_stop_handlers();
-    let results = bench::latency(&opts, &|| {
-        let mut c = Command::new(&exe);
-        c.arg("bench-pong");
-        c
-    })
-    .map_err(CliError::runtime)?;
+    let touch: bench::Touch = touch.parse().map_err(CliError::input)?;
+    let mut rows: Vec<serde_json::Value> = Vec::new();
+    if !local.is_empty() || !zenoh {
+        let mut opts = BenchOptions {
+            sizes: sizes.clone(),
+            transports: bench::parse_transports(&local.join(",")).map_err(CliError::input)?,
+            ..BenchOptions::default()
+        };
+        opts.iterations = iterations as _;
+        opts.touch = touch;
+        let exe =
+            std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
+        install_stop_handlers();
+        let results = bench::latency(&opts, &|| {
+            let mut c = Command::new(&exe);
+            c.arg("bench-pong");
+            c
+        })
+        .map_err(CliError::runtime)?;
+        rows.extend(results.iter().map(|r| serde_json::to_value(r).unwrap_or_default()));
+    }
+    if zenoh {
+        rows.extend(zenoh_rows(&sizes, iterations, touch)?);
+    }
     if json {
-        println!("{}", serde_json::json!({ "results": results }));
+        println!("{}", serde_json::json!({ "results": rows }));
     } else {
         println!("transport touch     size_bytes     p50_ns     p99_ns    p999_ns     max_ns    count");
-        for r in results {
+        for r in rows {
             println!(
                 "{:<9} {:<5} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
-                r.transport,
-                r.touch.as_str(),
-                r.size_bytes,
-                r.p50_ns,
-                r.p99_ns,
-                r.p999_ns,
-                r.max_ns,
-                r.count
+                r["transport"].as_str().unwrap_or(""),
+                r["touch"].as_str().unwrap_or(""),
+                r["size_bytes"],
+                r["p50_ns"],
+                r["p99_ns"],
+                r["p999_ns"],
+                r["max_ns"],
+                r["count"]
             );
         }
     }
     Ok(())
+}
+
+/// The zenoh rows: `rigloop-bridge bench-latency` (ping here, pong in a second process, over
+/// loopback TCP), its JSON rows.
+fn zenoh_rows(sizes: &[usize], iterations: u64, touch: bench::Touch) -> Result<Vec<serde_json::Value>, CliError> {
+    let bin = crate::supervisor::binary_dir()?.join(crate::remote::BRIDGE);
+    let sizes: Vec<String> = sizes.iter().map(|s| s.to_string()).collect();
+    let o = Command::new(&bin)
+        .args(["bench-latency", "--sizes", &sizes.join(","), "--iterations", &iterations.to_string()])
+        .args(["--touch", touch.as_str()])
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| CliError::runtime(format!("cannot start {}: {e}", bin.display())))?;
+    if !o.status.success() {
+        return Err(CliError::runtime(format!(
+            "the zenoh benchmark failed: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        )));
+    }
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .map_err(|e| CliError::runtime(format!("the zenoh benchmark printed no JSON: {e}")))?;
+    Ok(v["results"].as_array().cloned().unwrap_or_default())
 }
 
 extern "C" fn on_stop(_sig: libc::c_int) {

@@ -11,6 +11,7 @@ pub mod load;
 pub mod outdir;
 pub mod prepare;
 pub mod progress;
+pub mod remote;
 pub mod report;
 pub mod resume;
 pub mod solo;

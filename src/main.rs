@@ -103,6 +103,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Serve campaigns for `rigloop run --rig` on this (rig) host: listen on LOCATOR, run each
+    /// campaign's plant here, one campaign after another, until SIGINT/SIGTERM (docs/remote.md).
+    RigHost {
+        /// Zenoh locator to listen on: `tcp/ADDR:PORT` (or `tls/ADDR:PORT` with TLS in --auth).
+        #[arg(long, value_name = "LOCATOR")]
+        listen: String,
+        /// Accept only campaigns with these credentials (TOML: user, password, optional TLS
+        /// certificate paths; docs/remote.md).
+        #[arg(long, value_name = "FILE")]
+        auth: Option<PathBuf>,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -130,7 +141,8 @@ enum BenchCommand {
         /// full: write and read every payload byte; none: only the header.
         #[arg(long, default_value = "full")]
         touch: String,
-        /// Transports to measure, alternating in rounds within this run: iceoryx2, uds or both.
+        /// Transports to measure: iceoryx2, uds (alternating in rounds within this run) and/or
+        /// zenoh (loopback TCP, measured after them by rigloop-bridge).
         #[arg(long, default_value = "iceoryx2,uds")]
         transport: String,
         /// Print one JSON object {"results": [..]} on stdout.
@@ -275,6 +287,7 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             rigloop::bench::latency(&sizes, iterations, &touch, &transport, json)?;
             Ok(0)
         }
+        Command::RigHost { listen, auth } => rigloop::remote::rig_host(&listen, auth.as_deref()),
         Command::BenchPong { args } => {
             rigloop::bench::pong(&args)?;
             Ok(0)

@@ -36,7 +36,7 @@ pub fn check(run_dir: &Path) -> Result<RunDir, CliError> {
         }
     }
     // what the dead run's processes left for their supervisor is stale now
-    for role in ["plant", "estimator", "recorder"] {
+    for role in ["plant", "estimator", "recorder", "bridge"] {
         let _ = std::fs::remove_file(dir.process_error(role));
     }
     let _ = std::fs::remove_file(dir.estimator_summary());

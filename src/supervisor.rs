@@ -49,6 +49,15 @@ pub struct PipelineArgs {
     /// estimator must report as lost blocks.
     #[arg(long, hide = true, value_name = "N")]
     pub test_skip_sequence: Option<u64>,
+    /// Run the plant on the rig host listening at LOCATOR (`tcp/ADDR:PORT` or `tls/ADDR:PORT`,
+    /// see `rigloop rig-host`); the estimator and recorder stay here. A lost connection or dead
+    /// rig host is reported within 5 s (exit 3).
+    #[arg(long, value_name = "LOCATOR")]
+    pub rig: Option<String>,
+    /// With --rig: credentials for the rig host (TOML: user, password, optional TLS paths;
+    /// docs/remote.md).
+    #[arg(long, value_name = "FILE")]
+    pub auth: Option<PathBuf>,
 }
 
 /// The pipeline binaries, in start order (the recorder first: the others wait for it).
@@ -212,7 +221,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let mode = if pipeline.mode == "paced" { Mode::Paced } else { Mode::Free };
     let wait = if pipeline.wait == "event" { WaitMode::Event } else { WaitMode::Spin };
     let bin_dir = binary_dir()?;
-    let bins: Vec<PathBuf> = PROCESSES.iter().map(|n| bin_dir.join(n)).collect();
+    let plant_side = crate::remote::PlantSide::new(pipeline.rig.as_deref(), pipeline.auth.as_deref())?;
+    let processes = plant_side.processes(PROCESSES);
+    let bins: Vec<PathBuf> = processes.iter().map(|n| bin_dir.join(n)).collect();
     if let Some(missing) = bins.iter().find(|b| !b.is_file()) {
         return Err(CliError::runtime(format!(
             "{} is missing: build the pipeline binaries with `cargo build --release --workspace --bins`",
@@ -276,8 +287,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     install_signal_handlers();
     let mut children = Vec::new();
     let mut spawn_error = None;
-    for (name, bin) in PROCESSES.iter().zip(&bins) {
+    for (name, bin) in processes.iter().zip(&bins) {
         match std::process::Command::new(bin)
+            .args(plant_side.args_for(name))
             .args(&args)
             .stdin(std::process::Stdio::null())
             .stdout(std::process::Stdio::null())
@@ -338,6 +350,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         let grant = |role| dir.read_rt_grant(role).map_err(CliError::runtime);
         summary.rt = Some(rigloop_rundir::RtSummary::merge(p, grant("plant")?, grant("estimator")?));
     }
+    plant_side.merge(&dir, &mut summary)?;
     summary.processes = 3;
     summary.run_dir = dir.path().display().to_string();
     summary.target_channels = target_channels;

@@ -90,6 +90,9 @@ pub struct Summary {
     /// Real-time hardening granted (run with `--rt` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rt: Option<crate::RtSummary>,
+    /// The rig host and the clock offset (run with `--rig` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<crate::RemoteSummary>,
 }
 
 /// How a measured target's columns were matched to the model's outputs (`docs/cli.md`).
@@ -175,6 +178,7 @@ impl Summary {
             }),
             warnings: Vec::new(),
             rt: None,
+            remote: None,
         }
     }
 

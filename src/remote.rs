@@ -1,0 +1,102 @@
+//! The rig on another host, seen from the root CLI (which does not link Zenoh): which binary
+//! takes the plant's place in `rigloop run` ([`PlantSide`]), `rigloop rig-host` (it becomes
+//! `rigloop-bridge host`), and merging the bridge's report into the summary. The Zenoh side
+//! lives in the `rigloop-remote` crate and its `rigloop-bridge` binary (docs/remote.md).
+
+use crate::error::CliError;
+use rigloop_rundir::{RunDir, Summary};
+use std::path::{Path, PathBuf};
+
+/// The Zenoh binary, beside the pipeline binaries.
+pub const BRIDGE: &str = "rigloop-bridge";
+
+/// Where the plant runs in `rigloop run`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PlantSide {
+    /// `rigloop-plant` on this host, as usual.
+    Local,
+    /// On the rig host at `rig` (`--rig`), reached through `rigloop-bridge relay`.
+    Remote {
+        /// The rig host's locator.
+        rig: String,
+        /// The `--auth` file, made absolute.
+        auth: Option<PathBuf>,
+    },
+}
+
+impl PlantSide {
+    /// From `--rig` and `--auth`.
+    pub fn new(rig: Option<&str>, auth: Option<&Path>) -> Result<PlantSide, CliError> {
+        match (rig, auth) {
+            (None, None) => Ok(PlantSide::Local),
+            (None, Some(_)) => Err(CliError::input("--auth applies only with --rig")),
+            (Some(rig), auth) => {
+                let auth = match auth {
+                    Some(a) if !a.is_file() => {
+                        return Err(CliError::input(format!("--auth {}: no such file", a.display())))
+                    }
+                    Some(a) => Some(std::fs::canonicalize(a).unwrap_or_else(|_| a.to_path_buf())),
+                    None => None,
+                };
+                Ok(PlantSide::Remote { rig: rig.to_string(), auth })
+            }
+        }
+    }
+
+    /// The binary started in the plant's place.
+    pub fn binary(&self) -> &'static str {
+        match self {
+            PlantSide::Local => "rigloop-plant",
+            PlantSide::Remote { .. } => BRIDGE,
+        }
+    }
+
+    /// The pipeline binaries in start order, with this plant side.
+    pub fn processes(&self, local: [&'static str; 3]) -> [&'static str; 3] {
+        local.map(|n| if n == "rigloop-plant" { self.binary() } else { n })
+    }
+
+    /// Arguments that go before the common process arguments of binary `name`.
+    pub fn args_for(&self, name: &str) -> Vec<String> {
+        match self {
+            PlantSide::Remote { rig, auth } if name == BRIDGE => {
+                let mut a = vec!["relay".to_string(), "--rig".into(), rig.clone()];
+                if let Some(p) = auth {
+                    a.extend(["--auth".into(), p.display().to_string()]);
+                }
+                a
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Adds the bridge's report (clock offset, `network_latency`) to the summary.
+    pub fn merge(&self, dir: &RunDir, summary: &mut Summary) -> Result<(), CliError> {
+        if *self == PlantSide::Local {
+            return Ok(());
+        }
+        let report = dir.read_remote().map_err(CliError::runtime)?;
+        summary.timing.get_or_insert_with(Default::default).insert("network_latency".into(), report.network_latency);
+        summary.remote = Some(report.remote);
+        Ok(())
+    }
+}
+
+/// `rigloop rig-host`: replaces this process with `rigloop-bridge host` (which links Zenoh).
+pub fn rig_host(listen: &str, auth: Option<&Path>) -> Result<u8, CliError> {
+    use std::os::unix::process::CommandExt as _;
+    let bin = crate::supervisor::binary_dir()?.join(BRIDGE);
+    if !bin.is_file() {
+        return Err(CliError::runtime(format!(
+            "{} is missing: build the pipeline binaries with `cargo build --release --workspace --bins`",
+            bin.display()
+        )));
+    }
+    let mut c = std::process::Command::new(&bin);
+    c.args(["host", "--listen", listen]);
+    if let Some(a) = auth {
+        c.arg("--auth").arg(a);
+    }
+    let e = c.exec();
+    Err(CliError::runtime(format!("cannot start {}: {e}", bin.display())))
+}

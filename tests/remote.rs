@@ -1,0 +1,300 @@
+//! The rig on another host, both sides on this machine over loopback TCP: `rigloop rig-host`
+//! and `rigloop run --rig`. Needs the release binaries beside `rigloop` (`cargo build --release
+//! --workspace --bins`), `rigloop-bridge` included. Each test uses its own free port and
+//! iceoryx2 root, and checks that neither side leaves shared memory behind.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+const SIGKILL: i32 = 9;
+const SIGTERM: i32 = 15;
+
+fn rigloop() -> PathBuf {
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
+    let dir = bin.parent().unwrap().to_path_buf();
+    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder", "rigloop-bridge"] {
+        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build with --workspace --bins", bin.display());
+    }
+    bin
+}
+
+fn run_id() -> u64 {
+    static N: AtomicU64 = AtomicU64::new(1);
+    (0x7e58u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// `/dev/shm` entries of run `id`, and its root directory below `root` if it is still there.
+fn leftovers(id: u64, root: &Path) -> Vec<String> {
+    let prefix = format!("rl{id:016x}_");
+    let mut left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    let r = root.join(format!("rl{id:016x}"));
+    if r.exists() {
+        left.push(r.display().to_string());
+    }
+    left
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !ok() {
+        assert!(start.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A running rig host and the lines it printed.
+struct RigHost {
+    child: Child,
+    lines: Arc<Mutex<Vec<String>>>,
+    locator: String,
+}
+
+impl RigHost {
+    fn start(port: u16, auth: Option<&Path>, root: &Path) -> RigHost {
+        let locator = format!("tcp/127.0.0.1:{port}");
+        let mut c = Command::new(rigloop());
+        c.args(["rig-host", "--listen", &locator]).env("RIGLOOP_IPC_ROOT", root);
+        if let Some(a) = auth {
+            c.arg("--auth").arg(a);
+        }
+        let mut child = c.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let l = lines.clone();
+        let err = child.stderr.take().unwrap();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                l.lock().unwrap().push(line);
+            }
+        });
+        let h = RigHost { child, lines, locator };
+        wait_for("the rig host to listen", Duration::from_secs(30), || h.printed("listening on"));
+        h
+    }
+
+    fn printed(&self, needle: &str) -> bool {
+        self.lines.lock().unwrap().iter().any(|l| l.contains(needle))
+    }
+
+    fn count(&self, needle: &str) -> usize {
+        self.lines.lock().unwrap().iter().filter(|l| l.contains(needle)).count()
+    }
+
+    /// The local run ids of the campaigns it served (from its log).
+    fn local_runs(&self) -> Vec<u64> {
+        self.lines
+            .lock()
+            .unwrap()
+            .iter()
+            .filter_map(|l| l.split("over local run ").nth(1))
+            .filter_map(|h| u64::from_str_radix(h.trim(), 16).ok())
+            .collect()
+    }
+
+    fn stop(mut self) -> Vec<String> {
+        unsafe { libc_kill(self.child.id() as i32, SIGTERM) };
+        let _ = self.child.wait();
+        let lines = self.lines.lock().unwrap().clone();
+        lines
+    }
+}
+
+impl Drop for RigHost {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn remote_command(scenario: &str, locator: &str, id: u64, out: &Path, root: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(rigloop());
+    c.args(["run", "--scenario", scenario, "--rig", locator, "--json", "--quiet", "--force"])
+        .args(["--run-id", &format!("{id:016x}"), "--out"])
+        .arg(out)
+        .args(extra)
+        .env("RIGLOOP_IPC_ROOT", root)
+        .stdin(Stdio::null());
+    c
+}
+
+fn solo_digest(scenario: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(rigloop())
+        .args(["solo", "--scenario", scenario, "--json", "--quiet", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    j["drive_digest"].as_str().unwrap().to_string()
+}
+
+fn write_auth(dir: &Path, name: &str, user: &str, password: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, format!("user = \"{user}\"\npassword = \"{password}\"\n")).unwrap();
+    p
+}
+
+#[test]
+fn a_remote_campaign_equals_solo_and_the_host_serves_the_next_one() {
+    let root = tempfile::tempdir().unwrap();
+    let host = RigHost::start(free_port(), None, root.path());
+    let solo = solo_digest("thesis-2dof-nl");
+    for round in 0..2 {
+        let out = tempfile::tempdir().unwrap();
+        let id = run_id();
+        let o = remote_command("thesis-2dof-nl", &host.locator, id, out.path(), root.path(), &[]).output().unwrap();
+        assert!(matches!(o.status.code(), Some(0 | 1)), "round {round}: {}", stderr(&o));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(j["drive_digest"].as_str().unwrap(), solo, "round {round}: the remote drive differs from solo");
+        for name in ["drive_latency", "response_latency", "network_latency"] {
+            assert!(j["timing"][name]["count"].as_u64().unwrap_or(0) > 0, "{name} is empty: {}", j["timing"]);
+        }
+        assert_eq!(j["remote"]["rig"], host.locator.as_str());
+        assert!(j["remote"]["clock_offset_ns"].is_i64(), "no clock offset: {}", j["remote"]);
+        assert!(j["remote"]["blocks"].as_u64().unwrap() > 0);
+        assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
+    }
+    wait_for("both campaigns to finish on the host", Duration::from_secs(20), || host.count("finished") == 2);
+    let runs = host.local_runs();
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory");
+    }
+    host.stop();
+}
+
+#[test]
+fn the_host_survives_a_workstation_that_dies_mid_play() {
+    let root = tempfile::tempdir().unwrap();
+    let host = RigHost::start(free_port(), None, root.path());
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id();
+    // a slow paced campaign, in its own process group so the whole workstation side can be killed
+    let mut c = remote_command(
+        "thesis-4dof-nl",
+        &host.locator,
+        id,
+        out.path(),
+        root.path(),
+        &["--mode", "paced", "--pace", "20", "--wait", "event"],
+    );
+    std::os::unix::process::CommandExt::process_group(&mut c, 0);
+    let child = c.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    std::thread::sleep(Duration::from_millis(1500));
+    unsafe { libc_kill(-(child.id() as i32), SIGKILL) };
+    let mut child = child;
+    let _ = child.wait();
+    wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("workstation disconnected"));
+    // the next campaign is served
+    let out2 = tempfile::tempdir().unwrap();
+    let id2 = run_id();
+    let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
+    wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
+    for r in host.local_runs() {
+        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory");
+    }
+    assert_eq!(leftovers(id2, root.path()), Vec::<String>::new());
+    host.stop();
+}
+
+#[test]
+fn wrong_credentials_are_refused_and_the_host_goes_on() {
+    let root = tempfile::tempdir().unwrap();
+    let secrets = tempfile::tempdir().unwrap();
+    let good = write_auth(secrets.path(), "good.toml", "operator", "right horse battery");
+    let bad = write_auth(secrets.path(), "bad.toml", "operator", "wrong");
+    let host = RigHost::start(free_port(), Some(&good), root.path());
+    for (what, auth) in [("a wrong password", Some(&bad)), ("no credentials", None)] {
+        let out = tempfile::tempdir().unwrap();
+        let id = run_id();
+        let mut c = remote_command("thesis-2dof-lin", &host.locator, id, out.path(), root.path(), &[]);
+        if let Some(a) = auth {
+            c.arg("--auth").arg(a);
+        }
+        let o = c.output().unwrap();
+        assert!(matches!(o.status.code(), Some(2 | 3)), "{what} was not refused: {}", stderr(&o));
+        assert!(stderr(&o).contains("cannot connect to the rig host"), "{what}: {}", stderr(&o));
+        assert_eq!(leftovers(id, root.path()), Vec::<String>::new());
+    }
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let o = remote_command("thesis-2dof-lin", &host.locator, id, out.path(), root.path(), &[])
+        .arg("--auth")
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "the right credentials were refused: {}", stderr(&o));
+    host.stop();
+}
+
+#[test]
+fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
+    let root = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let host = RigHost::start(port, None, root.path());
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id();
+    let child = remote_command(
+        "thesis-4dof-nl",
+        &host.locator,
+        id,
+        out.path(),
+        root.path(),
+        &["--mode", "paced", "--pace", "20", "--wait", "event"],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    std::thread::sleep(Duration::from_millis(1500));
+    let local = host.local_runs();
+    drop(host); // SIGKILL
+    let killed = Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let took = killed.elapsed();
+    assert_eq!(o.status.code(), Some(3), "stderr: {}", stderr(&o));
+    assert!(stderr(&o).contains("rig host"), "{}", stderr(&o));
+    // the stated deadline is 5 s; allow as much again for a loaded machine
+    assert!(took < Duration::from_secs(10), "the loss was reported after {took:?}");
+    assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
+    // a restarted rig host clears what the killed one left, and resume continues the campaign
+    let host = RigHost::start(port, None, root.path());
+    for r in local {
+        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the killed rig host's run was not cleaned");
+    }
+    let id2 = run_id();
+    let mut c = Command::new(rigloop());
+    c.args(["run", "--resume"])
+        .arg(out.path())
+        .args(["--rig", &host.locator, "--json", "--quiet", "--run-id", &format!("{id2:016x}")])
+        .env("RIGLOOP_IPC_ROOT", root.path());
+    let o = c.output().unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "resume failed: {}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["drive_digest"].as_str().unwrap(), solo_digest("thesis-4dof-nl"), "the resumed drive differs");
+    assert_eq!(leftovers(id2, root.path()), Vec::<String>::new());
+    host.stop();
+}
