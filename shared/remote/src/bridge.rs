@@ -157,7 +157,7 @@ fn sync_clock(session: &zenoh::Session, rig: &str) -> Result<ClockOffset, Remote
     let mut samples = Vec::with_capacity(CLOCK_ROUND_TRIPS);
     for _ in 0..CLOCK_ROUND_TRIPS {
         let t1 = monotonic_ns();
-        let replies = session.get(keys::CLOCK).timeout(LOSS_DEADLINE).wait().map_err(zerr("get clock"))?;
+        let replies = session.get(keys::CLOCK).consolidation(zenoh::query::ConsolidationMode::None).timeout(LOSS_DEADLINE).wait().map_err(zerr("get clock"))?;
         let Ok(reply) = replies.recv() else { break };
         let t3 = monotonic_ns();
         if let Ok(sample) = reply.result() {
@@ -199,6 +199,7 @@ fn start_campaign(session: &zenoh::Session, rig: &str, dir: &RunDir, args: &Proc
     let replies = session
         .get(keys::CAMPAIGN)
         .payload(encode_bundle(&files))
+        .consolidation(zenoh::query::ConsolidationMode::None)
         .timeout(CAMPAIGN_TIMEOUT)
         .wait()
         .map_err(zerr("get campaign"))?;

@@ -324,6 +324,8 @@ fn campaign(
         })
     });
     reply(CampaignReply { ok: true, code: 0, message: String::new() });
+    // dropping the query ends it (its final message), so the answer is not held back
+    drop(query);
     wait_matching(&status_pub, LOSS_DEADLINE);
 
     // Watch the plant, the client and the two relays.
