@@ -52,12 +52,12 @@ pub fn latency(sizes: &str, iterations: u64, touch: &str, transports: &str, json
                 "{:<9} {:<5} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
                 r["transport"].as_str().unwrap_or(""),
                 r["touch"].as_str().unwrap_or(""),
-                r["size_bytes"],
-                r["p50_ns"],
-                r["p99_ns"],
-                r["p999_ns"],
-                r["max_ns"],
-                r["count"]
+                r["size_bytes"].as_u64().unwrap_or(0),
+                r["p50_ns"].as_u64().unwrap_or(0),
+                r["p99_ns"].as_u64().unwrap_or(0),
+                r["p999_ns"].as_u64().unwrap_or(0),
+                r["max_ns"].as_u64().unwrap_or(0),
+                r["count"].as_u64().unwrap_or(0)
             );
         }
     }

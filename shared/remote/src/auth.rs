@@ -71,8 +71,10 @@ pub enum AuthError {
 impl AuthFile {
     /// Parses `text` (read from `path`, used in messages and to resolve relative paths).
     pub fn parse(text: &str, path: &Path) -> Result<AuthFile, AuthError> {
-        let mut a: AuthFile = toml::from_str(text)
-            .map_err(|e| AuthError::Parse { path: path.to_path_buf(), detail: e.to_string().trim().replace('\n', " ") })?;
+        let mut a: AuthFile = toml::from_str(text).map_err(|e| AuthError::Parse {
+            path: path.to_path_buf(),
+            detail: e.to_string().trim().replace('\n', " "),
+        })?;
         let field = |field, reason: &str| AuthError::Field { path: path.to_path_buf(), field, reason: reason.into() };
         if a.user.is_empty() || a.user.contains(':') || a.user.contains('\n') {
             return Err(field("user", "must be non-empty and hold no ':' or line break"));
@@ -103,7 +105,8 @@ impl AuthFile {
 
     /// Reads and parses the auth file at `path`.
     pub fn load(path: &Path) -> Result<AuthFile, AuthError> {
-        let text = std::fs::read_to_string(path).map_err(|source| AuthError::Read { path: path.to_path_buf(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| AuthError::Read { path: path.to_path_buf(), source })?;
         AuthFile::parse(&text, path)
     }
 
@@ -128,7 +131,8 @@ mod tests {
         assert!(e.contains("field user"), "{e}");
         let e = AuthFile::parse("user = \"a\"\npassword = \"x\"\npasswd = 1\n", p).unwrap_err().to_string();
         assert!(e.contains("passwd"), "{e}");
-        let e = AuthFile::parse("user = \"a\"\npassword = \"x\"\ntls_root_ca = \"ca.pem\"\n", p).unwrap_err().to_string();
+        let e =
+            AuthFile::parse("user = \"a\"\npassword = \"x\"\ntls_root_ca = \"ca.pem\"\n", p).unwrap_err().to_string();
         assert!(e.contains("tls_root_ca") && e.contains("/nonexistent/ca.pem"), "{e}");
     }
 }

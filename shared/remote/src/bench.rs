@@ -43,9 +43,16 @@ pub struct ZenohResult {
 
 /// A free loopback TCP port (bound and released; the race with other programs is accepted).
 pub fn free_port() -> Result<u16, RemoteError> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0")
-        .map_err(|source| RemoteError::Io { op: "binding", path: "127.0.0.1:0".into(), source })?;
-    l.local_addr().map(|a| a.port()).map_err(|source| RemoteError::Io { op: "binding", path: "127.0.0.1:0".into(), source })
+    let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(|source| RemoteError::Io {
+        op: "binding",
+        path: "127.0.0.1:0".into(),
+        source,
+    })?;
+    l.local_addr().map(|a| a.port()).map_err(|source| RemoteError::Io {
+        op: "binding",
+        path: "127.0.0.1:0".into(),
+        source,
+    })
 }
 
 struct Kill(std::process::Child);
@@ -58,7 +65,12 @@ impl Drop for Kill {
 
 /// Runs `iterations` measured round trips (plus `warmup`) per size; `touch_full` writes and
 /// reads every payload value.
-pub fn ping(sizes: &[usize], iterations: usize, warmup: usize, touch_full: bool) -> Result<Vec<ZenohResult>, RemoteError> {
+pub fn ping(
+    sizes: &[usize],
+    iterations: usize,
+    warmup: usize,
+    touch_full: bool,
+) -> Result<Vec<ZenohResult>, RemoteError> {
     let locator = format!("tcp/127.0.0.1:{}", free_port()?);
     let (session, _d) = open(Side::Host, &locator, None)?;
     let pong_sub = session.declare_subscriber(PONG).wait().map_err(zerr("declare_subscriber"))?;
@@ -68,7 +80,11 @@ pub fn ping(sizes: &[usize], iterations: usize, warmup: usize, touch_full: bool)
         .express(true)
         .wait()
         .map_err(zerr("declare_publisher"))?;
-    let exe = std::env::current_exe().map_err(|source| RemoteError::Io { op: "locating", path: "rigloop-bridge".into(), source })?;
+    let exe = std::env::current_exe().map_err(|source| RemoteError::Io {
+        op: "locating",
+        path: "rigloop-bridge".into(),
+        source,
+    })?;
     let _pong = Kill(
         Command::new(exe)
             .args(["bench-pong", &locator])

@@ -157,7 +157,12 @@ fn sync_clock(session: &zenoh::Session, rig: &str) -> Result<ClockOffset, Remote
     let mut samples = Vec::with_capacity(CLOCK_ROUND_TRIPS);
     for _ in 0..CLOCK_ROUND_TRIPS {
         let t1 = monotonic_ns();
-        let replies = session.get(keys::CLOCK).consolidation(zenoh::query::ConsolidationMode::None).timeout(LOSS_DEADLINE).wait().map_err(zerr("get clock"))?;
+        let replies = session
+            .get(keys::CLOCK)
+            .consolidation(zenoh::query::ConsolidationMode::None)
+            .timeout(LOSS_DEADLINE)
+            .wait()
+            .map_err(zerr("get clock"))?;
         let Ok(reply) = replies.recv() else { break };
         let t3 = monotonic_ns();
         if let Ok(sample) = reply.result() {
@@ -183,9 +188,8 @@ fn start_campaign(session: &zenoh::Session, rig: &str, dir: &RunDir, args: &Proc
         wait: if args.wait == WaitMode::Event { "event" } else { "spin" }.into(),
         rt_priority: args.rt_priority,
     };
-    let read = |p: std::path::PathBuf| {
-        std::fs::read(&p).map_err(|source| RemoteError::Io { op: "reading", path: p, source })
-    };
+    let read =
+        |p: std::path::PathBuf| std::fs::read(&p).map_err(|source| RemoteError::Io { op: "reading", path: p, source });
     let mut files = vec![
         ("settings.json".to_string(), serde_json::to_vec(&settings).unwrap_or_default()),
         ("scenario.toml".to_string(), read(dir.scenario_toml())?),
@@ -203,7 +207,8 @@ fn start_campaign(session: &zenoh::Session, rig: &str, dir: &RunDir, args: &Proc
         .timeout(CAMPAIGN_TIMEOUT)
         .wait()
         .map_err(zerr("get campaign"))?;
-    let no_answer = || RemoteError::NoAnswer { rig: rig.to_string(), what: "campaign", secs: CAMPAIGN_TIMEOUT.as_secs() };
+    let no_answer =
+        || RemoteError::NoAnswer { rig: rig.to_string(), what: "campaign", secs: CAMPAIGN_TIMEOUT.as_secs() };
     let reply = replies.recv().map_err(|_| no_answer())?;
     let sample = reply.result().map_err(|_| no_answer())?;
     let r: CampaignReply = serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| RemoteError::Host {

@@ -57,7 +57,8 @@ pub struct CampaignReply {
 }
 
 /// Names of hand-over files a campaign may carry (below `pipeline/`), besides `scenario.toml`.
-pub const HANDOVER_FILES: [&str; 5] = ["channels.json", "target.f64", "clean_target.f64", "force.f64", "sensor_noise.f64"];
+pub const HANDOVER_FILES: [&str; 5] =
+    ["channels.json", "target.f64", "clean_target.f64", "force.f64", "sensor_noise.f64"];
 
 static STOP: AtomicI32 = AtomicI32::new(0);
 
@@ -370,7 +371,8 @@ fn campaign(
     }
     halt.store(true, Ordering::SeqCst);
     if let Some((code, message)) = &failure {
-        let body = serde_json::to_vec(&CampaignReply { ok: false, code: *code, message: message.clone() }).unwrap_or_default();
+        let body =
+            serde_json::to_vec(&CampaignReply { ok: false, code: *code, message: message.clone() }).unwrap_or_default();
         let _ = status_pub.put(body).wait();
     }
     // the guard kills the plant (if alive), removes its shared memory and the run directory
@@ -404,12 +406,16 @@ fn break_on(failure: &mut Option<(u8, String)>, result: Option<&Result<(), Remot
 }
 
 /// Waits (checking `halt`) until `connect(timeout)` succeeds, up to the handshake timeout.
-fn handshake(halt: &AtomicBool, mut connect: impl FnMut(Duration) -> Result<(), IpcError>) -> Result<bool, RemoteError> {
+fn handshake(
+    halt: &AtomicBool,
+    mut connect: impl FnMut(Duration) -> Result<(), IpcError>,
+) -> Result<bool, RemoteError> {
     let start = Instant::now();
     loop {
         match connect(POLL) {
             Ok(()) => return Ok(true),
-            Err(IpcError::HandshakeTimeout { .. }) if !halt.load(Ordering::SeqCst) && start.elapsed() < HANDSHAKE_TIMEOUT => {}
+            Err(IpcError::HandshakeTimeout { .. })
+                if !halt.load(Ordering::SeqCst) && start.elapsed() < HANDSHAKE_TIMEOUT => {}
             Err(IpcError::HandshakeTimeout { .. }) if halt.load(Ordering::SeqCst) => return Ok(false),
             Err(e) => return Err(e.into()),
         }
@@ -503,7 +509,8 @@ mod tests {
 
     #[test]
     fn requests_are_checked() {
-        let settings = CampaignSettings { run_id: 5, mode: "free".into(), pace: 1.0, wait: "spin".into(), rt_priority: None };
+        let settings =
+            CampaignSettings { run_id: 5, mode: "free".into(), pace: 1.0, wait: "spin".into(), rt_priority: None };
         let s = serde_json::to_vec(&settings).unwrap();
         let ok = encode_bundle(&[
             ("settings.json".into(), s.clone()),

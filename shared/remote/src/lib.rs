@@ -29,7 +29,9 @@ pub enum RemoteError {
     #[error(transparent)]
     Session(#[from] session::SessionError),
     /// The workstation could not reach the rig host, or the rig host refused it.
-    #[error("cannot connect to the rig host at {rig} (it is not running there, or it refused these credentials): {detail}")]
+    #[error(
+        "cannot connect to the rig host at {rig} (it is not running there, or it refused these credentials): {detail}"
+    )]
     Connect {
         /// The rig host's locator.
         rig: String,

@@ -54,7 +54,9 @@ pub enum SessionError {
     #[error("locator {0:?} is not tcp/ADDR:PORT or tls/ADDR:PORT")]
     Locator(String),
     /// A `tls/` locator without TLS material in the auth file.
-    #[error("locator {0} needs an --auth file with tls_root_ca (and, on the rig host, tls_certificate and tls_private_key)")]
+    #[error(
+        "locator {0} needs an --auth file with tls_root_ca (and, on the rig host, tls_certificate and tls_private_key)"
+    )]
     TlsWithoutFile(String),
     /// Zenoh refused the configuration.
     #[error("zenoh configuration {key}: {detail}")]
