@@ -71,9 +71,13 @@ pub enum AuthError {
 impl AuthFile {
     /// Parses `text` (read from `path`, used in messages and to resolve relative paths).
     pub fn parse(text: &str, path: &Path) -> Result<AuthFile, AuthError> {
-        let mut a: AuthFile = toml::from_str(text).map_err(|e| AuthError::Parse {
-            path: path.to_path_buf(),
-            detail: e.to_string().trim().replace('\n', " "),
+        let mut a: AuthFile = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            let detail = match line {
+                Some(l) => format!("line {l}: {}", e.message()),
+                None => e.message().to_string(),
+            };
+            AuthError::Parse { path: path.to_path_buf(), detail }
         })?;
         let field = |field, reason: &str| AuthError::Field { path: path.to_path_buf(), field, reason: reason.into() };
         if a.user.is_empty() || a.user.contains(':') || a.user.contains('\n') {

@@ -92,7 +92,13 @@ pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<()
     if let Err(e) = rigloop_ipc::cleanup_stale_runs() {
         eprintln!("rigloop rig-host: warning: stale runs not cleaned: {e}");
     }
-    let (session, _dictionary) = open(Side::Host, listen, auth)?;
+    let (session, _dictionary) = match open(Side::Host, listen, auth) {
+        Ok(s) => s,
+        Err(crate::session::SessionError::Open(detail)) => {
+            return Err(RemoteError::Listen { listen: listen.to_string(), detail })
+        }
+        Err(e) => return Err(e.into()),
+    };
     let clock = session.declare_queryable(keys::CLOCK).wait().map_err(zerr("declare_queryable"))?;
     let campaigns = session.declare_queryable(keys::CAMPAIGN).wait().map_err(zerr("declare_queryable"))?;
     let clock_stop = Arc::new(AtomicBool::new(false));

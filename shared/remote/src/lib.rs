@@ -38,6 +38,14 @@ pub enum RemoteError {
         /// Zenoh's message.
         detail: String,
     },
+    /// The rig host could not listen on its locator (address in use, not this host's).
+    #[error("cannot listen on {listen}: {detail}")]
+    Listen {
+        /// The locator.
+        listen: String,
+        /// Zenoh's message.
+        detail: String,
+    },
     /// The rig host did not answer a request in time.
     #[error("the rig host at {rig} did not answer the {what} request within {secs} s")]
     NoAnswer {
@@ -122,7 +130,7 @@ impl RemoteError {
 
 /// Maps a Zenoh error into [`RemoteError::Zenoh`] naming the call.
 pub(crate) fn zerr<E: std::fmt::Display>(op: &'static str) -> impl FnOnce(E) -> RemoteError {
-    move |e| RemoteError::Zenoh { op, detail: e.to_string() }
+    move |e| RemoteError::Zenoh { op, detail: session::plain(&e.to_string()) }
 }
 
 /// Waits up to `timeout` until `publisher` has a matching subscriber on the other host, so the

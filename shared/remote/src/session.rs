@@ -186,10 +186,16 @@ fn write_private(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
     f.write_all(bytes)
 }
 
+/// Zenoh's error text without the source locations it appends (` at /path/file.rs:N.`).
+pub fn plain(message: &str) -> String {
+    let cut = message.find(" at /").map_or(message, |i| &message[..i]);
+    cut.replace(['[', ']'], "").trim_end_matches('.').trim().to_string()
+}
+
 /// Opens a session of `side` on `locator`.
 pub fn open(side: Side, locator: &str, auth: Option<&AuthFile>) -> Result<(Session, Dictionary), SessionError> {
     let (config, dictionary) = config(side, locator, auth)?;
-    let session = zenoh::open(config).wait().map_err(|e| SessionError::Open(e.to_string()))?;
+    let session = zenoh::open(config).wait().map_err(|e| SessionError::Open(plain(&e.to_string())))?;
     Ok((session, dictionary))
 }
 
@@ -205,5 +211,9 @@ mod tests {
             assert!(check_locator(bad).is_err(), "{bad}");
         }
         assert!(matches!(config(Side::Workstation, "tls/h:1", None), Err(SessionError::TlsWithoutFile(_))));
+        assert_eq!(
+            plain("Can not bind tcp/1.2.3.4:5: [1.2.3.4:5: Address already in use (os error 98) at /x/tcp.rs:61.] at /y/u.rs:338."),
+            "Can not bind tcp/1.2.3.4:5: 1.2.3.4:5: Address already in use (os error 98)"
+        );
     }
 }
