@@ -40,6 +40,7 @@ enum Up {
     Response(zenoh::bytes::ZBytes),
     Stats(zenoh::bytes::ZBytes),
     Status(zenoh::bytes::ZBytes),
+    RtGrant(zenoh::bytes::ZBytes),
 }
 
 /// Runs the bridge of one campaign: `rig` is the rig host's locator, `args` the pipeline
@@ -87,6 +88,7 @@ pub fn relay(rig: &str, auth: Option<&AuthFile>, args: &ProcessArgs) -> Result<(
     let _s1 = sub(keys::response(run_id), Up::Response)?;
     let _s2 = sub(keys::plant_stats(run_id), Up::Stats)?;
     let _s3 = sub(keys::status(run_id), Up::Status)?;
+    let _s4 = sub(keys::rt_grant(run_id), Up::RtGrant)?;
     drop(tx);
     let drive_pub = session
         .declare_publisher(keys::drive(run_id))
@@ -105,8 +107,9 @@ pub fn relay(rig: &str, auth: Option<&AuthFile>, args: &ProcessArgs) -> Result<(
     let up = {
         let (halt, lost, rig) = (halt.clone(), lost.clone(), rig.to_string());
         let skip = args.skip_sequence;
+        let rt_grant = args.rt_priority.map(|_| dir.rt_grant_json("plant"));
         std::thread::spawn(move || {
-            let r = relay_up(run_id, response_spec, skip, &rx, &lost, &halt, &rig, &offset);
+            let r = relay_up(run_id, response_spec, skip, &rx, &lost, &halt, &rig, &offset, rt_grant.as_deref());
             if r.is_err() {
                 halt.store(true, Ordering::SeqCst);
             }
@@ -267,6 +270,7 @@ fn relay_up(
     halt: &AtomicBool,
     rig: &str,
     offset: &ClockOffset,
+    rt_grant: Option<&std::path::Path>,
 ) -> Result<Option<(Histogram<u64>, u64)>, RemoteError> {
     let run = RunIpc::new(run_id, "plant-response")?;
     let mut response = run.publisher(Channel::Response, spec)?;
@@ -276,11 +280,24 @@ fn relay_up(
     handshake(&run, stats.service(), 1, |t| stats.wait_for_peers(1, t))?;
     let mut hist = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds");
     let (mut next_response, mut next_stats, mut blocks) = (0u64, 0u64, 0u64);
+    let mut stats_done = false;
+    let mut grant_done = rt_grant.is_none();
+    let mut grant_wait: Option<Instant> = None;
     let gap = |key: String, expected: u64, got: u64| IpcError::SequenceGap { service: key, expected, got };
     loop {
+        if stats_done && grant_done {
+            return Ok(Some((hist, blocks)));
+        }
         let msg = match rx.recv_timeout(POLL) {
             Ok(m) => m,
             Err(mpsc::RecvTimeoutError::Timeout) => {
+                if stats_done && grant_wait.is_some_and(|t| t.elapsed() > LOSS_DEADLINE) {
+                    return Err(RemoteError::Host {
+                        rig: rig.to_string(),
+                        code: 3,
+                        message: "its plant did not report its real-time grant".into(),
+                    });
+                }
                 if lost.load(Ordering::SeqCst) {
                     return Err(RemoteError::Lost { rig: rig.to_string(), doing: "waiting for response blocks" });
                 }
@@ -335,8 +352,15 @@ fn relay_up(
                 })?;
                 if m.header.kind().ok() == Some(BlockKind::EndOfStream) {
                     wait_until_unsubscribed(&stats, Duration::from_secs(5));
-                    return Ok(Some((hist, blocks)));
+                    stats_done = true;
+                    grant_wait = Some(Instant::now());
                 }
+            }
+            Up::RtGrant(p) => {
+                if let Some(path) = rt_grant {
+                    rigloop_rundir::write_atomic(path, &p.to_bytes())?;
+                }
+                grant_done = true;
             }
         }
     }

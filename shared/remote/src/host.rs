@@ -307,6 +307,8 @@ fn campaign(
     let response_pub = publisher(keys::response(run))?;
     let stats_pub = publisher(keys::plant_stats(run))?;
     let status_pub = publisher(keys::status(run))?;
+    let rt_pub = publisher(keys::rt_grant(run))?;
+    let rt_grant = rundir.rt_grant_json("plant");
 
     let child = std::process::Command::new(plant)
         .args(args.to_args())
@@ -327,7 +329,13 @@ fn campaign(
         std::thread::spawn(move || -> Result<(), RemoteError> {
             wait_matching(&response_pub, LOSS_DEADLINE);
             wait_matching(&stats_pub, LOSS_DEADLINE);
-            relay_response(local_run, response_spec, &response_pub, &stats_pub, &stamped, &halt)
+            relay_response(local_run, response_spec, &response_pub, &stats_pub, &stamped, &halt)?;
+            // with --rt, the plant left what it was granted before it served a block
+            if let Ok(grant) = std::fs::read(&rt_grant) {
+                wait_matching(&rt_pub, LOSS_DEADLINE);
+                rt_pub.put(grant).wait().map_err(zerr("put rt grant"))?;
+            }
+            Ok(())
         })
     });
     reply(CampaignReply { ok: true, code: 0, message: String::new() });

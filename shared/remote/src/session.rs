@@ -33,6 +33,10 @@ pub mod keys {
     pub fn plant_stats(run: u64) -> String {
         format!("rigloop/{run:016x}/stats/plant")
     }
+    /// What real-time hardening the rig host's plant was granted (`rt-plant.json`), with `--rt`.
+    pub fn rt_grant(run: u64) -> String {
+        format!("rigloop/{run:016x}/rt/plant")
+    }
     /// A failure of the campaign on the rig host, as JSON `{code, message}`.
     pub fn status(run: u64) -> String {
         format!("rigloop/{run:016x}/status")
