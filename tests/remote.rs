@@ -284,6 +284,8 @@ fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
     let host = RigHost::start(port, None, root.path());
     for r in local {
         assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the killed rig host's run was not cleaned");
+        let dir = root.path().join("rig-host").join(format!("rl{r:016x}"));
+        assert!(!dir.exists(), "the killed rig host's campaign directory {} was not removed", dir.display());
     }
     let id2 = run_id();
     let mut c = Command::new(rigloop());

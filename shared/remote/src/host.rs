@@ -92,6 +92,7 @@ pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<()
     if let Err(e) = rigloop_ipc::cleanup_stale_runs() {
         eprintln!("rigloop rig-host: warning: stale runs not cleaned: {e}");
     }
+    remove_dead_campaign_dirs();
     let (session, _dictionary) = match open(Side::Host, listen, auth) {
         Ok(s) => s,
         Err(crate::session::SessionError::Open(detail)) => {
@@ -169,6 +170,29 @@ pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<()
     Ok(())
 }
 
+/// Where the campaigns' private run directories go: `rig-host/` below the iceoryx2 base
+/// directory (`RIGLOOP_IPC_ROOT`), beside the owner files that say which runs are live.
+pub fn campaigns_dir() -> PathBuf {
+    rigloop_ipc::base_root_dir().join("rig-host")
+}
+
+/// Removes the private run directories a killed rig host left (those of no live run).
+fn remove_dead_campaign_dirs() {
+    let live: Vec<u64> = rigloop_ipc::owner::find_runs()
+        .map(|runs| {
+            runs.into_iter().filter(|r| r.state == rigloop_ipc::owner::RunState::Live).map(|r| r.run_id).collect()
+        })
+        .unwrap_or_default();
+    let Ok(entries) = std::fs::read_dir(campaigns_dir()) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let id = name.strip_prefix("rl").and_then(|h| u64::from_str_radix(h, 16).ok());
+        if id.is_some_and(|id| !live.contains(&id)) {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// A decoded campaign request.
 #[derive(Debug)]
 pub struct CampaignRequest {
@@ -239,8 +263,7 @@ fn campaign(
     let s = &request.settings;
     let run = s.run_id;
     let local_run = RunIpc::fresh_run_id();
-    let base = std::env::temp_dir().join("rigloop-rig-host");
-    let dir = base.join(format!("rl{local_run:016x}"));
+    let dir = campaigns_dir().join(format!("rl{local_run:016x}"));
     let mut guard = CampaignGuard { local_run, dir: dir.clone(), child: None };
     eprintln!("rigloop rig-host: campaign {run:016x} runs its plant over local run {local_run:016x}");
     let io = |op, path: &Path| {
