@@ -61,6 +61,15 @@ pub struct PipelineArgs {
     /// estimator must report as lost blocks.
     #[arg(long, hide = true, value_name = "N")]
     pub test_skip_sequence: Option<u64>,
+    /// Run the plant on the rig host listening at LOCATOR (`tcp/ADDR:PORT` or `tls/ADDR:PORT`,
+    /// see `rigloop rig-host`); the estimator and recorder stay here. A lost connection or dead
+    /// rig host is reported within 5 s (exit 3).
+    #[arg(long, value_name = "LOCATOR")]
+    pub rig: Option<String>,
+    /// With --rig: credentials for the rig host (TOML: user, password, optional TLS paths;
+    /// docs/remote.md).
+    #[arg(long, value_name = "FILE")]
+    pub auth: Option<PathBuf>,
 }
 
 fn parse_fault(s: &str) -> Result<FaultSpec, String> {
@@ -145,6 +154,8 @@ struct StallWatch<'a> {
     heartbeat: &'a Heartbeat,
     deadline: Duration,
     last: [(u64, Instant); 3],
+    /// A role not watched (a remote plant's bridge).
+    unwatched: Option<Role>,
 }
 
 impl StallWatch<'_> {
@@ -153,6 +164,9 @@ impl StallWatch<'_> {
     fn stalled(&mut self, children: &[Child]) -> Option<(usize, Duration)> {
         let now = Instant::now();
         for (i, c) in children.iter().enumerate() {
+            if Some(c.role) == self.unwatched {
+                continue;
+            }
             let slot = &mut self.last[c.role.index()];
             let beats = self.heartbeat.beats(c.role);
             if beats != slot.0 {
@@ -311,13 +325,16 @@ fn supervise(children: &mut [Child], watch: &mut StallWatch<'_>) -> (Option<Fail
 fn generation(
     bins: &[PathBuf],
     args: &[String],
+    plant_side: &crate::remote::PlantSide,
     heartbeat: &Heartbeat,
     deadline: Duration,
 ) -> (Vec<Child>, Option<CliError>, Option<Failure>, Option<i32>) {
     let mut children = Vec::new();
     let mut spawn_error = None;
-    for ((name, role), bin) in PROCESSES.iter().zip([Role::Recorder, Role::Plant, Role::Estimator]).zip(bins) {
+    let processes = plant_side.processes(PROCESSES);
+    for ((name, role), bin) in processes.iter().zip([Role::Recorder, Role::Plant, Role::Estimator]).zip(bins) {
         match std::process::Command::new(bin)
+            .args(plant_side.args_for(name))
             .args(args)
             .stdin(std::process::Stdio::null())
             .stdout(std::process::Stdio::null())
@@ -332,7 +349,9 @@ fn generation(
         }
     }
     let now = Instant::now();
-    let mut watch = StallWatch { heartbeat, deadline, last: [(0, now); 3] };
+    // A remote plant's bridge keeps no heartbeat: its link has its own deadline (docs/remote.md).
+    let unwatched = (*plant_side != crate::remote::PlantSide::Local).then_some(Role::Plant);
+    let mut watch = StallWatch { heartbeat, deadline, last: [(0, now); 3], unwatched };
     let (failed, interrupted) = supervise(&mut children, &mut watch);
     (children, spawn_error, failed, interrupted)
 }
@@ -397,7 +416,14 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let mode = if pipeline.mode == "paced" { Mode::Paced } else { Mode::Free };
     let wait = if pipeline.wait == "event" { WaitMode::Event } else { WaitMode::Spin };
     let bin_dir = binary_dir()?;
-    let bins: Vec<PathBuf> = PROCESSES.iter().map(|n| bin_dir.join(n)).collect();
+    let plant_side = crate::remote::PlantSide::new(pipeline.rig.as_deref(), pipeline.auth.as_deref())?;
+    if plant_side != crate::remote::PlantSide::Local && !pipeline.inject.is_empty() {
+        return Err(CliError::input(
+            "--inject cannot be combined with --rig: faults are injected into local processes only",
+        ));
+    }
+    let processes = plant_side.processes(PROCESSES);
+    let bins: Vec<PathBuf> = processes.iter().map(|n| bin_dir.join(n)).collect();
     if let Some(missing) = bins.iter().find(|b| !b.is_file()) {
         return Err(CliError::runtime(format!(
             "{} is missing: build the pipeline binaries with `cargo build --release --workspace --bins`",
@@ -472,7 +498,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let interrupted = loop {
         let heartbeat = Heartbeat::create(run_id).map_err(CliError::runtime)?;
         let started_ns = rigloop_ipc::monotonic_ns();
-        let (children, spawn_error, failed, interrupted) = generation(&bins, &args, &heartbeat, deadline);
+        let (children, spawn_error, failed, interrupted) = generation(&bins, &args, &plant_side, &heartbeat, deadline);
         let cleaned = cleanup(run_id);
         if let Some(e) = spawn_error {
             return Err(e);
@@ -506,11 +532,21 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         drop(heartbeat);
         let restarted = &mut restarts[c.role.index()];
         *restarted += 1;
-        if bad_input || *restarted > MAX_RESTARTS {
+        // A remote campaign is not restarted: its failures are mostly the link's, which a
+        // restart would meet again; `--resume` goes on once the rig host is back.
+        let remote = plant_side != crate::remote::PlantSide::Local;
+        if bad_input || remote || *restarted > MAX_RESTARTS {
             let what = if f.stalled { "stopped answering".to_string() } else { describe(status) };
             let message = match (bad_input, detail) {
                 (true, Some(d)) => format!("the {} process failed: {d}", c.name),
                 (true, None) => format!("the {} process {what}; the run was stopped", c.name),
+                (false, d) if remote => format!(
+                    "the {} process {what} at cycle {}{}; the run was stopped (`rigloop run --resume {}` goes on from the last checkpoint)",
+                    c.name,
+                    fault.cycle,
+                    d.map(|d| format!(" ({d})")).unwrap_or_default(),
+                    dir.path().display()
+                ),
                 (false, d) => format!(
                     "the {} process {what} at cycle {} after {MAX_RESTARTS} restarts{}; the run was stopped (`rigloop run --resume {}` goes on from the last checkpoint)",
                     c.name,
@@ -585,6 +621,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         let grant = |role| dir.read_rt_grant(role).map_err(CliError::runtime);
         summary.rt = Some(rigloop_rundir::RtSummary::merge(p, grant("plant")?, grant("estimator")?));
     }
+    plant_side.merge(&dir, &mut summary)?;
     summary.processes = 3;
     summary.run_dir = dir.path().display().to_string();
     summary.target_channels = target_channels;

@@ -98,6 +98,9 @@ pub struct Summary {
     /// the processes that measured them were restarted after a fault (run only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lost_timing_samples: Option<u64>,
+    /// The rig host and the clock offset (run with `--rig` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<crate::RemoteSummary>,
 }
 
 /// One process fault of a `rigloop run` (`faults` of the summary).
@@ -205,6 +208,7 @@ impl Summary {
             rt: None,
             faults: Vec::new(),
             lost_timing_samples: None,
+            remote: None,
         }
     }
 
