@@ -301,6 +301,7 @@ fn campaign(
         quiet: true,
         skip_sequence: None,
         rt_priority: s.rt_priority,
+        inject: Vec::new(),
     };
     let drive_spec = ServiceSpec::signal(scenario.block, channels.inputs.len());
     let response_spec = ServiceSpec::signal(scenario.block, channels.outputs.len());
