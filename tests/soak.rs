@@ -239,21 +239,22 @@ fn sigint_ends_the_soak_with_130_and_a_report() {
     assert_no_shm_of(&dir);
 }
 
-/// Whether this build's `rigloop run` can inject faults.
+/// The CI soak: two minutes of campaigns with seeded random faults (kills and stalls of every
+/// process), every one recovered with the fault-free digest, nothing leaked.
 #[test]
 fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
     let ipc = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().join("soak");
     let o =
-        soak_cmd(ipc.path(), &["--duration", "20s", "--inject-random", "1", "--json", "--out", dir.to_str().unwrap()])
+        soak_cmd(ipc.path(), &["--duration", "2m", "--inject-random", "1", "--json", "--out", dir.to_str().unwrap()])
             .output()
             .unwrap();
     let r = read_report(&dir);
     assert_eq!(o.status.code(), Some(0), "{r}\nstderr: {}", stderr(&o));
     assert_eq!(r["inject_random"], 1);
-    // a run lists only the faults it injected; a `stall-recorder` is not listed by `run` (seen
-    // 2026-12-19), so injected may be fewer than scheduled, but every injected one is recovered
+    // a run lists the faults that fired; a scheduled point the campaign never reaches does not
+    // fire (a warning), so injected may be fewer than scheduled, but every injected one is recovered
     let injected = r["faults_injected"].as_u64().unwrap();
     assert!(injected > 0 && injected <= r["faults_scheduled"].as_u64().unwrap(), "{r}");
     assert_eq!(r["faults_recovered"], r["faults_injected"], "{r}");
