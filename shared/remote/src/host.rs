@@ -30,6 +30,9 @@ use zenoh::{Session, Wait};
 /// How often the relay loops look at their stop flag.
 const POLL: Duration = Duration::from_millis(100);
 
+/// How long a new campaign waits for the previous one to wind down before the host says busy.
+const HANDOVER_GRACE: Duration = Duration::from_secs(3);
+
 /// The run settings a campaign request carries (`settings.json` of the bundle).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignSettings {
@@ -135,6 +138,17 @@ pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<()
             let r = CampaignReply { ok: false, code, message };
             let _ = query.reply(keys::CAMPAIGN, serde_json::to_vec(&r).unwrap_or_default()).wait();
         };
+        // The previous campaign's workstation may ask again while its plant here is still
+        // winding down: give it a moment to end before calling the host busy.
+        let winding_down = Instant::now();
+        while current.as_ref().is_some_and(|c| !c.2.is_finished()) && winding_down.elapsed() < HANDOVER_GRACE {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        if current.as_ref().is_some_and(|c| c.2.is_finished()) {
+            if let Some((_, _, h)) = current.take() {
+                let _ = h.join();
+            }
+        }
         if let Some((run, _, _)) = &current {
             refuse(3, format!("it is busy with campaign {run:016x}; try again when that one ends"));
             continue;
