@@ -74,17 +74,6 @@ pub fn new_histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, HIGHEST_NS, 3).expect("valid histogram bounds")
 }
 
-/// The stats of one histogram.
-pub fn stats_of(h: &Histogram<u64>) -> TimingStats {
-    TimingStats {
-        count: h.len(),
-        p50_ns: h.value_at_quantile(0.5),
-        p99_ns: h.value_at_quantile(0.99),
-        p999_ns: h.value_at_quantile(0.999),
-        max_ns: h.max(),
-    }
-}
-
 /// HdrHistogram's percentile distribution text (as Java's `outputPercentileDistribution` with 5
 /// ticks per half distance and a value scale of 1: values in ns).
 pub fn percentile_text(h: &Histogram<u64>) -> String {
@@ -252,7 +241,7 @@ fn write_histograms(
         let name = HISTOGRAMS[i];
         let path = dir.join(format!("{name}.hgrm"));
         std::fs::write(&path, percentile_text(&hs[i])).map_err(io_err(&path))?;
-        timing.insert(name.to_string(), stats_of(&hs[i]));
+        timing.insert(name.to_string(), TimingStats::of(&hs[i]));
     }
     let report = TimingReport { timing, deadline_misses: (mode == Mode::Paced).then_some(deadline_misses) };
     Ok(run_dir.write_timing(&report)?)

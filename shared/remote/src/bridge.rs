@@ -138,21 +138,11 @@ pub fn relay(rig: &str, auth: Option<&AuthFile>, args: &ProcessArgs) -> Result<(
             clock_samples: offset.samples,
             blocks,
         },
-        network_latency: stats_of(&hist),
+        network_latency: TimingStats::of(&hist),
     };
     dir.write_remote(&report)?;
     let _ = session.close().wait();
     Ok(())
-}
-
-fn stats_of(h: &Histogram<u64>) -> TimingStats {
-    TimingStats {
-        count: h.len(),
-        p50_ns: h.value_at_quantile(0.5),
-        p99_ns: h.value_at_quantile(0.99),
-        p999_ns: h.value_at_quantile(0.999),
-        max_ns: h.max(),
-    }
 }
 
 /// Estimates the rig host's clock offset from [`CLOCK_ROUND_TRIPS`] queries.

@@ -19,6 +19,19 @@ pub struct TimingStats {
     pub max_ns: u64,
 }
 
+impl TimingStats {
+    /// The percentiles of a histogram of nanoseconds (the recorder's and the remote bridge's).
+    pub fn of(h: &hdrhistogram::Histogram<u64>) -> TimingStats {
+        TimingStats {
+            count: h.len(),
+            p50_ns: h.value_at_quantile(0.5),
+            p99_ns: h.value_at_quantile(0.99),
+            p999_ns: h.value_at_quantile(0.999),
+            max_ns: h.max(),
+        }
+    }
+}
+
 /// What the recorder leaves for the supervisor in `pipeline/timing.json`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TimingReport {
