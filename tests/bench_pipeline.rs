@@ -6,20 +6,8 @@
 
 use std::process::Command;
 
-fn leftovers(id: u64, ipc_root: &std::path::Path) -> Vec<String> {
-    let prefix = format!("rl{id:016x}_");
-    let mut left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .expect("/dev/shm is readable")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
-    let root = ipc_root.join(format!("rl{id:016x}"));
-    if root.exists() {
-        left.push(root.display().to_string());
-    }
-    left
-}
+mod support;
+use support::leftovers;
 
 #[test]
 fn two_point_sweep_reports_lateness_and_misses_and_cleans_up() {

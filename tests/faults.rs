@@ -8,42 +8,17 @@
 //! The scenario is thesis-2dof-lin with blocks of 50 samples (0.5 s at dt = 0.01), so the stall
 //! deadline is its 5 s floor; event waits keep the parallel tests from spinning on 2 cores.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
+mod support;
+use support::{rigloop, run_id, shm_of, stderr};
+
+/// Top bits of this file's run ids (`support::run_id`).
+const RUN_ID_TAG: u16 = 0xfa17;
+
 const SCENARIO: [&str; 4] = ["--scenario", "thesis-2dof-lin", "--set", "block=50"];
-
-fn rigloop() -> PathBuf {
-    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
-    let dir = bin.parent().expect("binary directory").to_path_buf();
-    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
-        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build the workspace bins first", bin.display());
-    }
-    bin
-}
-
-fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(1);
-    (0xfa17u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
-}
-
-fn shm_of(id: u64) -> Vec<String> {
-    let prefix = format!("rl{id:016x}_");
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// The digest of the undisturbed campaign (solo, one process).
 fn fault_free_digest() -> &'static str {
@@ -80,7 +55,7 @@ fn run_with(specs: &[&str]) -> Faulted {
 fn run_with_options(specs: &[&str], options: &[&str]) -> Faulted {
     let out = tempfile::tempdir().unwrap();
     let base = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let mut c = Command::new(rigloop());
     c.arg("run").args(SCENARIO).args(options).args(["--json", "--quiet", "--force"]);
     c.args(["--run-id", &format!("{id:016x}"), "--out"]).arg(out.path());

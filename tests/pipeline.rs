@@ -2,47 +2,15 @@
 //! `cargo build --release --workspace --bins`; the pipeline binaries must sit beside `rigloop`).
 //! No assertion depends on wall-clock time.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn rigloop() -> PathBuf {
-    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
-    let dir = bin.parent().expect("binary directory").to_path_buf();
-    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
-        assert!(
-            dir.join(name).is_file(),
-            "{} is missing beside {}: run `cargo build --workspace --bins` (same profile) before these tests",
-            name,
-            bin.display()
-        );
-    }
-    bin
-}
+mod support;
+use support::{default_ipc_root, json, leftovers, rigloop, run_id};
 
-/// A run id unique to this test process and call, so /dev/shm can be checked for its prefix.
-fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(1);
-    (0x7e57u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
-}
-
-fn leftovers(id: u64) -> Vec<String> {
-    let prefix = format!("rl{id:016x}_");
-    let mut left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_else(|e| panic!("/dev/shm cannot be read ({e}): an unreadable one would pass as clean"));
-    let root = std::env::temp_dir().join("rigloop-ipc").join(format!("rl{id:016x}"));
-    if root.exists() {
-        left.push(root.display().to_string());
-    }
-    left
-}
+/// Top bits of this file's run ids (`support::run_id`).
+const RUN_ID_TAG: u16 = 0x7e57;
 
 /// `rigloop ARGS --json --quiet --out OUT`; a `run` also gets the run id `id` (hidden option), so
 /// its shared-memory prefix is known.
@@ -53,12 +21,6 @@ fn command(id: u64, args: &[&str], out: &Path) -> Command {
         c.args(["--run-id", &format!("{id:016x}")]);
     }
     c
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!("stdout is not one JSON object ({e}); stderr: {}", String::from_utf8_lossy(&o.stderr))
-    })
 }
 
 fn solo_digest(scenario: &str) -> String {
@@ -74,7 +36,7 @@ fn solo_digest(scenario: &str) -> String {
 
 fn run_ok(scenario: &str, extra: &[&str]) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let mut args = vec!["run", "--scenario", scenario];
     args.extend_from_slice(extra);
     let o = command(id, &args, dir.path()).output().unwrap();
@@ -84,7 +46,7 @@ fn run_ok(scenario: &str, extra: &[&str]) -> serde_json::Value {
         o.status,
         String::from_utf8_lossy(&o.stderr)
     );
-    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the run");
+    assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the run");
     let j = json(&o);
     assert_eq!(j["processes"], 3);
     for f in ["summary.json", "convergence.csv", "frf.csv", "drive.drv", "histograms/drive_latency.hgrm"] {
@@ -137,7 +99,7 @@ fn pace_without_paced_mode_is_a_warning_not_silence() {
 #[test]
 fn two_concurrent_runs_both_succeed() {
     let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let (i1, i2) = (run_id(), run_id());
+    let (i1, i2) = (run_id(RUN_ID_TAG), run_id(RUN_ID_TAG));
     let args = ["run", "--scenario", "thesis-2dof-lin", "--wait", "event"];
     let c1 = command(i1, &args, d1.path()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let c2 = command(i2, &args, d2.path()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
@@ -150,14 +112,14 @@ fn two_concurrent_runs_both_succeed() {
         );
     }
     assert_eq!(json(&o1)["drive_digest"], json(&o2)["drive_digest"]);
-    assert_eq!(leftovers(i1), Vec::<String>::new());
-    assert_eq!(leftovers(i2), Vec::<String>::new());
+    assert_eq!(leftovers(i1, &default_ipc_root()), Vec::<String>::new());
+    assert_eq!(leftovers(i2, &default_ipc_root()), Vec::<String>::new());
 }
 
 #[test]
 fn sequence_gap_is_reported() {
     let dir = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let o = command(id, &["run", "--scenario", "thesis-2dof-lin", "--test-skip-sequence", "3"], dir.path())
         .output()
         .unwrap();
@@ -169,7 +131,7 @@ fn sequence_gap_is_reported() {
     );
     let j = json(&o);
     assert_eq!((j["status"].as_str(), j["exit_code"].as_u64()), (Some("error"), Some(3)), "--json failure: {j}");
-    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the failed run");
+    assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the failed run");
 }
 
 fn child_pid(parent: u32, name: &str) -> Option<u32> {
@@ -203,14 +165,17 @@ fn start_slow_run(id: u64, out: &Path, pace: &str) -> (std::process::Child, u32)
     std::thread::sleep(Duration::from_millis(300));
     // The run's shared memory exists now, so the clean-up checks after it cannot pass vacuously
     // (say, because the prefix they look for is not the run's).
-    assert!(!leftovers(id).is_empty(), "no shared memory of run {id:016x} mid-run: the leftover check is blind");
+    assert!(
+        !leftovers(id, &default_ipc_root()).is_empty(),
+        "no shared memory of run {id:016x} mid-run: the leftover check is blind"
+    );
     (c, plant)
 }
 
 #[test]
 fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     let dir = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     // the campaign is played to its end after the restart: faster than the interrupted runs
     let (c, plant) = start_slow_run(id, dir.path(), "100");
     // SAFETY: plain kill(2) of the plant child found above.
@@ -227,7 +192,11 @@ fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     assert_eq!((faults[0]["process"].as_str(), faults[0]["kind"].as_str()), (Some("plant"), Some("killed")));
     assert_eq!((faults[0]["injected"].as_bool(), faults[0]["recovered"].as_bool()), (Some(false), Some(true)));
     assert_eq!(j["drive_digest"].as_str(), Some(solo_digest("thesis-4dof-nl").as_str()), "the recovered drive differs");
-    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after the plant was killed");
+    assert_eq!(
+        leftovers(id, &default_ipc_root()),
+        Vec::<String>::new(),
+        "shared memory left after the plant was killed"
+    );
 }
 
 extern "C" {
@@ -238,7 +207,7 @@ extern "C" {
 #[test]
 fn sigint_stops_the_run_cleanly() {
     let dir = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let (c, _) = start_slow_run(id, dir.path(), "20");
     let supervisor = c.id();
     // SAFETY: plain kill(2) of the supervisor we started, with SIGINT (2) as Ctrl-C would send.
@@ -250,7 +219,7 @@ fn sigint_stops_the_run_cleanly() {
     assert_eq!(o.status.code(), Some(130), "want exit 130, stderr: {err}");
     assert!(err.contains("SIGINT"), "the message does not say it was interrupted: {err}");
     assert_eq!(json(&o)["status"], "interrupted", "the interrupted run's summary is printed");
-    assert_eq!(leftovers(id), Vec::<String>::new(), "shared memory left after Ctrl-C");
+    assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after Ctrl-C");
     // No process of this run is left: none has the run directory on its command line.
     let out = dir.path().to_string_lossy().into_owned();
     let survivors: Vec<String> = std::fs::read_dir("/proc")

@@ -5,9 +5,14 @@
 //! assertion depends on wall-clock time; waits have generous "it did not hang" bounds.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod support;
+use support::{rigloop, run_id, shm_of, stderr};
+
+/// Top bits of this file's run ids (`support::run_id`).
+const RUN_ID_TAG: u16 = 0x7e58;
 
 extern "C" {
     #[link_name = "kill"]
@@ -19,36 +24,6 @@ extern "C" {
 const SIGKILL: i32 = 9;
 const SIGINT: i32 = 2;
 const SIGTERM: i32 = 15;
-
-fn rigloop() -> PathBuf {
-    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
-    let dir = bin.parent().expect("binary directory").to_path_buf();
-    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
-        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build the workspace bins first", bin.display());
-    }
-    bin
-}
-
-fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(1);
-    (0x7e58u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
-}
-
-fn shm_of(id: u64) -> Vec<String> {
-    let prefix = format!("rl{id:016x}_");
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn kill(pid: u32, sig: i32) {
     // SAFETY: plain kill(2) of a process this test started.
@@ -88,7 +63,7 @@ fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
 
 fn interrupted_run_keeps_its_cycles(sig: i32, code: i32) {
     let dir = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let c = slow_run(id, dir.path(), None);
     // two finished cycles of 4 channels on disk
     wait_for("two recorded cycles", Duration::from_secs(240), || convergence_rows(dir.path()) >= 8);
@@ -200,7 +175,7 @@ fn clean_removes_only_dead_runs_of_this_user() {
     let out = tempfile::tempdir().unwrap();
     // SAFETY: getuid has no preconditions.
     let me = unsafe { libc_getuid() };
-    let (live, dead, other) = (run_id(), run_id(), run_id());
+    let (live, dead, other) = (run_id(RUN_ID_TAG), run_id(RUN_ID_TAG), run_id(RUN_ID_TAG));
     let c = slow_run(live, out.path(), Some(base.path()));
     wait_for("the live run's owner file", Duration::from_secs(60), || {
         base.path().join(format!("rl{live:016x}.owner")).is_file() && !shm_of(live).is_empty()
@@ -240,7 +215,7 @@ fn clean_removes_only_dead_runs_of_this_user() {
 fn clean_removes_a_run_whose_whole_tree_was_killed() {
     let base = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let mut c = Command::new(rigloop());
     c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
         .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
@@ -293,7 +268,7 @@ fn resume_finishes_a_campaign_whose_whole_tree_was_killed() {
         .output()
         .unwrap();
     let solo: serde_json::Value = serde_json::from_slice(&solo.stdout).unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let mut c = Command::new(rigloop());
     c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
         .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
@@ -308,7 +283,7 @@ fn resume_finishes_a_campaign_whose_whole_tree_was_killed() {
     let needle = out.path().to_string_lossy().into_owned();
     wait_for("the children to die", Duration::from_secs(30), || survivors(&needle).is_empty());
     assert!(out.path().join("pipeline/estimator.ckpt").is_file(), "no checkpoint after two cycles");
-    let resumed_id = run_id();
+    let resumed_id = run_id(RUN_ID_TAG);
     let o = Command::new(rigloop())
         .args(["run", "--json", "--quiet", "--run-id", &format!("{resumed_id:016x}"), "--resume"])
         .arg(out.path())

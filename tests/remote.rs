@@ -5,10 +5,15 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+mod support;
+use support::{leftovers, rigloop_with, run_id, stderr};
+
+/// Top bits of this file's run ids (`support::run_id`).
+const RUN_ID_TAG: u16 = 0x7e59;
 
 extern "C" {
     #[link_name = "kill"]
@@ -17,42 +22,8 @@ extern "C" {
 const SIGKILL: i32 = 9;
 const SIGTERM: i32 = 15;
 
-fn rigloop() -> PathBuf {
-    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
-    let dir = bin.parent().unwrap().to_path_buf();
-    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder", "rigloop-bridge"] {
-        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build with --workspace --bins", bin.display());
-    }
-    bin
-}
-
-fn run_id() -> u64 {
-    static N: AtomicU64 = AtomicU64::new(1);
-    (0x7e58u64 << 48) | ((std::process::id() as u64 & 0xffff_ffff) << 12) | N.fetch_add(1, Ordering::Relaxed)
-}
-
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-
-/// `/dev/shm` entries of run `id`, and its root directory below `root` if it is still there.
-fn leftovers(id: u64, root: &Path) -> Vec<String> {
-    let prefix = format!("rl{id:016x}_");
-    let mut left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
-    let r = root.join(format!("rl{id:016x}"));
-    if r.exists() {
-        left.push(r.display().to_string());
-    }
-    left
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
@@ -73,7 +44,7 @@ struct RigHost {
 impl RigHost {
     fn start(port: u16, auth: Option<&Path>, root: &Path) -> RigHost {
         let locator = format!("tcp/127.0.0.1:{port}");
-        let mut c = Command::new(rigloop());
+        let mut c = Command::new(rigloop_with(&["rigloop-bridge"]));
         c.args(["rig-host", "--listen", &locator]).env("RIGLOOP_IPC_ROOT", root);
         if let Some(a) = auth {
             c.arg("--auth").arg(a);
@@ -127,7 +98,7 @@ impl Drop for RigHost {
 }
 
 fn remote_command(scenario: &str, locator: &str, id: u64, out: &Path, root: &Path, extra: &[&str]) -> Command {
-    let mut c = Command::new(rigloop());
+    let mut c = Command::new(rigloop_with(&["rigloop-bridge"]));
     c.args(["run", "--scenario", scenario, "--rig", locator, "--json", "--quiet", "--force"])
         .args(["--run-id", &format!("{id:016x}"), "--out"])
         .arg(out)
@@ -139,7 +110,7 @@ fn remote_command(scenario: &str, locator: &str, id: u64, out: &Path, root: &Pat
 
 fn solo_digest(scenario: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
-    let o = Command::new(rigloop())
+    let o = Command::new(rigloop_with(&["rigloop-bridge"]))
         .args(["solo", "--scenario", scenario, "--json", "--quiet", "--out"])
         .arg(dir.path())
         .output()
@@ -161,7 +132,7 @@ fn a_remote_campaign_equals_solo_and_the_host_serves_the_next_one() {
     let solo = solo_digest("thesis-2dof-nl");
     for round in 0..2 {
         let out = tempfile::tempdir().unwrap();
-        let id = run_id();
+        let id = run_id(RUN_ID_TAG);
         let o = remote_command("thesis-2dof-nl", &host.locator, id, out.path(), root.path(), &[]).output().unwrap();
         assert!(matches!(o.status.code(), Some(0 | 1)), "round {round}: {}", stderr(&o));
         let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -188,7 +159,7 @@ fn the_host_survives_a_workstation_that_dies_mid_play() {
     let root = tempfile::tempdir().unwrap();
     let host = RigHost::start(free_port(), None, root.path());
     let out = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     // a slow paced campaign, in its own process group so the whole workstation side can be killed
     let mut c = remote_command(
         "thesis-4dof-nl",
@@ -208,7 +179,7 @@ fn the_host_survives_a_workstation_that_dies_mid_play() {
     wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("workstation disconnected"));
     // the next campaign is served
     let out2 = tempfile::tempdir().unwrap();
-    let id2 = run_id();
+    let id2 = run_id(RUN_ID_TAG);
     let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
     assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
     wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
@@ -228,7 +199,7 @@ fn wrong_credentials_are_refused_and_the_host_goes_on() {
     let host = RigHost::start(free_port(), Some(&good), root.path());
     for (what, auth) in [("a wrong password", Some(&bad)), ("no credentials", None)] {
         let out = tempfile::tempdir().unwrap();
-        let id = run_id();
+        let id = run_id(RUN_ID_TAG);
         let mut c = remote_command("thesis-2dof-lin", &host.locator, id, out.path(), root.path(), &[]);
         if let Some(a) = auth {
             c.arg("--auth").arg(a);
@@ -239,7 +210,7 @@ fn wrong_credentials_are_refused_and_the_host_goes_on() {
         assert_eq!(leftovers(id, root.path()), Vec::<String>::new());
     }
     let out = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let o = remote_command("thesis-2dof-lin", &host.locator, id, out.path(), root.path(), &[])
         .arg("--auth")
         .arg(&good)
@@ -255,7 +226,7 @@ fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
     let port = free_port();
     let host = RigHost::start(port, None, root.path());
     let out = tempfile::tempdir().unwrap();
-    let id = run_id();
+    let id = run_id(RUN_ID_TAG);
     let child = remote_command(
         "thesis-4dof-nl",
         &host.locator,
@@ -287,8 +258,8 @@ fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
         let dir = root.path().join("rig-host").join(format!("rl{r:016x}"));
         assert!(!dir.exists(), "the killed rig host's campaign directory {} was not removed", dir.display());
     }
-    let id2 = run_id();
-    let mut c = Command::new(rigloop());
+    let id2 = run_id(RUN_ID_TAG);
+    let mut c = Command::new(rigloop_with(&["rigloop-bridge"]));
     c.args(["run", "--resume"])
         .arg(out.path())
         .args(["--rig", &host.locator, "--json", "--quiet", "--run-id", &format!("{id2:016x}")])

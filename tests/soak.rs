@@ -7,21 +7,15 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod support;
+use support::{rigloop, stderr};
 
 extern "C" {
     #[link_name = "kill"]
     fn libc_kill(pid: i32, sig: i32) -> i32;
-}
-
-fn rigloop() -> PathBuf {
-    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rigloop"));
-    let dir = bin.parent().expect("binary directory").to_path_buf();
-    for name in ["rigloop-plant", "rigloop-estimator", "rigloop-recorder"] {
-        assert!(dir.join(name).is_file(), "{name} is missing beside {}: build the workspace bins first", bin.display());
-    }
-    bin
 }
 
 /// `rigloop soak ARGS` with its own iceoryx2 base directory `ipc`.
@@ -29,10 +23,6 @@ fn soak_cmd(ipc: &Path, args: &[&str]) -> Command {
     let mut c = Command::new(rigloop());
     c.arg("soak").args(args).env("RIGLOOP_IPC_ROOT", ipc).stdin(Stdio::null());
     c
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// The fields every soak.json has (docs/cli.md).
