@@ -3,13 +3,15 @@
 //! true force down by channel, frequency band and time segment of the cycle.
 //!
 //! `cargo run --release -p rigloop-estimator --example diagnose -- thesis-4dof-nl [key=value ...]`
+//! (a path ending in `.toml` runs that scenario file instead of a built-in scenario; `-key`
+//! removes a key, e.g. `-iteration.gain`).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
 use rigloop_estimator::spectrum::CycleFft;
 use rigloop_scenario::builtin::load_builtin;
-use rigloop_scenario::scenario::Override;
+use rigloop_scenario::scenario::{Override, Scenario};
 
 fn energy_split(name: &str, reference: &[f64], actual: &[f64], channels: usize, n: usize, dt: f64) {
     let mut fft = CycleFft::new(n);
@@ -62,8 +64,20 @@ fn energy_split(name: &str, reference: &[f64], actual: &[f64], channels: usize, 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().expect("scenario name");
-    let overrides: Vec<Override> = args[1..].iter().map(|a| Override::parse_set(a).expect("key=value")).collect();
-    let s = load_builtin(name, &overrides).expect("scenario");
+    // `key=value` sets a key, `-key` removes it (so the product default applies).
+    let overrides: Vec<Override> = args[1..]
+        .iter()
+        .map(|a| match a.strip_prefix('-') {
+            Some(key) => Override::parse_unset(key).expect("-key"),
+            None => Override::parse_set(a).expect("key=value"),
+        })
+        .collect();
+    let s = if name.ends_with(".toml") {
+        let text = std::fs::read_to_string(name).expect("scenario file");
+        Scenario::from_toml_str(&text, name, &overrides).expect("scenario")
+    } else {
+        load_builtin(name, &overrides).expect("scenario")
+    };
     let r = common::run(&s);
     let (setup, _) = common::prepare(&s).unwrap();
     println!(
@@ -87,5 +101,8 @@ fn main() {
         energy_split("drive", f, &r.final_drive, setup.n_in, n, dt);
         let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
         println!("drive rms {:.1}, force rms {:.1}", rms(&r.final_drive), rms(f));
+        let m = setup.n_in;
+        let tail = |x: &[f64]| x[x.len() - 4 * m..].iter().map(|v| format!("{v:.0}")).collect::<Vec<_>>().join(" ");
+        println!("last 4 drive samples {} / force {}", tail(&r.final_drive), tail(f));
     }
 }

@@ -4,11 +4,14 @@
 //!   linear-convolution least-squares correction of [`LinearConvolution`] (no end-of-cycle
 //!   drive pile-up); periodic cycles keep the circular inverse, which is exact for them.
 //! - `auto` (the product default): `padded`, plus noise awareness (the correction aims at a
-//!   denoised target, see [`NoiseModel`]) and a global line search with back-off on the error.
+//!   denoised target, see [`NoiseModel`]), a global line search with back-off on the error, and
+//!   a multisecant step (type-II Anderson acceleration per frequency band): the drive and
+//!   response changes of the last played cycles say how the rig really moves at the operating
+//!   level, and the step uses them where the identified FRF (taken at a lower level) is off.
 //!
 //! Inputs: the identified FRF, the declared cycle kind (transient or periodic), the regularisation
 //! and the tolerance from `[iteration]`, then per cycle the target, the played drive and its
-//! measured response. Nothing else of the rig reaches these laws.
+//! measured response (the multisecant remembers the last few of those pairs). Nothing else of the rig reaches these laws.
 
 use super::linconv::LinearConvolution;
 use super::noise::NoiseModel;
@@ -42,32 +45,83 @@ pub struct AutoLaw {
     best_drive: Vec<f64>,
     best_dir: Vec<f64>,
     alpha: f64,
-    // secant step scale (auto only): how far the last fresh step moved the response against
-    // what the FRF predicted, carried across cycles, see save_state
-    scales: [f64; BANDS],
+    // multisecant state (auto only): the drive and response changes between consecutive played
+    // cycles, newest last, carried across cycles, see save_state
+    secants: Secants,
     band_of_line: Vec<usize>,
     fft: CycleFft,
-    spec_a: Vec<Complex64>,
-    spec_b: Vec<Complex64>,
-    tmp: Vec<f64>,
     n_in: usize,
-    /// The error and response of the cycle a fresh step was taken from, and that step's
-    /// direction and drive (empty until the first fresh step after a measured cycle).
-    last_error: Vec<f64>,
-    last_response: Vec<f64>,
-    last_dir: Vec<f64>,
-    last_drive: Vec<f64>,
-    have_last: bool,
+    // scratch
+    e_spec: Vec<Complex64>,
+    dy_spec: Vec<Complex64>,
+    comb: Vec<Complex64>,
 }
 
-/// Upper edges (Hz) of the secant scale's frequency bands; the last band runs to Nyquist.
-const BAND_EDGES: [f64; BANDS - 1] = [1.0, 2.0, 4.0, 8.0, 16.0];
-/// Number of secant bands.
-const BANDS: usize = 6;
+/// The drive/response change pairs of the last played cycles (at most [`MEMORY`]).
+struct Secants {
+    /// The last played drive and its response (valid when `have_prev`).
+    prev_drive: Vec<f64>,
+    prev_response: Vec<f64>,
+    have_prev: bool,
+    /// `MEMORY` slots of drive changes (inputs interleaved) and response changes (outputs
+    /// interleaved); slot `i < len` holds the `i`-th oldest pair.
+    dd: Vec<Vec<f64>>,
+    dy: Vec<Vec<f64>>,
+    len: usize,
+}
 
-/// Bounds of the secant step scale.
-const MIN_SCALE: f64 = 1.0;
-const MAX_SCALE: f64 = 2.0;
+impl Secants {
+    fn new(n: usize, n_in: usize, n_out: usize) -> Secants {
+        Secants {
+            prev_drive: vec![0.0; n * n_in],
+            prev_response: vec![0.0; n * n_out],
+            have_prev: false,
+            dd: vec![vec![0.0; n * n_in]; MEMORY],
+            dy: vec![vec![0.0; n * n_out]; MEMORY],
+            len: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.have_prev = false;
+        self.len = 0;
+    }
+
+    /// Records the played cycle `(drive, response)`: the pair of changes from the previous
+    /// played cycle joins the history (the oldest leaves when it is full).
+    fn push(&mut self, drive: &[f64], response: &[f64]) {
+        if self.have_prev {
+            if self.len == MEMORY {
+                self.dd.rotate_left(1);
+                self.dy.rotate_left(1);
+                self.len -= 1;
+            }
+            let i = self.len;
+            for ((o, a), b) in self.dd[i].iter_mut().zip(drive).zip(&self.prev_drive) {
+                *o = a - b;
+            }
+            for ((o, a), b) in self.dy[i].iter_mut().zip(response).zip(&self.prev_response) {
+                *o = a - b;
+            }
+            self.len += 1;
+        }
+        self.prev_drive.copy_from_slice(drive);
+        self.prev_response.copy_from_slice(response);
+        self.have_prev = true;
+    }
+}
+
+/// Played pairs the multisecant step remembers.
+const MEMORY: usize = 3;
+/// Upper edges (Hz) of the multisecant's frequency bands; the last band runs to Nyquist.
+const BAND_EDGES: [f64; BANDS - 1] = [1.0, 2.0, 4.0, 8.0, 16.0];
+/// Number of multisecant bands.
+const BANDS: usize = 6;
+/// Largest coefficient of a remembered pair; a band asking for more keeps the plain step.
+const MAX_COEFFICIENT: f64 = 4.0;
+/// Relative Tikhonov term of the multisecant's least-squares problem (per band, times the
+/// Gram matrix's largest diagonal entry), so that nearly parallel pairs stay bounded.
+const SECANT_REGULARISATION: f64 = 1e-4;
 
 impl AutoLaw {
     /// The law `kind` (`padded` or `auto`) around the identified `frf`, for cycles of the
@@ -80,6 +134,7 @@ impl AutoLaw {
         };
         let (n, n_in, n_out) = (frf.n, frf.n_in, frf.n_out);
         let noise = (kind == LawKind::Auto).then(|| NoiseModel::new(frf, r));
+        let lines = n / 2 + 1;
         AutoLaw {
             kind,
             corrector,
@@ -93,102 +148,116 @@ impl AutoLaw {
             best_drive: vec![0.0; n * n_in],
             best_dir: vec![0.0; n * n_in],
             alpha: 1.0,
-            scales: [1.0; BANDS],
-            band_of_line: (0..n / 2 + 1)
+            secants: Secants::new(n, n_in, n_out),
+            band_of_line: (0..lines)
                 .map(|k| {
                     let f = k as f64 / (n as f64 * frf.dt);
                     BAND_EDGES.iter().position(|e| f < *e).unwrap_or(BANDS - 1)
                 })
                 .collect(),
             fft: CycleFft::new(n),
-            spec_a: vec![Complex64::new(0.0, 0.0); n / 2 + 1],
-            spec_b: vec![Complex64::new(0.0, 0.0); n / 2 + 1],
-            tmp: vec![0.0; n],
             n_in,
-            last_error: vec![0.0; n * n_out],
-            last_response: vec![0.0; n * n_out],
-            last_dir: vec![0.0; n * n_in],
-            last_drive: vec![0.0; n * n_in],
-            have_last: false,
+            e_spec: vec![ZERO; lines * n_out],
+            dy_spec: vec![ZERO; MEMORY * lines * n_out],
+            comb: vec![ZERO; lines],
         }
     }
 
-    /// The secant estimate of the step scale per frequency band: the fraction of the predicted
-    /// response change (`last_error`, which the last fresh step aimed to remove) that the played
-    /// cycle `y` achieved in that band, per unit of the drive change actually played along
-    /// `last_dir` there. A band where the rig moves less than the FRF says (a hardening spring at
-    /// the operating level) gets a longer step, bounded to [1, 2]; a band without a clear
-    /// estimate keeps 1.
-    fn secant_scales(&mut self, drive: &[f64], y: &[f64]) {
+    /// The multisecant step from the error `self.error` (type-II Anderson acceleration of the
+    /// drive iteration, per frequency band): the response changes of the remembered played
+    /// pairs are combined, per band, into the least-squares fit of the error (each channel
+    /// relative to its target energy, as the score); that combination of their drive changes
+    /// is taken, and the part of the error they do not explain gets the FRF's step. Writes the
+    /// whole step into `out` and leaves the FRF step of the unexplained part in `self.dir`. With
+    /// no pair remembered it is the plain FRF step.
+    #[allow(clippy::needless_range_loop)]
+    fn multisecant(&mut self, drive: &[f64], out: &mut [f64]) {
         let (n_in, n_out) = (self.n_in, self.n_out);
-        let mut num = [0.0; BANDS];
-        let mut den = [0.0; BANDS];
-        let mut sd = [0.0; BANDS];
-        let mut ss = [0.0; BANDS];
-        for c in 0..n_out {
-            let t2: f64 = self.reference.iter().skip(c).step_by(n_out).map(|t| t * t).sum();
-            if t2 <= 0.0 {
-                continue;
-            }
-            for ((d, yn), yo) in self
-                .tmp
-                .iter_mut()
-                .zip(y.iter().skip(c).step_by(n_out))
-                .zip(self.last_response.iter().skip(c).step_by(n_out))
-            {
-                *d = yn - yo;
-            }
-            self.fft.forward_channel(&self.tmp, 1, 0, &mut self.spec_a);
-            self.fft.forward_channel(&self.last_error, n_out, c, &mut self.spec_b);
-            for (k, (dy, e)) in self.spec_a.iter().zip(&self.spec_b).enumerate() {
-                let band = self.band_of_line[k];
-                num[band] += (e.conj() * dy).re / t2;
-                den[band] += e.norm_sqr() / t2;
-            }
-        }
-        for j in 0..n_in {
-            for ((d, dn), dold) in self
-                .tmp
-                .iter_mut()
-                .zip(drive.iter().skip(j).step_by(n_in))
-                .zip(self.last_drive.iter().skip(j).step_by(n_in))
-            {
-                *d = dn - dold;
-            }
-            self.fft.forward_channel(&self.tmp, 1, 0, &mut self.spec_a);
-            self.fft.forward_channel(&self.last_dir, n_in, j, &mut self.spec_b);
-            for (k, (dd, sv)) in self.spec_a.iter().zip(&self.spec_b).enumerate() {
-                let band = self.band_of_line[k];
-                sd[band] += (sv.conj() * dd).re;
-                ss[band] += sv.norm_sqr();
-            }
-        }
-        for b in 0..BANDS {
-            let played = sd[b] / ss[b];
-            let rho = num[b] / (den[b] * played);
-            self.scales[b] = if rho.is_finite() && rho > 0.0 && played > 0.0 {
-                (1.0 / rho).clamp(MIN_SCALE, MAX_SCALE)
-            } else {
-                1.0
-            };
-        }
-    }
-
-    /// `self.dir` with every band scaled by its secant scale, times `f`, into `step`.
-    fn scaled_step(&mut self, f: f64, step: &mut [f64]) {
-        let n_in = self.n_in;
-        if self.scales.iter().all(|s| *s == 1.0) {
-            for (s, d) in step.iter_mut().zip(&self.dir) {
-                *s = f * d;
-            }
+        let m = self.secants.len;
+        let lines = self.fft.lines();
+        if m == 0 {
+            self.direction(drive);
+            out.copy_from_slice(&self.dir);
             return;
         }
-        for j in 0..n_in {
-            self.fft.forward_channel(&self.dir, n_in, j, &mut self.spec_a);
-            for (k, v) in self.spec_a.iter_mut().enumerate() {
-                *v *= f * self.scales[self.band_of_line[k]];
+        let n = self.fft.len();
+        // Per-channel weights (relative error, as the score) and Parseval weights per line.
+        let mut w2 = [0.0; crate::MAX_CHANNELS];
+        for (c, w) in w2.iter_mut().enumerate().take(n_out) {
+            let t2: f64 = self.reference.iter().skip(c).step_by(n_out).map(|t| t * t).sum();
+            *w = if t2 > 0.0 { 1.0 / t2 } else { 0.0 };
+        }
+        let parseval = |k: usize| if k == 0 || (n.is_multiple_of(2) && k == lines - 1) { 1.0 } else { 2.0 };
+        for c in 0..n_out {
+            self.fft.forward_channel(&self.error, n_out, c, &mut self.e_spec[c * lines..(c + 1) * lines]);
+            for i in 0..m {
+                let at = (i * n_out + c) * lines;
+                self.fft.forward_channel(&self.secants.dy[i], n_out, c, &mut self.dy_spec[at..at + lines]);
             }
-            self.fft.inverse_channel(&self.spec_a, step, n_in, j, false);
+        }
+        let mut gram = [[0.0; MEMORY]; BANDS * MEMORY];
+        let mut rhs = [[0.0; MEMORY]; BANDS];
+        for c in 0..n_out {
+            for k in 0..lines {
+                let wk = w2[c] * parseval(k);
+                let b = self.band_of_line[k];
+                let e = self.e_spec[c * lines + k];
+                for i in 0..m {
+                    let yi = self.dy_spec[(i * n_out + c) * lines + k];
+                    rhs[b][i] += wk * (yi.conj() * e).re;
+                    for j in 0..=i {
+                        let yj = self.dy_spec[(j * n_out + c) * lines + k];
+                        gram[b * MEMORY + i][j] += wk * (yi.conj() * yj).re;
+                    }
+                }
+            }
+        }
+        let mut gamma = [[0.0; MEMORY]; BANDS];
+        for b in 0..BANDS {
+            let mut a = [[0.0; MEMORY]; MEMORY];
+            let mut diag_max: f64 = 0.0;
+            for i in 0..m {
+                for j in 0..=i {
+                    a[i][j] = gram[b * MEMORY + i][j];
+                    a[j][i] = a[i][j];
+                }
+                diag_max = diag_max.max(a[i][i]);
+            }
+            if !(diag_max > 0.0 && diag_max.is_finite()) {
+                continue;
+            }
+            for (i, row) in a.iter_mut().enumerate().take(m) {
+                row[i] += SECANT_REGULARISATION * diag_max;
+            }
+            let mut g = rhs[b];
+            if solve_small(&mut a, &mut g, m) && g[..m].iter().all(|x| x.is_finite() && x.abs() <= MAX_COEFFICIENT) {
+                gamma[b] = g;
+            }
+        }
+        // The unexplained error, back in time; its FRF step.
+        for c in 0..n_out {
+            for k in 0..lines {
+                let b = self.band_of_line[k];
+                let mut v = self.e_spec[c * lines + k];
+                for (i, g) in gamma[b].iter().enumerate().take(m) {
+                    v -= *g * self.dy_spec[(i * n_out + c) * lines + k];
+                }
+                self.comb[k] = v;
+            }
+            self.fft.inverse_channel(&self.comb, &mut self.error, n_out, c, false);
+        }
+        self.direction(drive);
+        out.copy_from_slice(&self.dir);
+        // Plus the remembered drive changes, combined per band.
+        for j in 0..n_in {
+            self.comb.iter_mut().for_each(|v| *v = ZERO);
+            for i in 0..m {
+                self.fft.forward_channel(&self.secants.dd[i], n_in, j, &mut self.e_spec[..lines]);
+                for k in 0..lines {
+                    self.comb[k] += gamma[self.band_of_line[k]][i] * self.e_spec[k];
+                }
+            }
+            self.fft.inverse_channel(&self.comb, out, n_in, j, true);
         }
     }
 
@@ -219,6 +288,37 @@ impl AutoLaw {
     }
 }
 
+/// Solves the symmetric `m x m` system `a x = b` in place (Gaussian elimination with partial
+/// pivoting); false when it is singular.
+#[allow(clippy::needless_range_loop)]
+fn solve_small(a: &mut [[f64; MEMORY]; MEMORY], b: &mut [f64; MEMORY], m: usize) -> bool {
+    for col in 0..m {
+        let piv = (col..m).max_by(|x, y| a[*x][col].abs().total_cmp(&a[*y][col].abs())).unwrap_or(col);
+        if a[piv][col].abs() <= 0.0 || !a[piv][col].is_finite() {
+            return false;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        for row in col + 1..m {
+            let f = a[row][col] / a[col][col];
+            for k in col..m {
+                a[row][k] -= f * a[col][k];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    for col in (0..m).rev() {
+        let mut s = b[col];
+        for k in col + 1..m {
+            s -= a[col][k] * b[k];
+        }
+        b[col] = s / a[col][col];
+    }
+    true
+}
+
+const ZERO: Complex64 = Complex64::new(0.0, 0.0);
+
 impl CorrectionLaw for AutoLaw {
     fn kind(&self) -> LawKind {
         self.kind
@@ -247,8 +347,7 @@ impl CorrectionLaw for AutoLaw {
                 self.best_drive.copy_from_slice(cycle.drive);
                 self.best_dir.copy_from_slice(&self.dir);
                 self.alpha = 1.0;
-                self.scales = [1.0; BANDS];
-                self.have_last = false;
+                self.secants.clear();
             }
             Some(y) => {
                 for ((e, t), y) in self.error.iter_mut().zip(&self.reference).zip(y) {
@@ -256,32 +355,32 @@ impl CorrectionLaw for AutoLaw {
                 }
                 let err = self.score(y);
                 let search = self.kind == LawKind::Auto;
+                if search {
+                    self.secants.push(cycle.drive, y);
+                }
                 if !search || err < self.best_err || self.alpha <= MIN_ALPHA {
                     // A better drive (or no line search): a fresh step from it.
-                    let improved = err < self.best_err;
-                    if improved {
+                    if err < self.best_err {
                         self.best_err = err;
                         self.best_drive.copy_from_slice(cycle.drive);
                     }
-                    if search && self.have_last && improved {
-                        self.secant_scales(cycle.drive, y);
-                    } else {
-                        self.scales = [1.0; BANDS];
-                    }
-                    self.direction(cycle.drive);
-                    self.best_dir.copy_from_slice(&self.dir);
-                    self.alpha = (2.0 * self.alpha).min(1.0);
-                    self.scaled_step(self.alpha, step);
+                    let mut full = std::mem::take(&mut self.best_dir);
                     if search {
-                        self.last_error.copy_from_slice(&self.error);
-                        self.last_response.copy_from_slice(y);
-                        self.last_dir.copy_from_slice(&self.dir);
-                        self.last_drive.copy_from_slice(cycle.drive);
-                        self.have_last = true;
+                        self.multisecant(cycle.drive, &mut full);
+                    } else {
+                        self.direction(cycle.drive);
+                        full.copy_from_slice(&self.dir);
+                    }
+                    self.best_dir = full;
+                    self.alpha = (2.0 * self.alpha).min(1.0);
+                    for (s, d) in step.iter_mut().zip(&self.best_dir) {
+                        *s = self.alpha * d;
                     }
                 } else {
-                    self.have_last = false;
-                    // Worse than the best drive: back off along the best drive's direction.
+                    // Worse than the best drive: back off along the best drive's direction. The
+                    // remembered pairs led here, so they are forgotten (a rig this far from its
+                    // FRF's linear picture is not helped by extrapolating them).
+                    self.secants.clear();
                     self.alpha *= 0.5;
                     for (((s, b), d), x) in step.iter_mut().zip(&self.best_drive).zip(&self.best_dir).zip(cycle.drive) {
                         *s = b + self.alpha * d - x;
@@ -307,12 +406,15 @@ impl CorrectionLaw for AutoLaw {
         w.f64(self.alpha);
         w.slice(&self.best_drive);
         w.slice(&self.best_dir);
-        self.scales.iter().for_each(|x| w.f64(*x));
-        w.f64(if self.have_last { 1.0 } else { 0.0 });
-        w.slice(&self.last_error);
-        w.slice(&self.last_response);
-        w.slice(&self.last_dir);
-        w.slice(&self.last_drive);
+        let sec = &self.secants;
+        w.f64(if sec.have_prev { 1.0 } else { 0.0 });
+        w.f64(sec.len as f64);
+        w.slice(&sec.prev_drive);
+        w.slice(&sec.prev_response);
+        for i in 0..sec.len {
+            w.slice(&sec.dd[i]);
+            w.slice(&sec.dy[i]);
+        }
         w.into_bytes()
     }
 
@@ -325,24 +427,26 @@ impl CorrectionLaw for AutoLaw {
         if !(r.slice(&mut self.best_drive) && r.slice(&mut self.best_dir)) {
             return Err(bad("the best drive or direction does not match this cycle's length"));
         }
-        let mut scales = [1.0; BANDS];
-        for x in scales.iter_mut() {
-            *x = r.f64().ok_or_else(|| bad("too short for the auto law's secant scales"))?;
-        }
-        let Some(have_last) = r.f64() else {
-            return Err(bad("too short for the auto law's secant state"));
+        let (Some(have_prev), Some(len)) = (r.f64(), r.f64()) else {
+            return Err(bad("too short for the auto law's multisecant state"));
         };
-        if !(r.slice(&mut self.last_error)
-            && r.slice(&mut self.last_response)
-            && r.slice(&mut self.last_dir)
-            && r.slice(&mut self.last_drive))
-        {
-            return Err(bad("the secant state does not match this cycle's length"));
+        if !(len >= 0.0 && len <= MEMORY as f64 && len.fract() == 0.0) {
+            return Err(bad("the multisecant memory length is out of range"));
         }
+        let len = len as usize;
+        let sec = &mut self.secants;
+        if !(r.slice(&mut sec.prev_drive) && r.slice(&mut sec.prev_response)) {
+            return Err(bad("the last played cycle does not match this cycle's length"));
+        }
+        for i in 0..len {
+            if !(r.slice(&mut sec.dd[i]) && r.slice(&mut sec.dy[i])) {
+                return Err(bad("a remembered drive/response change does not match this cycle's length"));
+            }
+        }
+        sec.have_prev = have_prev != 0.0;
+        sec.len = len;
         self.best_err = best_err;
         self.alpha = alpha;
-        self.scales = scales;
-        self.have_last = have_last != 0.0;
         Ok(())
     }
 }
