@@ -136,3 +136,110 @@ fn auto_law_state_round_trips_to_the_same_steps() {
     assert_eq!(sa, sb, "restored law steps differently");
     assert_eq!(a.save_state(), b.save_state());
 }
+
+/// Identifies `s` through a campaign and returns the FRF with its setup and rig.
+fn identified(
+    s: &Scenario,
+) -> (rigloop_estimator::CampaignSetup, rigloop_plant::SimulatedRig, rigloop_estimator::frf::FrfMatrix) {
+    use rigloop_estimator::{Campaign, Event, LawPlanner};
+    use rigloop_scenario::play::Rig;
+    let (setup, mut rig) = common::prepare(s).unwrap();
+    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
+    let frf = loop {
+        let play = campaign.next_play().unwrap();
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        if let Some(Event::Identified) = campaign.complete(outcome).unwrap() {
+            break campaign.frf().unwrap().clone();
+        }
+    };
+    (setup, rig, frf)
+}
+
+/// Plays `cycles` drive cycles of `law` (at gain 1) by hand; the united error of each, percent.
+fn play_law(
+    law: &mut dyn rigloop_estimator::CorrectionLaw,
+    setup: &rigloop_estimator::CampaignSetup,
+    rig: &mut rigloop_plant::SimulatedRig,
+    cycles: u32,
+) -> Vec<f64> {
+    use rigloop_estimator::PlayedCycle;
+    use rigloop_scenario::play::{Phase, PlayRequest, Rig};
+    let target = &setup.target.values;
+    let mut drive = vec![0.0; setup.n * setup.n_in];
+    let mut response = vec![0.0; setup.n * setup.n_out];
+    let mut step = vec![0.0; drive.len()];
+    law.step(&PlayedCycle { iteration: 0, target, drive: &drive, response: None }, &mut step);
+    let t2: f64 = target.iter().map(|t| t * t).sum();
+    let mut errors = Vec::new();
+    for k in 1..=cycles {
+        drive.iter_mut().zip(&step).for_each(|(d, s)| *d += s);
+        let request = PlayRequest { phase: Phase::Iteration, cycle: k, lead_in: 0, measured: 1 };
+        rig.play(&request, &drive, &mut response).unwrap();
+        let e2: f64 = target.iter().zip(&response).map(|(t, y)| (t - y) * (t - y)).sum();
+        errors.push(100.0 * (e2 / t2).sqrt());
+        law.step(&PlayedCycle { iteration: k, target, drive: &drive, response: Some(&response) }, &mut step);
+    }
+    errors
+}
+
+#[test]
+fn multisecant_step_recovers_from_an_undershooting_frf() {
+    // The laws get the identified FRF tripled, so every FRF step is a third of what the
+    // (linear) rig needs: a constant undershoot, like a hardening rig's at its operating level,
+    // and beyond what a step scale bounded to 2 (the earlier secant scale) could make up.
+    // Without the multisecant (`padded`) the error only falls to 2/3 per cycle; `auto` learns
+    // the real step from the first played pair and all but closes the gap in the cycle after.
+    let s = with_law("thesis-2dof-lin", "auto", &[]);
+    let (setup, mut rig, mut frf) = identified(&s);
+    frf.h.iter_mut().for_each(|h| *h *= 3.0);
+    let plan = |kind| rigloop_estimator::LawPlanner::new(kind, s.iteration.regularisation).plan(&frf, s.cycle);
+    let padded = play_law(&mut *plan(rigloop_scenario::scenario::LawKind::Padded), &setup, &mut rig, 4);
+    let auto = play_law(&mut *plan(rigloop_scenario::scenario::LawKind::Auto), &setup, &mut rig, 4);
+    // Both play the same first two cycles (no pair is known before the second).
+    for k in 0..2 {
+        assert!((padded[k] - auto[k]).abs() < 1e-9 * padded[k], "cycle {}: {padded:?} {auto:?}", k + 1);
+    }
+    eprintln!("padded {padded:?}\nauto   {auto:?}");
+    // The undershoot: padded keeps 2/3 of its error per cycle.
+    for k in 1..4 {
+        let rate = padded[k] / padded[k - 1];
+        assert!((0.6..0.72).contains(&rate), "padded {padded:?}");
+    }
+    assert!(auto[2] < 0.05 * padded[2], "auto {auto:?} against padded {padded:?}");
+    assert!(auto[3] <= auto[2] * 1.05 && auto[3] < 1.0, "auto {auto:?}");
+}
+
+#[test]
+fn multisecant_state_round_trips_mid_iteration() {
+    // A law restored between two improving cycles (a pair remembered, the next one pending)
+    // steps exactly like the one that never stopped.
+    use rigloop_estimator::{LawPlanner, PlayedCycle};
+    let s = with_law("thesis-2dof-lin", "auto", &[]);
+    let (setup, _, frf) = identified(&s);
+    let planner = LawPlanner::from_spec(&s.iteration);
+    let mut a = planner.plan(&frf, s.cycle);
+    let target = &setup.target.values;
+    let n = setup.n * setup.n_in;
+    let mut drive = vec![0.0; n];
+    let mut step = vec![0.0; n];
+    a.step(&PlayedCycle { iteration: 0, target, drive: &drive, response: None }, &mut step);
+    // Made-up responses closing in on the target: every cycle improves.
+    let toward = |f: f64| target.iter().map(|t| f * t).collect::<Vec<f64>>();
+    for (k, f) in [(1, 0.5), (2, 0.8)] {
+        drive.iter_mut().zip(&step).for_each(|(d, s)| *d += s);
+        a.step(&PlayedCycle { iteration: k, target, drive: &drive, response: Some(&toward(f)) }, &mut step);
+    }
+    let saved = a.save_state();
+    let mut b = planner.plan(&frf, s.cycle);
+    b.restore_state(&saved).expect("the saved state restores");
+    drive.iter_mut().zip(&step).for_each(|(d, s)| *d += s);
+    let y = toward(0.9);
+    let (mut sa, mut sb) = (vec![0.0; n], vec![0.0; n]);
+    a.step(&PlayedCycle { iteration: 3, target, drive: &drive, response: Some(&y) }, &mut sa);
+    b.step(&PlayedCycle { iteration: 3, target, drive: &drive, response: Some(&y) }, &mut sb);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&sa), bits(&sb), "restored law steps differently");
+    assert_eq!(a.save_state(), b.save_state());
+    // Truncated state is refused, never a panic.
+    assert!(planner.plan(&frf, s.cycle).restore_state(&saved[..saved.len() - 8]).is_err());
+}
