@@ -82,6 +82,11 @@ impl Secants {
         }
     }
 
+    /// Forgets the remembered pairs but keeps the last played cycle (the next pair starts there).
+    fn forget_pairs(&mut self) {
+        self.len = 0;
+    }
+
     fn clear(&mut self) {
         self.have_prev = false;
         self.len = 0;
@@ -111,6 +116,9 @@ impl Secants {
     }
 }
 
+/// A cycle counts as contracting when its score is below this fraction of the best earlier one
+/// (the first cycle always does); otherwise the multisecant forgets its pairs.
+const CONTRACTING: f64 = 0.9;
 /// Played pairs the multisecant step remembers.
 const MEMORY: usize = 3;
 /// Upper edges (Hz) of the multisecant's frequency bands; the last band runs to Nyquist.
@@ -359,7 +367,13 @@ impl CorrectionLaw for AutoLaw {
                     self.secants.push(cycle.drive, y);
                 }
                 if !search || err < self.best_err || self.alpha <= MIN_ALPHA {
-                    // A better drive (or no line search): a fresh step from it.
+                    // A better drive (or no line search): a fresh step from it. The remembered
+                    // pairs are only trusted while the iteration contracts clearly; a stalling
+                    // one (a rig far from its FRF's linear picture) takes the plain step.
+                    let contracting = err < CONTRACTING * self.best_err;
+                    if !contracting {
+                        self.secants.forget_pairs();
+                    }
                     if err < self.best_err {
                         self.best_err = err;
                         self.best_drive.copy_from_slice(cycle.drive);
