@@ -308,6 +308,36 @@ fn auto_law_run_equals_solo() {
 }
 
 #[test]
+fn auto_multisecant_run_equals_solo() {
+    // The half car at 3.5x force (benches/laws/halfcar-3x.toml, seed 2, 0-20 Hz road) takes
+    // `auto` four cycles, the later ones with the multisecant step learnt from the cycles played:
+    // that state must give bit-identical drives in one and three processes.
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/laws/halfcar-3x.toml");
+    let force = r#"target.force=[{ kind = "random", amplitude = 35000.0, band = [0.0, 20.0] }]"#;
+    let case = ["--config", config, "--set", "seed=2", "--set", force];
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec!["solo"];
+    args.extend_from_slice(&case);
+    let solo = json(&command(0, &args, dir.path()).output().unwrap());
+    assert_eq!(solo["law"], "auto");
+    assert!(solo["history"].as_array().unwrap().len() >= 3, "too few cycles to use the multisecant: {solo}");
+    let id = run_id(RUN_ID_TAG);
+    let out = tempfile::tempdir().unwrap();
+    args[0] = "run";
+    let o = command(id, &args, out.path()).output().unwrap();
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(1),
+        "run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the run");
+    let run = json(&o);
+    assert_eq!(run["processes"], 3);
+    assert_eq!(run["drive_digest"], solo["drive_digest"]);
+    assert_eq!(run["history"], solo["history"]);
+}
+
+#[test]
 fn restoring_force_law_run_equals_solo() {
     let sets = ["--set", "iteration.law=\"restoring-force\"", "--set", "iteration.structure=\"sdof-cubic\""];
     let dir = tempfile::tempdir().unwrap();
