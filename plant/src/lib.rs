@@ -6,6 +6,7 @@
 
 pub mod model;
 pub mod noise;
+pub mod pattern;
 pub mod presets;
 pub mod reference;
 pub mod rig;

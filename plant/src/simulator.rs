@@ -7,6 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::model::Model;
+use crate::pattern::{FullCar, HalfCar, Pattern, PatternKernel, QuarterCar, Sdof};
 
 /// The state grew without bound (or became non-finite) while integrating.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -18,6 +19,11 @@ pub struct Diverged {
 
 /// A state magnitude past which the plant is taken to have diverged.
 const BLOW_UP: f64 = 1.0e100;
+
+/// Whether a state has diverged: a non-finite entry or one of magnitude [`BLOW_UP`] or more.
+pub(crate) fn blown_up(q: &[f64], v: &[f64]) -> bool {
+    q.iter().chain(v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP)
+}
 
 /// Kernels for more coordinates than this visit only the non-zero couplings (sparse rows);
 /// smaller ones run dense fixed-size loops, which measured faster there (`BENCHMARKS.md`).
@@ -256,7 +262,7 @@ impl<const N: usize> Kernel<N> {
         } else {
             self.run_samples::<false>(drive, response);
         }
-        if self.q.iter().chain(&self.v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP) {
+        if blown_up(&self.q, &self.v) {
             return Err(Diverged { sample: self.samples });
         }
         Ok(())
@@ -307,6 +313,10 @@ impl<const N: usize> Kernel<N> {
         self.fe = fe;
     }
 
+    fn dofs(&self) -> usize {
+        self.n
+    }
+
     fn reset(&mut self) {
         self.q = [0.0; N];
         self.v = [0.0; N];
@@ -317,30 +327,58 @@ impl<const N: usize> Kernel<N> {
 }
 
 macro_rules! engines {
-    ($($variant:ident = $n:literal),*) => {
-        /// The kernel sized for the model (smallest supported size that holds its coordinates).
+    (
+        general: $($variant:ident = $n:literal),*;
+        patterns: $($pvariant:ident = $pat:ident<$pn:literal, $pe:literal, $pi:literal, $po:literal>),* $(,)?
+    ) => {
+        /// The kernel compiled for the model: a pattern kernel when the model's structure fits
+        /// one, otherwise the general kernel sized for it (smallest supported size that holds its
+        /// coordinates).
         #[derive(Debug, Clone)]
-        enum Engine { $($variant(Box<Kernel<$n>>)),* }
+        enum Engine {
+            $($variant(Box<Kernel<$n>>),)*
+            $($pvariant(Box<PatternKernel<$pat, $pn, $pe, $pi, $po>>),)*
+        }
 
         impl Engine {
             fn new(model: &Model, dt: f64) -> Engine {
+                $(if let Some(k) = PatternKernel::<$pat, $pn, $pe, $pi, $po>::try_new(model, dt) {
+                    return Engine::$pvariant(Box::new(k));
+                })*
+                Engine::general(model, dt)
+            }
+
+            fn general(model: &Model, dt: f64) -> Engine {
                 let n = model.n_dofs();
                 $(if n <= $n { return Engine::$variant(Box::new(Kernel::<$n>::new(model, dt))); })*
                 panic!("models are validated to at most 64 coordinates, this one has {n}")
+            }
+
+            fn name(&self) -> &'static str {
+                match self {
+                    $(Engine::$variant(_) => "general",)*
+                    $(Engine::$pvariant(_) => <$pat as Pattern<$pn, $pe, $pi, $po>>::NAME,)*
+                }
             }
         }
 
         macro_rules! with_kernel {
             ($e:expr, $k:ident => $body:expr) => {
-                match $e { $(Engine::$variant($k) => $body),* }
+                match $e { $(Engine::$variant($k) => $body,)* $(Engine::$pvariant($k) => $body,)* }
             };
         }
     };
 }
 
-engines!(D1 = 1, D2 = 2, D3 = 3, D4 = 4, D5 = 5, D6 = 6, D7 = 7, D8 = 8, D16 = 16, D32 = 32, D64 = 64);
+engines!(
+    general: D1 = 1, D2 = 2, D3 = 3, D4 = 4, D5 = 5, D6 = 6, D7 = 7, D8 = 8, D16 = 16, D32 = 32, D64 = 64;
+    patterns: PSdof = Sdof<1, 1, 1, 1>, PQuarter = QuarterCar<2, 2, 1, 2>, PHalf = HalfCar<4, 4, 2, 4>,
+        PFull = FullCar<7, 8, 4, 8>,
+);
 
-/// A compiled model ready to integrate: a fixed-size kernel chosen by the model's size.
+/// A compiled model ready to integrate: a kernel generated for the model's coupling pattern
+/// when it has the structure of a built-in preset (`pattern.rs`), otherwise the general
+/// fixed-size kernel chosen by the model's size. Both give the same bits.
 #[derive(Debug, Clone)]
 pub struct Simulator {
     engine: Engine,
@@ -354,6 +392,18 @@ impl Simulator {
     /// [`crate::stability::check_step`].
     pub fn new(model: &Model, dt: f64) -> Simulator {
         Simulator { engine: Engine::new(model, dt), n_in: model.n_inputs(), n_out: model.n_outputs(), dt }
+    }
+
+    /// Compiles `model` for the general kernel only, whatever its structure: the fallback every
+    /// model can use, for benches and cross-checks of the pattern kernels (same bits).
+    pub fn general(model: &Model, dt: f64) -> Simulator {
+        Simulator { engine: Engine::general(model, dt), n_in: model.n_inputs(), n_out: model.n_outputs(), dt }
+    }
+
+    /// Which kernel runs the model: the name of its coupling pattern (one of
+    /// [`crate::pattern::PATTERNS`]) or `"general"`.
+    pub fn kernel(&self) -> &'static str {
+        self.engine.name()
     }
 
     /// Number of drive channels per sample.
@@ -378,18 +428,18 @@ impl Simulator {
 
     /// Generalised positions (for tests and diagnostics).
     pub fn positions(&self) -> &[f64] {
-        with_kernel!(&self.engine, k => &k.q[..k.n])
+        with_kernel!(&self.engine, k => &k.q[..k.dofs()])
     }
 
     /// Generalised velocities.
     pub fn velocities(&self) -> &[f64] {
-        with_kernel!(&self.engine, k => &k.v[..k.n])
+        with_kernel!(&self.engine, k => &k.v[..k.dofs()])
     }
 
     /// Sets the state (free-response tests start from a displaced state).
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) {
         with_kernel!(&mut self.engine, k => {
-            let n = k.n;
+            let n = k.dofs();
             k.q[..n].copy_from_slice(q);
             k.v[..n].copy_from_slice(v);
         })
@@ -410,7 +460,8 @@ mod tests {
     use crate::presets;
     use std::collections::BTreeMap;
 
-    /// Runs `model` in a kernel of `N` coordinates with the sparse rows forced on or off.
+    /// Runs `model` in a general kernel of `N` coordinates with the sparse rows forced on or off;
+    /// the response, then the padded state.
     fn run<const N: usize>(model: &Model, sparse: bool, drive: &[f64]) -> Vec<f64> {
         let mut k = Kernel::<N>::new(model, 0.001);
         k.sparse = sparse;
@@ -421,24 +472,110 @@ mod tests {
         out
     }
 
-    #[test]
-    fn sparse_and_dense_kernels_give_the_same_bits() {
-        let cubic: BTreeMap<String, f64> =
-            [("k1_3", 27600.0), ("k3_3", 330000.0)].iter().map(|(k, v)| (k.to_string(), *v)).collect();
-        for preset in presets::PRESETS {
-            for params in [BTreeMap::new(), cubic.clone()] {
-                let Ok(model) = presets::build(preset, &params) else { continue };
-                let n_in = model.n_inputs();
-                let drive: Vec<f64> =
-                    (0..3000 * n_in).map(|i| 800.0 * ((i as f64) * 0.013).sin() * ((i % 5) as f64 - 2.0)).collect();
-                let dense = run::<8>(&model, false, &drive);
-                let sparse = run::<8>(&model, true, &drive);
-                assert!(dense.iter().any(|x| *x != 0.0), "{preset}: nothing moved");
-                let same = dense.iter().zip(&sparse).all(|(a, b)| a.to_bits() == b.to_bits());
-                assert!(same, "{preset} {params:?}: sparse rows changed a result");
-                // The padded size does not matter either.
-                assert_eq!(run::<16>(&model, true, &drive)[..dense.len() - 16], dense[..dense.len() - 16], "{preset}");
-            }
+    /// Runs `sim` from rest over `drive` in blocks of 37 samples; the response, then the state.
+    fn run_sim(sim: &mut Simulator, drive: &[f64]) -> Vec<f64> {
+        let (n_in, n_out) = (sim.n_inputs(), sim.n_outputs());
+        let mut out = vec![0.0; drive.len() / n_in * n_out];
+        sim.reset();
+        for (d, y) in drive.chunks(37 * n_in).zip(out.chunks_mut(37 * n_out)) {
+            sim.run_block(d, y).unwrap();
         }
+        out.extend_from_slice(sim.positions());
+        out.extend_from_slice(sim.velocities());
+        out
+    }
+
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// A deterministic broadband drive of `samples` samples, zero at first (the rest state and
+    /// its signed zeros are part of what is compared).
+    fn drive(samples: usize, n_in: usize) -> Vec<f64> {
+        (0..samples * n_in)
+            .map(|i| if i < 20 * n_in { 0.0 } else { 800.0 * ((i as f64) * 0.013).sin() * ((i % 5) as f64 - 2.0) })
+            .collect()
+    }
+
+    /// Every preset linear and with every cubic term on (30 times the linear stiffness).
+    fn preset_models() -> Vec<(String, Model)> {
+        let mut models = Vec::new();
+        for preset in presets::PRESETS {
+            let defaults = presets::default_params(preset).unwrap();
+            let cubic: BTreeMap<String, f64> = defaults
+                .iter()
+                .filter_map(|(name, _)| name.strip_suffix("_3").map(|base| (name, base)))
+                .map(|(name, base)| (name.to_string(), 30.0 * defaults.iter().find(|(n, _)| *n == base).unwrap().1))
+                .collect();
+            assert!(!cubic.is_empty(), "{preset} has no cubic term");
+            models.push((preset.to_string(), presets::build(preset, &BTreeMap::new()).unwrap()));
+            models.push((format!("{preset} cubic"), presets::build(preset, &cubic).unwrap()));
+        }
+        models
+    }
+
+    #[test]
+    fn every_kernel_gives_the_same_bits_on_every_preset() {
+        for (label, model) in preset_models() {
+            let n_out = model.n_outputs();
+            let d = drive(3000, model.n_inputs());
+            let dense = run::<8>(&model, false, &d);
+            let sparse = run::<8>(&model, true, &d);
+            let response = dense.len() - 16;
+            assert!(dense[..response].iter().any(|x| *x != 0.0), "{label}: nothing moved");
+            assert!(same_bits(&dense, &sparse), "{label}: sparse rows changed a result");
+            // The padded size does not matter either.
+            assert!(same_bits(&run::<16>(&model, true, &d)[..response], &dense[..response]), "{label}");
+
+            // The kernel generated for the preset's pattern, and the general one behind
+            // `Simulator`, blocks of 37 samples: the same bits, state included.
+            let mut fast = Simulator::new(&model, 0.001);
+            let preset = label.split(' ').next().unwrap();
+            assert_eq!(fast.kernel(), preset, "{label}: no pattern kernel");
+            let mut general = Simulator::general(&model, 0.001);
+            assert_eq!(general.kernel(), "general");
+            let fast = run_sim(&mut fast, &d);
+            let general = run_sim(&mut general, &d);
+            let n = model.n_dofs();
+            let dense_state: Vec<f64> =
+                dense[response..response + n].iter().chain(&dense[response + 8..][..n]).copied().collect();
+            assert!(same_bits(&fast[..response], &dense[..response]), "{label}: pattern kernel response differs");
+            assert!(same_bits(&fast[response..], &dense_state), "{label}: pattern kernel state differs");
+            assert!(same_bits(&fast, &general), "{label}: pattern and general simulators differ");
+            assert_eq!(fast.len(), 3000 * n_out + 2 * n);
+        }
+    }
+
+    #[test]
+    fn the_kernel_follows_the_structure_not_the_preset_name() {
+        // The half car spelled out as a custom model with other values (a lever arm of exactly
+        // one included: a run-time value may be anything) runs on the half-car pattern.
+        let mut model = presets::build("half-car", &BTreeMap::new()).unwrap();
+        model.dofs = ["a", "b", "c", "d"].iter().map(|s| s.to_string()).collect();
+        model.elements[0].coupling[1] = -1.0;
+        model.elements[1].coupling[1] = 0.7;
+        model.elements[2].k_cubic = 5.0e6;
+        model.mass = vec![900.0, 1100.0, 55.0, 35.0];
+        for e in &mut model.elements {
+            e.name = format!("my_{}", e.name);
+        }
+        model.validate().unwrap();
+        let d = drive(2000, 2);
+        let mut fast = Simulator::new(&model, 0.001);
+        assert_eq!(fast.kernel(), "half-car");
+        let mut general = Simulator::general(&model, 0.001);
+        assert!(same_bits(&run_sim(&mut fast, &d), &run_sim(&mut general, &d)));
+
+        // One more coupling entry where the pattern has an exact zero, or a unit entry that is
+        // not one: the general kernel.
+        for (e, i, x) in [(2, 0, 0.01), (0, 0, 1.5), (3, 3, -1.0)] {
+            let mut other = model.clone();
+            other.elements[e].coupling[i] = x;
+            other.validate().unwrap();
+            assert_eq!(Simulator::new(&other, 0.001).kernel(), "general", "element {e} entry {i} = {x}");
+        }
+        let mut other = model.clone();
+        other.outputs.pop();
+        assert_eq!(Simulator::new(&other, 0.001).kernel(), "general", "three outputs");
     }
 }

@@ -1,0 +1,106 @@
+//! Alternating minimum-of-N timing of the RK4 kernels (`BENCHMARKS.md`, kernel benches): 8192
+//! steps of every preset on the kernel generated for its pattern and on the general kernel,
+//! and the hand-written cubic half car, run round-robin `ROUNDS` times (default 400); the minimum
+//! of each is the least-disturbed run, which is what a shared machine can still measure. Also
+//! checks that both kernels give the same bits.
+//!
+//! `cargo run --release -p rigloop-plant --example rk4_timing [ROUNDS]`
+
+use rigloop_plant::reference::{HalfCarParams, HalfCarRk4};
+use rigloop_plant::{presets, Simulator};
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const STEPS: usize = 8192;
+const DT: f64 = 0.001;
+
+/// thesis-4dof-nl's cubic half car (the `rk4` criterion bench's parameters).
+fn cubic_half_car() -> BTreeMap<String, f64> {
+    [
+        ("k1", 4600.0),
+        ("k2", 5000.0),
+        ("k3", 55000.0),
+        ("k4", 55000.0),
+        ("k1_3", 27600.0),
+        ("k2_3", 30000.0),
+        ("k3_3", 330000.0),
+        ("k4_3", 330000.0),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// The `rk4` criterion bench's force sequence.
+fn forces(n: usize, channels: usize, a: f64) -> Vec<f64> {
+    (0..n * channels).map(|i| a * (((i * 7919) % 201) as f64 / 100.0 - 1.0)).collect()
+}
+
+/// One timed case: a closure running 8192 steps from rest into its output buffer.
+struct Case {
+    label: String,
+    run: Box<dyn FnMut() -> f64>,
+    best: Duration,
+}
+
+fn main() {
+    let rounds: usize = std::env::args().nth(1).map(|a| a.parse().expect("ROUNDS is a count")).unwrap_or(400);
+    let models = [
+        ("sdof", "sdof", BTreeMap::new()),
+        ("quarter-car", "quarter-car", BTreeMap::new()),
+        ("half-car", "half-car", BTreeMap::new()),
+        ("half-car cubic", "half-car", cubic_half_car()),
+        ("full-car", "full-car", BTreeMap::new()),
+    ];
+    let mut cases = Vec::new();
+    for (label, preset, params) in &models {
+        let model = presets::build(preset, params).unwrap();
+        let drive = forces(STEPS, model.n_inputs(), 1000.0);
+        let mut outs = Vec::new();
+        for (kind, mut sim) in [("pattern", Simulator::new(&model, DT)), ("general", Simulator::general(&model, DT))] {
+            let drive = drive.clone();
+            let mut out = vec![0.0; STEPS * model.n_outputs()];
+            sim.reset();
+            sim.run_block(&drive, &mut out).unwrap();
+            outs.push(out.clone());
+            let name = sim.kernel();
+            cases.push(Case {
+                label: format!("{kind} ({name}) {label}"),
+                run: Box::new(move || {
+                    sim.reset();
+                    sim.run_block(black_box(&drive), &mut out).unwrap();
+                    black_box(out[out.len() - 1])
+                }),
+                best: Duration::MAX,
+            });
+        }
+        let same = outs[0].iter().zip(&outs[1]).all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "{label}: the pattern and general kernels differ");
+    }
+    for (label, params) in [("half-car", BTreeMap::new()), ("half-car cubic", cubic_half_car())] {
+        let mut hand = HalfCarRk4::new(HalfCarParams::preset(&params), DT);
+        let drive = forces(STEPS, 2, 1000.0);
+        let mut out = vec![0.0; STEPS * 4];
+        cases.push(Case {
+            label: format!("hand-written {label}"),
+            run: Box::new(move || {
+                hand.reset();
+                hand.run_block(black_box(&drive), &mut out);
+                black_box(out[out.len() - 1])
+            }),
+            best: Duration::MAX,
+        });
+    }
+    for _ in 0..rounds {
+        for c in &mut cases {
+            let t = Instant::now();
+            black_box((c.run)());
+            c.best = c.best.min(t.elapsed());
+        }
+    }
+    println!("minimum of {rounds} alternating runs of {STEPS} steps (same bits: checked)");
+    for c in &cases {
+        println!("{:40} {:8.1} µs", c.label, c.best.as_secs_f64() * 1e6);
+    }
+}
