@@ -1,9 +1,10 @@
 //! Kernel costs against their hand-written floors (issue 10, figures in BENCHMARKS.md):
 //!
-//! - `rk4`: 8192 RK4 steps of every model preset through the generic [`Simulator`], beside the
-//!   hand-written fixed-array RK4 of the cubic half car ([`HalfCarRk4`], same equations and scheme,
-//!   checked against the generic kernel in `plant/tests/reference_rk4.rs`). Goal: generic within
-//!   1.3x of hand-written on the cubic half car.
+//! - `rk4`: 8192 RK4 steps of every model preset through the generic [`Simulator`] (the kernel
+//!   generated for the model's coupling pattern) and through its general fallback kernel, beside
+//!   the hand-written fixed-array RK4 of the cubic half car ([`HalfCarRk4`], same equations and
+//!   scheme, checked against the generic kernel in `plant/tests/reference_rk4.rs`). Goal: generic
+//!   within 1.3x of hand-written on the cubic half car.
 //! - `correction`: one correction step of the laws on thesis-4dof-nl's identified FRF (4 outputs,
 //!   2 inputs) at 8192 and 65536 samples, beside the FFTs the circular law needs alone: realfft
 //!   forward of the 4 error channels and inverse of the 2 step channels, planned once, on
@@ -60,14 +61,19 @@ fn rk4(c: &mut Criterion) {
         let model = presets::build(preset, &params).unwrap();
         let drive = forces(N, model.n_inputs(), 1000.0);
         let mut out = vec![0.0; N * model.n_outputs()];
-        let mut sim = Simulator::new(&model, dt);
-        g.bench_function(format!("generic {label}"), |b| {
-            b.iter(|| {
-                sim.reset();
-                sim.run_block(black_box(&drive), &mut out).unwrap();
-                black_box(out[out.len() - 1])
-            })
-        });
+        // `Simulator::new` picks the kernel generated for the model's coupling pattern (every
+        // preset has one); `Simulator::general` is the fallback any other model runs on.
+        for (kind, mut sim) in
+            [("generic", Simulator::new(&model, dt)), ("general kernel", Simulator::general(&model, dt))]
+        {
+            g.bench_function(format!("{kind} {label}"), |b| {
+                b.iter(|| {
+                    sim.reset();
+                    sim.run_block(black_box(&drive), &mut out).unwrap();
+                    black_box(out[out.len() - 1])
+                })
+            });
+        }
     }
     let drive = forces(N, 2, 1000.0);
     let mut out = vec![0.0; N * 4];
