@@ -578,4 +578,41 @@ mod tests {
         other.outputs.pop();
         assert_eq!(Simulator::new(&other, 0.001).kernel(), "general", "three outputs");
     }
+
+    #[test]
+    fn a_scenario_that_spells_out_a_preset_runs_on_its_pattern_kernel() {
+        // docs/scenario.md's quarter car written as a custom model.
+        let text = r#"
+            [model]
+            dofs = ["z", "zu"]
+            mass = [240.0, 36.0]
+            [[model.element]]
+            name = "ks"
+            coupling = [1.0, -1.0]
+            k = 42000.0
+            c = 980.0
+            [[model.element]]
+            name = "kt"
+            coupling = [0.0, 1.0]
+            k = 320000.0
+            [[model.input]]
+            name = "f"
+            vector = [0.0, -1.0]
+            [[model.output]]
+            name = "z"
+            vector = [1.0, 0.0]
+            [[model.output]]
+            name = "zu"
+            vector = [0.0, 1.0]
+        "#;
+        let scenario = rigloop_scenario::scenario::Scenario::from_toml_str(text, "custom.toml", &[]).unwrap();
+        let custom = Model::from_spec(&scenario.model).unwrap();
+        let preset = presets::build("quarter-car", &BTreeMap::new()).unwrap();
+        let d = drive(2000, 1);
+        let mut sim = Simulator::new(&custom, 0.001);
+        assert_eq!(sim.kernel(), "quarter-car");
+        let custom_run = run_sim(&mut sim, &d);
+        assert!(same_bits(&custom_run, &run_sim(&mut Simulator::new(&preset, 0.001), &d)));
+        assert!(same_bits(&custom_run, &run_sim(&mut Simulator::general(&custom, 0.001), &d)));
+    }
 }
