@@ -104,6 +104,7 @@ fn correction(c: &mut Criterion) {
         let drive = &result.final_drive;
         let error: Vec<f64> = target.iter().zip(response).map(|(t, y)| t - y).collect();
         let mut step = vec![0.0; n * n_in];
+        let mut step2 = vec![0.0; n * n_in];
         g.throughput(Throughput::Elements(n as u64));
 
         // The floor: the FFTs alone, planned once, contiguous channels, no interleaving.
@@ -117,42 +118,72 @@ fn correction(c: &mut Criterion) {
         let mut spec = vec![vec![Complex64::new(0.0, 0.0); n / 2 + 1]; n_out];
         let mut freq = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
         let mut step_ch = vec![vec![0.0; n]; n_in];
-        g.bench_function(format!("FFTs alone ({n_out} forward + {n_in} inverse) n={n}"), |b| {
-            b.iter(|| {
-                for (x, s) in err_ch.iter().zip(spec.iter_mut()) {
-                    time.copy_from_slice(x);
-                    fwd.process_with_scratch(&mut time, s, &mut scratch).unwrap();
-                }
-                for (j, y) in step_ch.iter_mut().enumerate() {
-                    // The inverse consumes its input: a copy, as any caller needs.
-                    freq.copy_from_slice(&spec[j]);
-                    freq[0].im = 0.0;
-                    freq[n / 2].im = 0.0;
-                    inv.process_with_scratch(&mut freq, y, &mut scratch).unwrap();
-                }
-                black_box(step_ch[0][n - 1])
-            })
-        });
+        let mut floor = || {
+            for (x, s) in err_ch.iter().zip(spec.iter_mut()) {
+                time.copy_from_slice(x);
+                fwd.process_with_scratch(&mut time, s, &mut scratch).unwrap();
+            }
+            for (j, y) in step_ch.iter_mut().enumerate() {
+                // The inverse consumes its input: a copy, as any caller needs.
+                freq.copy_from_slice(&spec[j]);
+                freq[0].im = 0.0;
+                freq[n / 2].im = 0.0;
+                inv.process_with_scratch(&mut freq, y, &mut scratch).unwrap();
+            }
+            black_box(step_ch[0][n - 1])
+        };
+        let label_floor = format!("FFTs alone ({n_out} forward + {n_in} inverse) n={n}");
+        g.bench_function(&label_floor, |b| b.iter(&mut floor));
 
-        let mut fixed = FixedFrfLaw::new(&result.frf, r);
-        g.bench_function(format!("fixed-frf step n={n}"), |b| {
-            b.iter(|| {
-                let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
-                fixed.step(&cycle, &mut step);
-                black_box(step[0])
-            })
-        });
+        let mut fixed_law = FixedFrfLaw::new(&result.frf, r);
+        let mut fixed = || {
+            let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
+            fixed_law.step(&cycle, &mut step);
+            black_box(step[0])
+        };
+        let label_fixed = format!("fixed-frf step n={n}");
+        g.bench_function(&label_fixed, |b| b.iter(&mut fixed));
 
         // padded/auto on a periodic cycle: the circular correction behind the law's bookkeeping.
-        let mut periodic = LawPlanner::new(LawKind::Padded, r).plan(&result.frf, CycleKind::Periodic);
-        periodic.prepare(target);
-        g.bench_function(format!("padded step, periodic cycle n={n}"), |b| {
-            b.iter(|| {
-                let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
-                periodic.step(&cycle, &mut step);
-                black_box(step[0])
-            })
-        });
+        let mut periodic_law = LawPlanner::new(LawKind::Padded, r).plan(&result.frf, CycleKind::Periodic);
+        periodic_law.prepare(target);
+        let mut periodic = || {
+            let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
+            periodic_law.step(&cycle, &mut step2);
+            black_box(step2[0])
+        };
+        let label_periodic = format!("padded step, periodic cycle n={n}");
+        g.bench_function(&label_periodic, |b| b.iter(&mut periodic));
+
+        // RIGLOOP_KERNELS_MIN_OF=N: the three above once each in turn, N rounds, the minimum and
+        // median of each (a shared machine disturbs single runs; the minimum is the least
+        // disturbed, and alternating exposes all three to the same load).
+        if let Some(rounds) = std::env::var("RIGLOOP_KERNELS_MIN_OF").ok().and_then(|v| v.parse::<usize>().ok()) {
+            let mut times = [vec![], vec![], vec![]];
+            for _ in 0..rounds {
+                for (t, f) in times.iter_mut().zip([&mut floor as &mut dyn FnMut() -> f64, &mut fixed, &mut periodic]) {
+                    let start = std::time::Instant::now();
+                    black_box(f());
+                    t.push(start.elapsed().as_secs_f64() * 1e6);
+                }
+            }
+            let stat = |t: &mut Vec<f64>| {
+                t.sort_by(f64::total_cmp);
+                (t[0], t[t.len() / 2])
+            };
+            let [(f_min, f_med), (x_min, x_med), (p_min, p_med)] = times.each_mut().map(stat);
+            eprintln!("min-of-{rounds} n={n}: {label_floor}: min {f_min:.1} us, median {f_med:.1} us");
+            eprintln!(
+                "min-of-{rounds} n={n}: {label_fixed}: min {x_min:.1} us ({:.2}x), median {x_med:.1} us ({:.2}x)",
+                x_min / f_min,
+                x_med / f_med
+            );
+            eprintln!(
+                "min-of-{rounds} n={n}: {label_periodic}: min {p_min:.1} us ({:.2}x), median {p_med:.1} us ({:.2}x)",
+                p_min / f_min,
+                p_med / f_med
+            );
+        }
 
         // padded/auto on a transient cycle (thesis-4dof-nl's kind): the linear-convolution
         // least-squares solve by preconditioned conjugate gradients on the 2n-padded cycle.

@@ -56,6 +56,29 @@ impl CycleFft {
         let _ = self.forward.process_with_scratch(&mut self.time, out, &mut self.scratch);
     }
 
+    /// Forward transform of one contiguous channel `time` into `out`, for callers that gather
+    /// their channels themselves (no copy here). `time` is used as the transform's work space and
+    /// holds garbage afterwards. Same result as [`forward_channel`](Self::forward_channel) on the
+    /// same samples.
+    pub fn forward_in_place(&mut self, time: &mut [f64], out: &mut [Complex64]) {
+        // Lengths are the caller's cycle length; a mismatch leaves `out` untouched.
+        let _ = self.forward.process_with_scratch(time, out, &mut self.scratch);
+    }
+
+    /// Inverse transform of `spec` into one contiguous channel `out`, **unscaled** (the caller
+    /// applies `1/N` where it writes the result) and without a copy: `spec` is used as the
+    /// transform's work space and holds garbage afterwards. Like
+    /// [`inverse_channel`](Self::inverse_channel), the imaginary parts of the DC and (even
+    /// length) Nyquist lines are taken as zero.
+    pub fn inverse_in_place(&mut self, spec: &mut [Complex64], out: &mut [f64]) {
+        spec[0].im = 0.0;
+        if self.n.is_multiple_of(2) {
+            let last = spec.len() - 1;
+            spec[last].im = 0.0;
+        }
+        let _ = self.inverse.process_with_scratch(spec, out, &mut self.scratch);
+    }
+
     /// Inverse transform of `spec` into channel `ch` of an interleaved cycle, scaled by `1/N` so
     /// that it inverts [`forward_channel`](Self::forward_channel); `add` accumulates instead of
     /// overwriting.
