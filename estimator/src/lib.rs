@@ -1,7 +1,8 @@
 //! rigloop's estimator: identification signals (`signals`), whole-cycle FFTs (`spectrum`), H1
 //! FRF estimation (`frf`), the regularised per-line pseudo-inverse (`inverse`, with the small
-//! dense algebra of `cmat`), the error metric (`metrics`), the correction laws (`law`) and the
-//! campaign itself (`campaign`), checked by `setup`. Pure library code: no IPC, no files, no
+//! dense algebra of `cmat`; `packed_inverse` lays it out for the per-cycle product), the error
+//! metric (`metrics`), the correction laws (`law`) and the campaign itself (`campaign`), checked
+//! by `setup`. Pure library code: no IPC, no files, no
 //! knowledge of the rig's model; the same campaign runs in `rigloop solo`, in the estimator
 //! process and in tests.
 
@@ -11,6 +12,7 @@ pub mod frf;
 pub mod inverse;
 pub mod law;
 pub mod metrics;
+pub mod packed_inverse;
 pub mod setup;
 pub mod signals;
 pub mod spectrum;

@@ -3,34 +3,33 @@
 //!
 //! One step is five passes over the cycle, with no intermediate copies: the error `T - Y` read
 //! from the interleaved target and response and written straight into one contiguous buffer per
-//! output channel; the forward FFT of each, in place; `H+ E` on the lines where `H+` is not zero,
-//! `H+` streamed in memory order; the inverse FFT of each input channel, in place; and the `1/N`
-//! scaling fused with the write into the interleaved step.
+//! output channel; the forward FFT of each; `H+ E` in place on the spectra, on the lines where
+//! `H+` is not zero, `H+` streamed once in memory order ([`PackedInverse`]); the inverse FFT of
+//! each input channel, back into the time buffers; and the `1/N` scaling fused with the write
+//! into the interleaved step. The time and the spectrum buffers each serve both directions, so
+//! the step touches as little memory as it can. The result is bit-identical to transforming,
+//! multiplying and transforming back channel by channel (the tests compare the bits).
 
 use super::{CorrectionLaw, PlayedCycle};
 use crate::frf::FrfMatrix;
 use crate::inverse::InverseFrf;
+use crate::packed_inverse::PackedInverse;
 use crate::spectrum::CycleFft;
 use num_complex::Complex64;
 use rigloop_scenario::scenario::LawKind;
-use std::ops::Range;
 
 /// `step = H+ (T - Y)` with a fixed `H+`.
 pub struct FixedFrfLaw {
-    inverse: InverseFrf,
-    /// The lines where `H+` is not zero, in runs (the others' correction is zero).
-    runs: Vec<Range<usize>>,
+    inverse: PackedInverse,
     fft: CycleFft,
     n_in: usize,
     n_out: usize,
-    /// The error, one contiguous cycle per output channel (the forward FFTs' work space).
-    error: Vec<f64>,
-    /// Its spectra, one contiguous block of lines per output channel.
-    e_spec: Vec<Complex64>,
-    /// The step's spectra, one block per input channel (the inverse FFTs' work space).
-    d_spec: Vec<Complex64>,
-    /// The step, unscaled, one contiguous cycle per input channel.
-    d_time: Vec<f64>,
+    /// One contiguous cycle per channel, `max(n_in, n_out)` channels: the error before the
+    /// forward FFTs (their work space), the unscaled step after the inverse ones.
+    time: Vec<f64>,
+    /// One contiguous block of lines per channel, `max(n_in, n_out)` channels: the error's
+    /// spectra, then in place the step's (the inverse FFTs' work space).
+    spec: Vec<Complex64>,
 }
 
 impl FixedFrfLaw {
@@ -42,24 +41,27 @@ impl FixedFrfLaw {
 
     /// The law around an already computed inverse, for cycles of `n` samples.
     pub fn with_inverse(inverse: InverseFrf, n: usize) -> FixedFrfLaw {
+        FixedFrfLaw::with_packed(PackedInverse::new(inverse), n)
+    }
+
+    /// The law around an already packed inverse, for cycles of `n` samples.
+    pub fn with_packed(inverse: PackedInverse, n: usize) -> FixedFrfLaw {
         let fft = CycleFft::new(n);
         let lines = fft.lines();
         let (n_in, n_out) = (inverse.n_in, inverse.n_out);
+        let channels = n_in.max(n_out);
         FixedFrfLaw {
-            runs: inverse.nonzero_runs(),
             inverse,
             fft,
             n_in,
             n_out,
-            error: vec![0.0; n * n_out],
-            e_spec: vec![Complex64::new(0.0, 0.0); lines * n_out],
-            d_spec: vec![Complex64::new(0.0, 0.0); lines * n_in],
-            d_time: vec![0.0; n * n_in],
+            time: vec![0.0; n * channels],
+            spec: vec![Complex64::new(0.0, 0.0); lines * channels],
         }
     }
 
-    /// The inverse in use.
-    pub fn inverse(&self) -> &InverseFrf {
+    /// The packed inverse in use.
+    pub fn inverse(&self) -> &PackedInverse {
         &self.inverse
     }
 }
@@ -72,15 +74,16 @@ impl CorrectionLaw for FixedFrfLaw {
     fn step(&mut self, cycle: &PlayedCycle<'_>, step: &mut [f64]) {
         let n = self.fft.len();
         let lines = self.fft.lines();
-        deinterleave_error(cycle.target, cycle.response, self.n_out, &mut self.error);
-        for (x, spec) in self.error.chunks_exact_mut(n).zip(self.e_spec.chunks_exact_mut(lines)) {
+        let (n_in, n_out) = (self.n_in, self.n_out);
+        deinterleave_error(cycle.target, cycle.response, n_out, &mut self.time[..n * n_out]);
+        for (x, spec) in self.time.chunks_exact_mut(n).zip(self.spec.chunks_exact_mut(lines)).take(n_out) {
             self.fft.forward_in_place(x, spec);
         }
-        self.inverse.apply_runs(&self.runs, &self.e_spec, &mut self.d_spec);
-        for (spec, x) in self.d_spec.chunks_exact_mut(lines).zip(self.d_time.chunks_exact_mut(n)) {
+        self.inverse.apply_in_place(&mut self.spec);
+        for (spec, x) in self.spec.chunks_exact_mut(lines).zip(self.time.chunks_exact_mut(n)).take(n_in) {
             self.fft.inverse_in_place(spec, x);
         }
-        interleave_scaled(&self.d_time, self.n_in, 1.0 / n as f64, step);
+        interleave_scaled(&self.time[..n * n_in], n_in, 1.0 / n as f64, step);
     }
 }
 
@@ -169,6 +172,7 @@ fn interleave_fixed<const C: usize>(src: &[f64], scale: f64, out: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::ops::Range;
 
     /// A small deterministic generator of uniform values (xorshift64*).
     struct Rng(u64);
@@ -218,8 +222,8 @@ mod tests {
     #[test]
     fn fused_step_is_bit_identical_to_the_channel_by_channel_step() {
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-        // Fixed-size shapes and generic ones, even and odd lengths, with and without zero lines.
-        let shapes = [(1, 1), (1, 2), (2, 2), (2, 4), (4, 4), (4, 8), (3, 5), (2, 3)];
+        // Fixed-size shapes and generic ones (more inputs than outputs too), even and odd lengths, with and without zero lines.
+        let shapes = [(1, 1), (1, 2), (2, 2), (2, 4), (4, 4), (4, 8), (3, 5), (2, 3), (4, 2), (3, 1)];
         for (s, &(n_in, n_out)) in shapes.iter().enumerate() {
             for n in [64usize, 75] {
                 let lines = n / 2 + 1;
@@ -228,9 +232,8 @@ mod tests {
                 let target: Vec<f64> = (0..n * n_out).map(|_| rng.random_range(-1e4..1e4)).collect();
                 let response: Vec<f64> = (0..n * n_out).map(|_| rng.random_range(-1e4..1e4)).collect();
                 let drive = vec![0.0; n * n_in];
-                let mut law = FixedFrfLaw::with_inverse(inv.clone(), n);
-                assert_eq!(law.runs.len(), if zero.is_empty() { 1 } else { 2 }, "{n_in}x{n_out} n={n}");
-                for response in [Some(&response[..]), None] {
+                for (avx2, response) in [(true, Some(&response[..])), (true, None), (false, Some(&response[..]))] {
+                    let mut law = FixedFrfLaw::with_packed(PackedInverse::with_kernel(inv.clone(), avx2), n);
                     let cycle = PlayedCycle { iteration: 1, target: &target, drive: &drive, response };
                     let mut want = vec![f64::NAN; n * n_in];
                     let mut got = vec![f64::NAN; n * n_in];
@@ -239,20 +242,23 @@ mod tests {
                     law.step(&cycle, &mut got);
                     law.step(&cycle, &mut got);
                     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&got), bits(&want), "{n_in}x{n_out} n={n} response={}", response.is_some());
+                    assert_eq!(
+                        bits(&got),
+                        bits(&want),
+                        "{n_in}x{n_out} n={n} avx2={avx2} response={}",
+                        response.is_some()
+                    );
                 }
             }
         }
     }
 
     #[test]
-    fn lines_with_zero_inverse_are_skipped_and_give_zero() {
+    fn an_all_zero_inverse_gives_a_zero_step() {
         let mut rng = Rng(0x2545_f491_4f6c_dd1d);
-        let inv = random_inverse(&mut rng, 32, 2, 4, &[0..4, 9..17]);
-        assert_eq!(inv.nonzero_runs(), vec![4..9]);
-        let all_zero = random_inverse(&mut rng, 32, 2, 4, &[0..17]);
-        assert!(all_zero.nonzero_runs().is_empty());
-        let mut law = FixedFrfLaw::with_inverse(all_zero, 32);
+        let inv = random_inverse(&mut rng, 32, 2, 4, &[0..9, 9..17]);
+        let mut law = FixedFrfLaw::with_inverse(inv, 32);
+        assert_eq!(law.inverse().stored_lines(), 0);
         let target: Vec<f64> = (0..32 * 4).map(|i| i as f64).collect();
         let mut step = vec![f64::NAN; 32 * 2];
         law.step(&PlayedCycle { iteration: 0, target: &target, drive: &[0.0; 64], response: None }, &mut step);
