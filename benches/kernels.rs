@@ -7,7 +7,11 @@
 //! - `correction`: one correction step of the laws on thesis-4dof-nl's identified FRF (4 outputs,
 //!   2 inputs) at 8192 and 65536 samples, beside the FFTs the circular law needs alone: realfft
 //!   forward of the 4 error channels and inverse of the 2 step channels, planned once, on
-//!   contiguous buffers. Goal: the fixed-FRF law within 1.5x of those FFTs.
+//!   contiguous buffers. Goal: the fixed-FRF law within 1.5x of those FFTs. With
+//!   `RIGLOOP_KERNELS_MIN_OF=N` in the environment the FFTs, the fixed-FRF step and the periodic
+//!   `padded` step also run once each in turn for N rounds, and the minimum and median of each
+//!   and their ratios to the FFTs are printed (on a shared machine, single criterion runs move
+//!   with the load; the alternating minimum exposes all three to the same load).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use num_complex::Complex64;

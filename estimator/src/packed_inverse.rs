@@ -36,6 +36,7 @@ pub struct PackedInverse {
     /// (lines past the last one are zero).
     h: Vec<f64>,
     /// Use the AVX2 kernel (detected at construction).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     avx2: bool,
 }
 
