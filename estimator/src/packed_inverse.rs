@@ -41,7 +41,7 @@ pub struct PackedInverse {
 }
 
 impl PackedInverse {
-    /// Packs `inverse` (which it consumes, so `H+` is held once).
+    /// Packs `inverse`, which it consumes: the law holds `H+` once, packed.
     pub fn new(inverse: InverseFrf) -> PackedInverse {
         PackedInverse::with_kernel(inverse, avx2_available())
     }
@@ -52,15 +52,15 @@ impl PackedInverse {
         let (n_in, n_out) = (inverse.n_in, inverse.n_out);
         let m = n_in * n_out;
         let lines = inverse.lines();
-        let mut starts = Vec::new();
-        let mut h = Vec::new();
-        for b in (0..lines).step_by(BLOCK) {
+        let is_zero = |b: usize| {
+            let block = &inverse.hp[b * m..(b + BLOCK).min(lines) * m];
+            block.iter().all(|x| x.re == 0.0 && x.im == 0.0)
+        };
+        let starts: Vec<usize> = (0..lines).step_by(BLOCK).filter(|b| !is_zero(*b)).collect();
+        let mut h = Vec::with_capacity(starts.len() * m * 2 * BLOCK);
+        for &b in &starts {
             let len = BLOCK.min(lines - b);
             let block = &inverse.hp[b * m..(b + len) * m];
-            if block.iter().all(|x| x.re == 0.0 && x.im == 0.0) {
-                continue;
-            }
-            starts.push(b);
             for e in 0..m {
                 for l in 0..BLOCK {
                     h.push(if l < len { block[l * m + e].re } else { 0.0 });
@@ -197,8 +197,6 @@ unsafe fn apply_avx2_kernel<const NI: usize, const NO: usize>(
     use std::arch::x86_64::*;
     let bs = NI * NO * 2 * BLOCK;
     debug_assert!(spec.len() >= NI.max(NO) * lines && h.len() == starts.len() * bs);
-    // Complex64 is repr(C) { re, im }: a block of lines is 2 * BLOCK consecutive f64.
-    let base = spec.as_mut_ptr() as *mut f64;
     for (&b, hb) in starts.iter().zip(h.chunks_exact(bs)) {
         if b + BLOCK > lines {
             // The last, partial block: line by line, as the portable kernel.
@@ -216,6 +214,8 @@ unsafe fn apply_avx2_kernel<const NI: usize, const NO: usize>(
             }
             continue;
         }
+        // Complex64 is repr(C) { re, im }: a block of lines is 2 * BLOCK consecutive f64.
+        let base = spec.as_mut_ptr() as *mut f64;
         let mut er = [_mm256_setzero_pd(); NO];
         let mut ei = [_mm256_setzero_pd(); NO];
         for i in 0..NO {
@@ -243,10 +243,11 @@ unsafe fn apply_avx2_kernel<const NI: usize, const NO: usize>(
                 ar = _mm256_add_pd(ar, re);
                 ai = _mm256_add_pd(ai, im);
             }
-            let lo = _mm256_unpacklo_pd(ar, ai); // [r0 i0 r2 i2]
-            let hi = _mm256_unpackhi_pd(ar, ai); // [r1 i1 r3 i3]
-                                                 // SAFETY: lines b..b+4 of channel j are within spec (j < NI); every load of this
-                                                 // block happened above, so writing in place is safe.
+            // lo = [r0 i0 r2 i2], hi = [r1 i1 r3 i3]
+            let lo = _mm256_unpacklo_pd(ar, ai);
+            let hi = _mm256_unpackhi_pd(ar, ai);
+            // SAFETY: lines b..b+4 of channel j are within spec (j < NI); every load of this
+            // block happened above, so writing in place is safe.
             unsafe {
                 let p = base.add(2 * (j * lines + b));
                 _mm256_storeu_pd(p, _mm256_permute2f128_pd(lo, hi, 0x20));
