@@ -221,3 +221,40 @@ fn a_fault_ended_by_another_faults_restart_is_still_listed() {
         "{faults:?}"
     );
 }
+
+#[test]
+fn the_auto_laws_multisecant_state_survives_a_killed_estimator() {
+    // The half car at 3.5x force (benches/laws/halfcar-3x.toml, seed 2, 0-20 Hz) takes `auto`
+    // four cycles, the later ones with the multisecant step learnt from the cycles played; an
+    // estimator killed in cycle 3 restarts from its checkpoint, which must carry that state: the
+    // drive is the undisturbed solo's, bit for bit.
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/laws/halfcar-3x.toml");
+    let force = r#"target.force=[{ kind = "random", amplitude = 35000.0, band = [0.0, 20.0] }]"#;
+    let case = ["--config", config, "--set", "seed=2", "--set", force, "--json", "--quiet", "--force"];
+    let solo_out = tempfile::tempdir().unwrap();
+    let solo = Command::new(rigloop()).arg("solo").args(case).arg("--out").arg(solo_out.path()).output().unwrap();
+    assert!(solo.status.success(), "solo failed: {}", stderr(&solo));
+    let solo: serde_json::Value = serde_json::from_slice(&solo.stdout).unwrap();
+    assert!(solo["history"].as_array().unwrap().len() >= 4, "the case no longer reaches cycle 3: {solo}");
+
+    let out = tempfile::tempdir().unwrap();
+    let base = tempfile::tempdir().unwrap();
+    let id = run_id(RUN_ID_TAG);
+    let o = Command::new(rigloop())
+        .arg("run")
+        .args(case)
+        .args(["--wait", "event", "--inject", "kill-estimator@cycle=3,block=5"])
+        .args(["--run-id", &format!("{id:016x}"), "--out"])
+        .arg(out.path())
+        .env("RIGLOOP_IPC_ROOT", base.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    assert_eq!(shm_of(id), Vec::<String>::new(), "/dev/shm holds files of the run");
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let faults = j["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!(faults[0]["recovered"], true, "{faults:?}");
+    assert_eq!(j["drive_digest"], solo["drive_digest"], "the restarted estimator lost the law's state");
+    assert_eq!(j["history"], solo["history"]);
+}
