@@ -19,7 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::model::Model;
-use crate::simulator::{blown_up, Diverged};
+use crate::simulator::{blown_up, rk4_step, Diverged};
 
 /// What one entry of a coupling, input or selection vector is, as far as the code goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -240,28 +240,16 @@ impl<T: Pattern<N, E, I, O>, const N: usize, const E: usize, const I: usize, con
     /// One RK4 step from forces g0 (previous sample) to g1 (this sample), midpoint in between.
     #[inline(always)]
     fn step(&mut self, g1: &[f64; N]) {
-        let h = self.dt;
-        let (q, v) = (self.q, self.v);
-        let gm: [f64; N] = std::array::from_fn(|i| 0.5 * (self.g0[i] + g1[i]));
-        let k1v = self.accel(&q, &v, &self.g0);
-        let k1q = v;
-        let q2: [f64; N] = std::array::from_fn(|i| q[i] + 0.5 * h * k1q[i]);
-        let v2: [f64; N] = std::array::from_fn(|i| v[i] + 0.5 * h * k1v[i]);
-        let k2v = self.accel(&q2, &v2, &gm);
-        let k2q = v2;
-        let q3: [f64; N] = std::array::from_fn(|i| q[i] + 0.5 * h * k2q[i]);
-        let v3: [f64; N] = std::array::from_fn(|i| v[i] + 0.5 * h * k2v[i]);
-        let k3v = self.accel(&q3, &v3, &gm);
-        let k3q = v3;
-        let q4: [f64; N] = std::array::from_fn(|i| q[i] + h * k3q[i]);
-        let v4: [f64; N] = std::array::from_fn(|i| v[i] + h * k3v[i]);
-        let k4v = self.accel(&q4, &v4, g1);
-        let k4q = v4;
-        let h6 = h / 6.0;
-        for i in 0..N {
-            self.q[i] = q[i] + h6 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
-            self.v[i] = v[i] + h6 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
-        }
+        let (q, v) = rk4_step(
+            &self.q,
+            &self.v,
+            &self.g0,
+            g1,
+            self.dt,
+            #[inline(always)]
+            |q, v, g| self.accel(q, v, g),
+        );
+        (self.q, self.v) = (q, v);
     }
 
     /// Integrates one block (the layout of [`Simulator::run_block`](crate::Simulator::run_block)).

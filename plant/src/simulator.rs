@@ -25,6 +25,42 @@ pub(crate) fn blown_up(q: &[f64], v: &[f64]) -> bool {
     q.iter().chain(v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP)
 }
 
+/// One classic RK4 step of `q'' = accel(q, q', g)` over `h` from state `(q, v)`, the input forces
+/// going linearly from `g0` (previous sample) to `g1` (this sample), so stages 2 and 3 see their
+/// midpoint. The one integration scheme of every kernel; each supplies its own `accel`.
+/// Callers mark their `accel` closure `#[inline(always)]`: without it the full car's closure
+/// stayed a call and its pattern kernel ran 1.8x slower (`plant/examples/rk4_timing.rs`).
+#[inline(always)]
+pub(crate) fn rk4_step<const N: usize>(
+    q: &[f64; N],
+    v: &[f64; N],
+    g0: &[f64; N],
+    g1: &[f64; N],
+    h: f64,
+    mut accel: impl FnMut(&[f64; N], &[f64; N], &[f64; N]) -> [f64; N],
+) -> ([f64; N], [f64; N]) {
+    let gm: [f64; N] = std::array::from_fn(|i| 0.5 * (g0[i] + g1[i]));
+    let k1v = accel(q, v, g0);
+    let k1q = *v;
+    let q2: [f64; N] = std::array::from_fn(|i| q[i] + 0.5 * h * k1q[i]);
+    let v2: [f64; N] = std::array::from_fn(|i| v[i] + 0.5 * h * k1v[i]);
+    let k2v = accel(&q2, &v2, &gm);
+    let k2q = v2;
+    let q3: [f64; N] = std::array::from_fn(|i| q[i] + 0.5 * h * k2q[i]);
+    let v3: [f64; N] = std::array::from_fn(|i| v[i] + 0.5 * h * k2v[i]);
+    let k3v = accel(&q3, &v3, &gm);
+    let k3q = v3;
+    let q4: [f64; N] = std::array::from_fn(|i| q[i] + h * k3q[i]);
+    let v4: [f64; N] = std::array::from_fn(|i| v[i] + h * k3v[i]);
+    let k4v = accel(&q4, &v4, g1);
+    let k4q = v4;
+    let h6 = h / 6.0;
+    (
+        std::array::from_fn(|i| q[i] + h6 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])),
+        std::array::from_fn(|i| v[i] + h6 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])),
+    )
+}
+
 /// Kernels for more coordinates than this visit only the non-zero couplings (sparse rows);
 /// smaller ones run dense fixed-size loops, which measured faster there (`BENCHMARKS.md`).
 const SPARSE_FROM: usize = 4;
@@ -220,40 +256,17 @@ impl<const N: usize> Kernel<N> {
     /// One RK4 step from forces g0 (previous sample) to g1 (this sample), midpoint in between.
     #[inline(always)]
     fn step<const SPARSE: bool>(&mut self, g1: &[f64; N], fe: &mut [f64]) {
-        let h = self.dt;
-        let (q, v) = (self.q, self.v);
-        let mut gm = [0.0; N];
-        for i in 0..N {
-            gm[i] = 0.5 * (self.g0[i] + g1[i]);
-        }
-        let k1v = self.accel::<SPARSE>(&q, &v, &self.g0, fe);
-        let k1q = v;
-        let (mut q2, mut v2) = ([0.0; N], [0.0; N]);
-        for i in 0..N {
-            q2[i] = q[i] + 0.5 * h * k1q[i];
-            v2[i] = v[i] + 0.5 * h * k1v[i];
-        }
-        let k2v = self.accel::<SPARSE>(&q2, &v2, &gm, fe);
-        let k2q = v2;
-        let (mut q3, mut v3) = ([0.0; N], [0.0; N]);
-        for i in 0..N {
-            q3[i] = q[i] + 0.5 * h * k2q[i];
-            v3[i] = v[i] + 0.5 * h * k2v[i];
-        }
-        let k3v = self.accel::<SPARSE>(&q3, &v3, &gm, fe);
-        let k3q = v3;
-        let (mut q4, mut v4) = ([0.0; N], [0.0; N]);
-        for i in 0..N {
-            q4[i] = q[i] + h * k3q[i];
-            v4[i] = v[i] + h * k3v[i];
-        }
-        let k4v = self.accel::<SPARSE>(&q4, &v4, g1, fe);
-        let k4q = v4;
-        let h6 = h / 6.0;
-        for i in 0..N {
-            self.q[i] = q[i] + h6 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
-            self.v[i] = v[i] + h6 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
-        }
+        let g0 = self.g0;
+        let (q, v) = rk4_step(
+            &self.q,
+            &self.v,
+            &g0,
+            g1,
+            self.dt,
+            #[inline(always)]
+            |q, v, g| self.accel::<SPARSE>(q, v, g, fe),
+        );
+        (self.q, self.v) = (q, v);
     }
 
     fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
