@@ -21,33 +21,11 @@ use rigloop::load::{load, ScenarioArgs};
 use rigloop::prepare::prepare;
 use rigloop_estimator::law::linconv::LinearConvolution;
 use rigloop_estimator::{run_campaign, CorrectionLaw, FixedFrfLaw, LawPlanner, NoObserver, PlayedCycle};
-use rigloop_plant::reference::{HalfCarParams, HalfCarRk4};
+use rigloop_plant::reference::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
 use rigloop_scenario::scenario::{CycleKind, LawKind};
 use std::collections::BTreeMap;
 use std::hint::black_box;
-
-/// thesis-4dof-nl's cubic half car.
-fn cubic_half_car() -> BTreeMap<String, f64> {
-    [
-        ("k1", 4600.0),
-        ("k2", 5000.0),
-        ("k3", 55000.0),
-        ("k4", 55000.0),
-        ("k1_3", 27600.0),
-        ("k2_3", 30000.0),
-        ("k3_3", 330000.0),
-        ("k4_3", 330000.0),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
-}
-
-/// A deterministic force sequence of `n` samples with `channels` interleaved, amplitude `a`.
-fn forces(n: usize, channels: usize, a: f64) -> Vec<f64> {
-    (0..n * channels).map(|i| a * (((i * 7919) % 201) as f64 / 100.0 - 1.0)).collect()
-}
 
 fn rk4(c: &mut Criterion) {
     const N: usize = 8192;
@@ -58,12 +36,12 @@ fn rk4(c: &mut Criterion) {
         ("sdof", "sdof", BTreeMap::new()),
         ("quarter-car", "quarter-car", BTreeMap::new()),
         ("half-car", "half-car", BTreeMap::new()),
-        ("half-car cubic", "half-car", cubic_half_car()),
+        ("half-car cubic", "half-car", thesis_cubic_half_car()),
         ("full-car", "full-car", BTreeMap::new()),
     ];
     for (label, preset, params) in presets {
         let model = presets::build(preset, &params).unwrap();
-        let drive = forces(N, model.n_inputs(), 1000.0);
+        let drive = bench_forces(N, model.n_inputs(), 1000.0);
         let mut out = vec![0.0; N * model.n_outputs()];
         // `Simulator::new` picks the kernel generated for the model's coupling pattern (every
         // preset has one); `Simulator::general` is the fallback any other model runs on.
@@ -79,9 +57,9 @@ fn rk4(c: &mut Criterion) {
             });
         }
     }
-    let drive = forces(N, 2, 1000.0);
+    let drive = bench_forces(N, 2, 1000.0);
     let mut out = vec![0.0; N * 4];
-    for (label, params) in [("half-car", BTreeMap::new()), ("half-car cubic", cubic_half_car())] {
+    for (label, params) in [("half-car", BTreeMap::new()), ("half-car cubic", thesis_cubic_half_car())] {
         let mut hand = HalfCarRk4::new(HalfCarParams::preset(&params), dt);
         g.bench_function(format!("hand-written {label}"), |b| {
             b.iter(|| {

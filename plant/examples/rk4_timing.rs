@@ -6,7 +6,7 @@
 //!
 //! `cargo run --release -p rigloop-plant --example rk4_timing [ROUNDS]`
 
-use rigloop_plant::reference::{HalfCarParams, HalfCarRk4};
+use rigloop_plant::reference::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -14,28 +14,6 @@ use std::time::{Duration, Instant};
 
 const STEPS: usize = 8192;
 const DT: f64 = 0.001;
-
-/// thesis-4dof-nl's cubic half car (the `rk4` criterion bench's parameters).
-fn cubic_half_car() -> BTreeMap<String, f64> {
-    [
-        ("k1", 4600.0),
-        ("k2", 5000.0),
-        ("k3", 55000.0),
-        ("k4", 55000.0),
-        ("k1_3", 27600.0),
-        ("k2_3", 30000.0),
-        ("k3_3", 330000.0),
-        ("k4_3", 330000.0),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
-}
-
-/// The `rk4` criterion bench's force sequence.
-fn forces(n: usize, channels: usize, a: f64) -> Vec<f64> {
-    (0..n * channels).map(|i| a * (((i * 7919) % 201) as f64 / 100.0 - 1.0)).collect()
-}
 
 /// One timed case: a closure running 8192 steps from rest into its output buffer.
 struct Case {
@@ -50,13 +28,13 @@ fn main() {
         ("sdof", "sdof", BTreeMap::new()),
         ("quarter-car", "quarter-car", BTreeMap::new()),
         ("half-car", "half-car", BTreeMap::new()),
-        ("half-car cubic", "half-car", cubic_half_car()),
+        ("half-car cubic", "half-car", thesis_cubic_half_car()),
         ("full-car", "full-car", BTreeMap::new()),
     ];
     let mut cases = Vec::new();
     for (label, preset, params) in &models {
         let model = presets::build(preset, params).unwrap();
-        let drive = forces(STEPS, model.n_inputs(), 1000.0);
+        let drive = bench_forces(STEPS, model.n_inputs(), 1000.0);
         let mut outs = Vec::new();
         for (kind, mut sim) in [("pattern", Simulator::new(&model, DT)), ("general", Simulator::general(&model, DT))] {
             let drive = drive.clone();
@@ -78,9 +56,9 @@ fn main() {
         let same = outs[0].iter().zip(&outs[1]).all(|(a, b)| a.to_bits() == b.to_bits());
         assert!(same, "{label}: the pattern and general kernels differ");
     }
-    for (label, params) in [("half-car", BTreeMap::new()), ("half-car cubic", cubic_half_car())] {
+    for (label, params) in [("half-car", BTreeMap::new()), ("half-car cubic", thesis_cubic_half_car())] {
         let mut hand = HalfCarRk4::new(HalfCarParams::preset(&params), DT);
-        let drive = forces(STEPS, 2, 1000.0);
+        let drive = bench_forces(STEPS, 2, 1000.0);
         let mut out = vec![0.0; STEPS * 4];
         cases.push(Case {
             label: format!("hand-written {label}"),

@@ -6,6 +6,30 @@
 
 use std::collections::BTreeMap;
 
+/// thesis-4dof-nl's cubic stiffness overrides of the `half-car` preset: the cubic half car the
+/// benches time and the tests cross-check.
+pub fn thesis_cubic_half_car() -> BTreeMap<String, f64> {
+    [
+        ("k1", 4600.0),
+        ("k2", 5000.0),
+        ("k3", 55000.0),
+        ("k4", 55000.0),
+        ("k1_3", 27600.0),
+        ("k2_3", 30000.0),
+        ("k3_3", 330000.0),
+        ("k4_3", 330000.0),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// A deterministic force sequence of `n` samples with `channels` interleaved, amplitude `a`:
+/// the drive of the RK4 benches and timings.
+pub fn bench_forces(n: usize, channels: usize, a: f64) -> Vec<f64> {
+    (0..n * channels).map(|i| a * (((i * 7919) % 201) as f64 / 100.0 - 1.0)).collect()
+}
+
 /// Parameters of the half car (the `half-car` preset's names, `docs/thesis-cases.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HalfCarParams {

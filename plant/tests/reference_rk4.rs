@@ -2,7 +2,7 @@
 //! the same scheme as the generic simulator on the `half-car` preset: their trajectories agree to
 //! rounding over a few hundred steps, linear and cubic, so the bench compares like with like.
 
-use rigloop_plant::reference::{HalfCarParams, HalfCarRk4};
+use rigloop_plant::reference::{thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
 use std::collections::BTreeMap;
 
@@ -50,19 +50,7 @@ fn hand_written_half_car_matches_the_generic_kernel_linear() {
 fn hand_written_half_car_matches_the_generic_kernel_cubic() {
     // The thesis' cubic half car (thesis-4dof-nl's parameters), driven hard enough for the cubic
     // terms to matter.
-    let nl: BTreeMap<String, f64> = [
-        ("k1", 4600.0),
-        ("k2", 5000.0),
-        ("k3", 55000.0),
-        ("k4", 55000.0),
-        ("k1_3", 27600.0),
-        ("k2_3", 30000.0),
-        ("k3_3", 330000.0),
-        ("k4_3", 330000.0),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
+    let nl = thesis_cubic_half_car();
     let rel = compare(&nl, 0.001, 400, 10_000.0);
     assert!(rel < 1e-12, "relative difference {rel:e}");
     // And the cubic terms do change the trajectory (the test would not notice a dropped term
