@@ -102,19 +102,10 @@ fn noisy_target_stops_at_the_noise_floor() {
 
 #[test]
 fn auto_law_state_round_trips_to_the_same_steps() {
-    use rigloop_estimator::{Campaign, Event, LawPlanner, PlayedCycle};
-    use rigloop_scenario::play::Rig;
+    use rigloop_estimator::{LawPlanner, PlayedCycle};
     let s = with_law("thesis-4dof-nl", "auto", &[]);
-    let (setup, mut rig) = common::prepare(&s).unwrap();
     // Identify through a campaign, then drive two laws from the same FRF by hand.
-    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
-    let frf = loop {
-        let play = campaign.next_play().unwrap();
-        let outcome = rig.play(&play.request, play.drive, play.response);
-        if let Some(Event::Identified) = campaign.complete(outcome).unwrap() {
-            break campaign.frf().unwrap().clone();
-        }
-    };
+    let (setup, _rig, frf) = identified(&s);
     let planner = LawPlanner::from_spec(&s.iteration);
     let mut a = planner.plan(&frf, s.cycle);
     let n = setup.n * setup.n_in;
