@@ -10,6 +10,7 @@ use crate::wire::{decode_block, encode_block, Stamps};
 use crate::{zerr, RemoteError};
 use hdrhistogram::Histogram;
 use rigloop_protocol::BlockHeader;
+use rigloop_rundir::TimingStats;
 use serde::Serialize;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -29,16 +30,9 @@ pub struct ZenohResult {
     pub touch: String,
     /// Payload bytes.
     pub size_bytes: usize,
-    /// Median one-way latency, ns.
-    pub p50_ns: u64,
-    /// 99th percentile.
-    pub p99_ns: u64,
-    /// 99.9th percentile.
-    pub p999_ns: u64,
-    /// Largest.
-    pub max_ns: u64,
-    /// Measured round trips.
-    pub count: u64,
+    /// One-way latency percentiles over the measured round trips (`count` of them).
+    #[serde(flatten)]
+    pub latency: TimingStats,
 }
 
 /// A free loopback TCP port (bound and released; the race with other programs is accepted).
@@ -135,11 +129,7 @@ pub fn ping(
             transport: "zenoh",
             touch: if touch_full { "full" } else { "none" }.into(),
             size_bytes: n * 8,
-            p50_ns: hist.value_at_quantile(0.5),
-            p99_ns: hist.value_at_quantile(0.99),
-            p999_ns: hist.value_at_quantile(0.999),
-            max_ns: hist.max(),
-            count: hist.len(),
+            latency: TimingStats::of(&hist),
         });
     }
     let _ = session.close().wait();
