@@ -46,11 +46,13 @@ fn two_point_sweep_reports_lateness_and_misses_and_cleans_up() {
         assert_eq!(late["count"].as_u64().unwrap(), 7 * blocks_per_play, "{p}");
         assert!(p["deadline_misses"].as_u64().unwrap() <= late["count"].as_u64().unwrap(), "{p}");
     }
-    // 1 MHz, block 1: a 1 µs block period no machine holds; the point ends anyway, with its
-    // blocks late by far more than a period and misses counted.
+    // 1 MHz, block 1: a 1 µs block period the pipeline cannot hold for every block; the point
+    // ends anyway, with blocks late by more than a period and misses counted. (How late depends
+    // on the machine's speed: since the faster kernels the worst block was 0.19 ms late once, so
+    // the bound is the period, not a wall-clock figure.)
     let fast = &points[0];
     assert_eq!((fast["rate_hz"].as_f64(), fast["block"].as_u64()), (Some(1e6), Some(1)), "{fast}");
-    assert!(fast["lateness"]["max_ns"].as_u64().unwrap() > 1_000_000, "{fast}");
+    assert!(fast["lateness"]["max_ns"].as_u64().unwrap() > 1_000, "{fast}");
     assert!(fast["deadline_misses"].as_u64().unwrap() > 0, "no misses counted at 1 µs: {fast}");
     assert_eq!(j["free"].as_array().map(Vec::len), Some(0));
     let plots = j["plots"].as_array().unwrap();
