@@ -100,11 +100,13 @@ fn sigterm_ends_a_run_with_143_and_its_finished_cycles() {
 #[test]
 fn sigint_ends_solo_with_130_and_a_readable_run_directory() {
     let dir = tempfile::tempdir().unwrap();
-    // 500 cycles of 8192 samples: long enough to be stopped while it runs
+    // Up to 100000 cycles of 65536 samples (minutes): stopped while it runs however fast the
+    // machine. With the scenario's own 500 cycles the faster kernels once finished before the
+    // signal came (exit 1, not 130).
     let c = Command::new(rigloop())
         .args(["solo", "--scenario", "thesis-2dof-nl-snr12-smallgain", "--json", "--quiet", "--out"])
         .arg(dir.path())
-        .args(["--set", "samples=65536"])
+        .args(["--set", "samples=65536", "--set", "iteration.max_iterations=100000"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -115,7 +117,7 @@ fn sigint_ends_solo_with_130_and_a_readable_run_directory() {
     assert_eq!(o.status.code(), Some(130), "stderr: {}", stderr(&o));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the summary is printed");
     assert_eq!(j["status"], "interrupted");
-    assert!(j["iterations"].as_u64().unwrap() < 500);
+    assert!(j["iterations"].as_u64().unwrap() < 100000);
     assert!(dir.path().join("summary.json").is_file());
     let r = Command::new(rigloop()).arg("report").arg(dir.path()).output().unwrap();
     assert!(r.status.success(), "report fails on the interrupted solo: {}", stderr(&r));
