@@ -78,6 +78,12 @@ impl PackedInverse {
         self.lines
     }
 
+    /// Whether [`apply_in_place`](Self::apply_in_place) runs the AVX2 kernel (for the common
+    /// channel counts) rather than the portable one.
+    pub fn uses_avx2(&self) -> bool {
+        self.avx2
+    }
+
     /// Number of lines whose block is stored (the lines the product computes).
     pub fn stored_lines(&self) -> usize {
         self.starts.len() * BLOCK
@@ -165,11 +171,20 @@ impl PackedInverse {
     }
 }
 
-/// True when the CPU can run the AVX2 kernel.
+/// Environment variable that, set to `1`, makes every [`PackedInverse`] run the portable kernel
+/// even where the CPU has AVX2: to check on one machine that both kernels give the same drives
+/// (the end-to-end test does), or to rule the vector kernel out when chasing a difference.
+pub const PORTABLE_ENV: &str = "RIGLOOP_PORTABLE_KERNELS";
+
+/// True when the CPU can run the AVX2 kernel and [`PORTABLE_ENV`] does not forbid it (read once
+/// per process).
 fn avx2_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        static AVAILABLE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVAILABLE.get_or_init(|| {
+            std::env::var_os(PORTABLE_ENV).is_none_or(|v| v != "1") && std::arch::is_x86_feature_detected!("avx2")
+        })
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -273,6 +288,18 @@ mod tests {
         fn c(&mut self) -> Complex64 {
             Complex64::new(self.next(), self.next())
         }
+    }
+
+    #[test]
+    fn the_vector_kernel_runs_where_the_cpu_has_it_unless_switched_off() {
+        let inv = InverseFrf { n_in: 1, n_out: 2, hp: vec![Complex64::new(0.5, 1.0); 2 * 5], condition: vec![1.0; 5] };
+        #[cfg(target_arch = "x86_64")]
+        let want =
+            std::arch::is_x86_feature_detected!("avx2") && std::env::var_os(PORTABLE_ENV).is_none_or(|v| v != "1");
+        #[cfg(not(target_arch = "x86_64"))]
+        let want = false;
+        assert_eq!(PackedInverse::new(inv.clone()).uses_avx2(), want);
+        assert!(!PackedInverse::with_kernel(inv, false).uses_avx2());
     }
 
     #[test]
