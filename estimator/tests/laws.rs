@@ -98,6 +98,33 @@ fn noisy_target_stops_at_the_noise_floor() {
     assert!(clean.noise_floor_pct.is_none(), "noise-free target reports a floor");
     let ratio = rms(&r.final_drive) / rms(&clean.final_drive);
     assert!(ratio < 1.5, "drive RMS {ratio} x the noise-free case's");
+    // Nor where the rig barely responds: above 20 Hz the clean response is under the noise on
+    // both channels (its power 0.02-0.45 of the noise's), so the drive leaves those lines alone.
+    // Correcting the strongest noise lines there (one in e^4 passes a per-line test) put 63 % of
+    // the drive's energy above 20 Hz and took the drive further from the true force than no
+    // drive at all (109 % force error).
+    let dt = with_law("thesis-2dof-nl-snr12", "auto", &[]).dt();
+    let above = energy_above(&r.final_drive, dt, 20.0) / energy_above(&r.final_drive, dt, 0.0);
+    assert!(above < 0.05, "{:.1} % of the drive's energy above 20 Hz", 100.0 * above);
+    let force = r.force_error_pct.as_ref().unwrap()[0];
+    assert!(force < 100.0, "the drive is {force} % off the true force");
+}
+
+/// The energy of `x` (one channel, sample interval `dt`) on the DFT lines from `hz` up.
+fn energy_above(x: &[f64], dt: f64, hz: f64) -> f64 {
+    let n = x.len();
+    (0..=n / 2)
+        .filter(|k| *k as f64 / (n as f64 * dt) >= hz)
+        .map(|k| {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (i, v) in x.iter().enumerate() {
+                let a = -2.0 * std::f64::consts::PI * (k * i % n) as f64 / n as f64;
+                re += v * a.cos();
+                im += v * a.sin();
+            }
+            re * re + im * im
+        })
+        .sum()
 }
 
 #[test]

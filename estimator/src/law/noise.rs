@@ -9,8 +9,10 @@
 //! count as noise; the target's ends are tapered for this estimate so the jump between a
 //! transient cycle's end and start does not leak over every line). The target the correction
 //! aims at is then the producible part `H H+ T` on the lines where it stands [`LINE_SNR`] times
-//! above its noise share `N = sum_c (H H+)_cc rho E_c`, with that share subtracted
-//! (`w = 1 - N / S`), and nothing on the others: lines at the noise floor get no correction.
+//! above its noise share `N = sum_c (H H+)_cc rho E_c`, summed over the identified lines within
+//! [`SMOOTH_LINES`] of the line (so an isolated strong noise line does not pass), with that share
+//! subtracted (`w = 1 - N / S`), and nothing on the others: lines at the noise floor get no
+//! correction.
 //! The floor, `100 sqrt(rho)` percent on every channel, is reported. With as many outputs as
 //! inputs nothing is out of range and the estimate is zero: noise awareness needs more outputs
 //! than inputs.
@@ -24,6 +26,9 @@ const ZERO: Complex64 = Complex64::new(0.0, 0.0);
 
 /// How far above its noise share a line's producible target power must stand to be corrected.
 pub const LINE_SNR: f64 = 4.0;
+
+/// How many lines on either side of a line its noise test also looks at.
+pub const SMOOTH_LINES: usize = 2;
 
 /// The noise estimate and the denoised target (see the module documentation).
 pub struct NoiseModel {
@@ -127,16 +132,25 @@ impl NoiseModel {
             self.nu[c] = rho * energy[c];
         }
         let mut out = t.clone();
+        let signal: Vec<f64> = (0..lines).map(|k| (0..n_out).map(|c| proj[c][k].norm_sqr()).sum()).collect();
+        let noise: Vec<f64> = (0..lines).map(|k| (0..n_out).map(|c| pdiag[c][k] * self.nu[c]).sum()).collect();
         for k in 0..lines {
             if !self.frf.active[k] {
                 continue;
             }
-            let signal: f64 = (0..n_out).map(|c| proj[c][k].norm_sqr()).sum();
-            let noise: f64 = (0..n_out).map(|c| pdiag[c][k] * self.nu[c]).sum();
-            // Only lines where the target stands clearly above the noise share are corrected
-            // (a pure-noise line passes this with probability e^-LINE_SNR), and those with the
-            // noise share subtracted.
-            let w = if signal > LINE_SNR * noise { 1.0 - noise / signal } else { 0.0 };
+            // Only lines where the target stands clearly above the noise share are corrected,
+            // judged on the identified lines within SMOOTH_LINES of it: a target's spectrum is
+            // smooth at that scale and noise is not, so a pure-noise line that happens to be
+            // strong does not pass (a single line would with probability e^-LINE_SNR, a few a
+            // cycle, and each one passed drives the rig with amplified noise where `H` is
+            // small). The passed lines get the noise share subtracted.
+            let near = k.saturating_sub(SMOOTH_LINES)..(k + SMOOTH_LINES + 1).min(lines);
+            let (mut s_near, mut n_near) = (0.0, 0.0);
+            for m in near.filter(|m| self.frf.active[*m]) {
+                s_near += signal[m];
+                n_near += noise[m];
+            }
+            let w = if s_near > LINE_SNR * n_near && signal[k] > noise[k] { 1.0 - noise[k] / signal[k] } else { 0.0 };
             for c in 0..n_out {
                 out[c][k] = proj[c][k] * w;
             }
