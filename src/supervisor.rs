@@ -85,22 +85,7 @@ const STOP_GRACE: Duration = Duration::from_secs(20);
 /// Restarts allowed per process after faults; one more fault of that process ends the run.
 pub const MAX_RESTARTS: u32 = 3;
 
-/// The shortest stall deadline: a process whose heartbeat has not moved for this long (or
-/// [`STALL_PERIODS`] block periods, if longer) is stalled.
-pub const STALL_FLOOR: Duration = Duration::from_secs(5);
-
-/// The stall deadline in block periods (`block * dt / pace`) of a paced run.
-pub const STALL_PERIODS: f64 = 10.0;
-
-/// The stall deadline of a run: in paced mode max([`STALL_FLOOR`], [`STALL_PERIODS`] block
-/// periods), since a paced plant sleeps up to a block period between blocks; in free mode, where
-/// nothing waits for the clock, [`STALL_FLOOR`] (`pace = None`).
-pub fn stall_deadline(block: usize, dt: f64, pace: Option<f64>) -> Duration {
-    let Some(pace) = pace else { return STALL_FLOOR };
-    let period = block as f64 * dt / pace;
-    let d = Duration::try_from_secs_f64(STALL_PERIODS * period).unwrap_or(STALL_FLOOR);
-    d.max(STALL_FLOOR)
-}
+pub use rigloop_ipc::heartbeat::{stall_deadline, STALL_FLOOR, STALL_PERIODS};
 
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 

@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod support;
-use support::{default_ipc_root, json, leftovers, rigloop, run_id};
+use support::{child_pid, default_ipc_root, json, leftovers, rigloop, run_id};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0x7e57;
@@ -132,14 +132,6 @@ fn sequence_gap_is_reported() {
     let j = json(&o);
     assert_eq!((j["status"].as_str(), j["exit_code"].as_u64()), (Some("error"), Some(3)), "--json failure: {j}");
     assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the failed run");
-}
-
-fn child_pid(parent: u32, name: &str) -> Option<u32> {
-    let children = std::fs::read_to_string(format!("/proc/{parent}/task/{parent}/children")).ok()?;
-    children
-        .split_whitespace()
-        .filter_map(|p| p.parse::<u32>().ok())
-        .find(|p| std::fs::read_to_string(format!("/proc/{p}/comm")).map(|c| c.trim() == name).unwrap_or(false))
 }
 
 /// Starts thesis-4dof-nl paced at `pace` times real time (20: long enough to be interrupted

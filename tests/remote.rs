@@ -1,5 +1,5 @@
-//! The rig on another host, both sides on this machine over loopback TCP: `rigloop rig-host`
-//! and `rigloop run --rig`. Needs the release binaries beside `rigloop` (`cargo build --release
+//! The rig on another host, both sides on this machine over loopback TCP (and TLS, with
+//! certificates made by the test): `rigloop rig-host` and `rigloop run --rig`. Needs the release binaries beside `rigloop` (`cargo build --release
 //! --workspace --bins`), `rigloop-bridge` included. Each test uses its own free port and
 //! iceoryx2 root, and checks that neither side leaves shared memory behind.
 
@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 mod support;
-use support::{leftovers, rigloop_with, run_id, stderr};
+use support::{child_pid, leftovers, rigloop_with, run_id, stderr};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0x7e59;
@@ -21,6 +21,7 @@ extern "C" {
 }
 const SIGKILL: i32 = 9;
 const SIGTERM: i32 = 15;
+const SIGSTOP: i32 = 19;
 
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
@@ -43,7 +44,10 @@ struct RigHost {
 
 impl RigHost {
     fn start(port: u16, auth: Option<&Path>, root: &Path) -> RigHost {
-        let locator = format!("tcp/127.0.0.1:{port}");
+        RigHost::start_at(format!("tcp/127.0.0.1:{port}"), auth, root)
+    }
+
+    fn start_at(locator: String, auth: Option<&Path>, root: &Path) -> RigHost {
         let mut c = Command::new(rigloop_with(&["rigloop-bridge"]));
         c.args(["rig-host", "--listen", &locator]).env("RIGLOOP_IPC_ROOT", root);
         if let Some(a) = auth {
@@ -217,6 +221,150 @@ fn wrong_credentials_are_refused_and_the_host_goes_on() {
         .output()
         .unwrap();
     assert!(matches!(o.status.code(), Some(0 | 1)), "the right credentials were refused: {}", stderr(&o));
+    host.stop();
+}
+
+/// TLS material in `dir`: a CA, certificates it signs for the rig host and the workstation
+/// (both for `localhost` and `127.0.0.1`), and a rogue certificate signed by another CA, each
+/// with its key; then the auth files: `host.toml`, `ws.toml` (the right ones), `ws-other-ca.toml`
+/// (trusts the other CA, so it cannot verify the host) and `ws-rogue.toml` (presents the rogue
+/// certificate, which the host's mutual TLS refuses).
+fn write_tls_material(dir: &Path) {
+    use rcgen::{BasicConstraints, CertificateParams, ExtendedKeyUsagePurpose, IsCa, KeyPair, KeyUsagePurpose};
+    let ca = |name: &str| {
+        let key = KeyPair::generate().unwrap();
+        let mut p = CertificateParams::new(Vec::<String>::new()).unwrap();
+        p.distinguished_name.push(rcgen::DnType::CommonName, name);
+        p.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+        p.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign, KeyUsagePurpose::DigitalSignature];
+        let cert = p.self_signed(&key).unwrap();
+        (cert, key)
+    };
+    let write = |name: &str, text: String| std::fs::write(dir.join(name), text).unwrap();
+    let (ca_cert, ca_key) = ca("rigloop test CA");
+    let (other_cert, other_key) = ca("another CA");
+    write("ca.pem", ca_cert.pem());
+    write("other-ca.pem", other_cert.pem());
+    for (who, issuer, issuer_key) in
+        [("host", &ca_cert, &ca_key), ("ws", &ca_cert, &ca_key), ("rogue", &other_cert, &other_key)]
+    {
+        let key = KeyPair::generate().unwrap();
+        let mut p = CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()]).unwrap();
+        p.distinguished_name.push(rcgen::DnType::CommonName, who);
+        p.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
+        let cert = p.signed_by(&key, issuer, issuer_key).unwrap();
+        write(&format!("{who}.pem"), cert.pem());
+        write(&format!("{who}.key"), key.serialize_pem());
+    }
+    let auth = |cert: &str, ca: &str| {
+        format!(
+            "user = \"operator\"\npassword = \"right horse battery\"\ntls_certificate = \"{cert}.pem\"\n\
+             tls_private_key = \"{cert}.key\"\ntls_root_ca = \"{ca}\"\n"
+        )
+    };
+    write("host.toml", auth("host", "ca.pem"));
+    write("ws.toml", auth("ws", "ca.pem"));
+    write("ws-other-ca.toml", auth("ws", "other-ca.pem"));
+    write("ws-rogue.toml", auth("rogue", "ca.pem"));
+}
+
+#[test]
+fn a_tls_campaign_equals_solo_and_foreign_certificates_are_refused() {
+    let root = tempfile::tempdir().unwrap();
+    let secrets = tempfile::tempdir().unwrap();
+    write_tls_material(secrets.path());
+    let host = RigHost::start_at(
+        format!("tls/127.0.0.1:{}", free_port()),
+        Some(&secrets.path().join("host.toml")),
+        root.path(),
+    );
+    let run = |auth: &str, locator: &str| {
+        let out = tempfile::tempdir().unwrap();
+        let id = run_id(RUN_ID_TAG);
+        let o = remote_command("thesis-2dof-lin", locator, id, out.path(), root.path(), &[])
+            .arg("--auth")
+            .arg(secrets.path().join(auth))
+            .output()
+            .unwrap();
+        assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "{auth}: the workstation left shared memory");
+        o
+    };
+    // A workstation that cannot verify the host, one whose certificate the host does not trust,
+    // and one that speaks plain TCP to the TLS port: none connects.
+    let plain = host.locator.replacen("tls/", "tcp/", 1);
+    for (what, auth, locator) in [
+        ("a workstation trusting another CA", "ws-other-ca.toml", host.locator.as_str()),
+        ("a certificate of another CA", "ws-rogue.toml", host.locator.as_str()),
+        ("plain TCP", "ws.toml", plain.as_str()),
+    ] {
+        let o = run(auth, locator);
+        assert_eq!(o.status.code(), Some(3), "{what} was not refused: {}", stderr(&o));
+        assert!(stderr(&o).contains("cannot connect to the rig host"), "{what}: {}", stderr(&o));
+    }
+    assert_eq!(host.count("started"), 0, "a refused workstation started a campaign");
+    // The right certificates: the campaign runs over TLS and plays the solo drive.
+    let o = run("ws.toml", &host.locator);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "the right certificates were refused: {}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        j["drive_digest"].as_str().unwrap(),
+        solo_digest("thesis-2dof-lin"),
+        "the drive over TLS differs from solo"
+    );
+    assert_eq!(j["remote"]["rig"], host.locator.as_str());
+    wait_for("the campaign to finish on the host", Duration::from_secs(20), || host.count("finished") == 1);
+    for r in host.local_runs() {
+        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory");
+    }
+    host.stop();
+}
+
+#[test]
+fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on() {
+    let root = tempfile::tempdir().unwrap();
+    let host = RigHost::start(free_port(), None, root.path());
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id(RUN_ID_TAG);
+    let paced = ["--mode", "paced", "--pace", "20", "--wait", "event"];
+    let child = remote_command("thesis-4dof-nl", &host.locator, id, out.path(), root.path(), &paced)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    let mut plant = None;
+    wait_for("the host's plant process", Duration::from_secs(30), || {
+        plant = child_pid(host.child.id(), "rigloop-plant");
+        plant.is_some()
+    });
+    // Stopped mid-play, once it has served blocks (stopped during its start-up, the handshake's
+    // own timeout ends the run).
+    let local = host.local_runs()[0];
+    let beats = root.path().join(format!("rl{local:016x}")).join("heartbeat");
+    wait_for("the host's plant to serve blocks", Duration::from_secs(60), || {
+        rigloop_ipc::heartbeat::Heartbeat::open_at(&beats).is_ok_and(|h| h.beats(rigloop_protocol::Role::Plant) > 20)
+    });
+    // SIGSTOP: the plant still exists (waitpid sees nothing) but serves no more blocks.
+    unsafe { libc_kill(plant.unwrap() as i32, SIGSTOP) };
+    // (Before the host watched its plant's heartbeat the run waited until the host was stopped.)
+    let mut child = child;
+    wait_for("the run to end after its plant stalled", Duration::from_secs(120), || {
+        child.try_wait().unwrap().is_some()
+    });
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(3), "stderr: {}", stderr(&o));
+    assert!(stderr(&o).contains("the plant process stalled"), "{}", stderr(&o));
+    wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("ended: "));
+    assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
+    // the host killed the stopped plant, removed its local run and serves the next campaign
+    let out2 = tempfile::tempdir().unwrap();
+    let id2 = run_id(RUN_ID_TAG);
+    let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
+    wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
+    for r in host.local_runs() {
+        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory of {r:016x}");
+    }
     host.stop();
 }
 

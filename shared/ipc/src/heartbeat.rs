@@ -13,6 +13,7 @@ use rigloop_protocol::Role;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
+use std::time::Duration;
 
 /// `u64` words per role.
 pub const WORDS: usize = 8;
@@ -21,6 +22,23 @@ const RECORDS: usize = 1;
 const PHASE: usize = 2;
 const CYCLE: usize = 3;
 const BYTES: usize = Role::ALL.len() * WORDS * 8;
+
+/// The shortest stall deadline: a process whose heartbeat has not moved for this long (or
+/// [`STALL_PERIODS`] block periods, if longer) is stalled.
+pub const STALL_FLOOR: Duration = Duration::from_secs(5);
+
+/// The stall deadline in block periods (`block * dt / pace`) of a paced run.
+pub const STALL_PERIODS: f64 = 10.0;
+
+/// The stall deadline of a run: in paced mode max([`STALL_FLOOR`], [`STALL_PERIODS`] block
+/// periods), since a paced plant sleeps up to a block period between blocks; in free mode, where
+/// nothing waits for the clock, [`STALL_FLOOR`] (`pace = None`).
+pub fn stall_deadline(block: usize, dt: f64, pace: Option<f64>) -> Duration {
+    let Some(pace) = pace else { return STALL_FLOOR };
+    let period = block as f64 * dt / pace;
+    let d = Duration::try_from_secs_f64(STALL_PERIODS * period).unwrap_or(STALL_FLOOR);
+    d.max(STALL_FLOOR)
+}
 
 /// The heartbeat file of run `run_id`: `<root>/heartbeat`.
 pub fn path_for(run_id: u64) -> PathBuf {

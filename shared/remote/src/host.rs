@@ -13,9 +13,10 @@ use crate::auth::AuthFile;
 use crate::session::{keys, open, Side, LOSS_DEADLINE};
 use crate::wire::{decode_block, decode_bundle, encode_block, Stamps};
 use crate::{wait_matching, zerr, RemoteError};
+use rigloop_ipc::heartbeat::{stall_deadline, Heartbeat};
 use rigloop_ipc::process::HANDSHAKE_TIMEOUT;
 use rigloop_ipc::{monotonic_ns, wait_any, IpcError, RunIpc};
-use rigloop_protocol::{BlockKind, Channel, Mode, ProcessArgs, ServiceSpec, WaitMode};
+use rigloop_protocol::{BlockKind, Channel, Mode, ProcessArgs, Role, ServiceSpec, WaitMode};
 use rigloop_rundir::RunDir;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -348,6 +349,12 @@ fn campaign(
     let rt_pub = publisher(keys::rt_grant(run))?;
     let rt_grant = rundir.rt_grant_json("plant");
 
+    // The plant beats in this heartbeat file, and a plant whose beats stop (SIGSTOP, a hang) ends
+    // the campaign as a local run's supervisor would: `waitpid` cannot tell a stalled plant.
+    let heartbeat = Heartbeat::create(local_run)?;
+    let stall_after = stall_deadline(scenario.block, scenario.dt(), (args.mode == Mode::Paced).then_some(args.pace));
+    let mut beats = (0u64, Instant::now());
+
     let child = std::process::Command::new(plant)
         .args(args.to_args())
         .stdin(std::process::Stdio::null())
@@ -398,6 +405,25 @@ fn campaign(
                         .read_process_error("plant")
                         .unwrap_or_else(|| format!("the plant process ended with {st}"));
                     failure = Some((code, format!("the plant process failed: {detail}")));
+                }
+            }
+        }
+        if plant_status.is_none() && failure.is_none() {
+            let now = Instant::now();
+            let b = heartbeat.beats(Role::Plant);
+            if b != beats.0 {
+                beats = (b, now);
+            } else {
+                let limit = if b == 0 { stall_after + HANDSHAKE_TIMEOUT } else { stall_after };
+                let silent = now.duration_since(beats.1);
+                if silent > limit {
+                    failure = Some((
+                        3,
+                        format!(
+                            "the plant process stalled: its heartbeat has not moved for {:.1} s",
+                            silent.as_secs_f64()
+                        ),
+                    ));
                 }
             }
         }
