@@ -86,6 +86,13 @@ impl RigHost {
             .collect()
     }
 
+    /// Asserts that no campaign it served left shared memory in `root`.
+    fn assert_left_nothing(&self, root: &Path) {
+        for r in self.local_runs() {
+            assert_eq!(leftovers(r, root), Vec::<String>::new(), "the rig host left shared memory of {r:016x}");
+        }
+    }
+
     fn stop(mut self) -> Vec<String> {
         unsafe { libc_kill(self.child.id() as i32, SIGTERM) };
         let _ = self.child.wait();
@@ -150,11 +157,8 @@ fn a_remote_campaign_equals_solo_and_the_host_serves_the_next_one() {
         assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
     }
     wait_for("both campaigns to finish on the host", Duration::from_secs(20), || host.count("finished") == 2);
-    let runs = host.local_runs();
-    assert_eq!(runs.len(), 2);
-    for r in runs {
-        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory");
-    }
+    assert_eq!(host.local_runs().len(), 2);
+    host.assert_left_nothing(root.path());
     host.stop();
 }
 
@@ -187,9 +191,7 @@ fn the_host_survives_a_workstation_that_dies_mid_play() {
     let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
     assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
     wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
-    for r in host.local_runs() {
-        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory");
-    }
+    host.assert_left_nothing(root.path());
     assert_eq!(leftovers(id2, root.path()), Vec::<String>::new());
     host.stop();
 }
@@ -313,9 +315,7 @@ fn a_tls_campaign_equals_solo_and_foreign_certificates_are_refused() {
     );
     assert_eq!(j["remote"]["rig"], host.locator.as_str());
     wait_for("the campaign to finish on the host", Duration::from_secs(20), || host.count("finished") == 1);
-    for r in host.local_runs() {
-        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory");
-    }
+    host.assert_left_nothing(root.path());
     host.stop();
 }
 
@@ -362,9 +362,7 @@ fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on
     let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
     assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
     wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
-    for r in host.local_runs() {
-        assert_eq!(leftovers(r, root.path()), Vec::<String>::new(), "the rig host left shared memory of {r:016x}");
-    }
+    host.assert_left_nothing(root.path());
     host.stop();
 }
 
