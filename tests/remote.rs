@@ -306,7 +306,12 @@ fn a_tls_campaign_equals_solo_and_foreign_certificates_are_refused() {
     assert_eq!(host.count("started"), 0, "a refused workstation started a campaign");
     // The right certificates: the campaign runs over TLS and plays the solo drive.
     let o = run("ws.toml", &host.locator);
-    assert!(matches!(o.status.code(), Some(0 | 1)), "the right certificates were refused: {}", stderr(&o));
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "the right certificates were refused: {}\nthe rig host printed: {:?}",
+        stderr(&o),
+        host.lines.lock().unwrap()
+    );
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(
         j["drive_digest"].as_str().unwrap(),

@@ -32,6 +32,9 @@ pub const CLOCK_ROUND_TRIPS: usize = 16;
 /// How long the rig host may take to start a campaign (its plant's set-up included).
 const CAMPAIGN_TIMEOUT: Duration = Duration::from_secs(40);
 
+/// Pause before asking again when a query reached no rig host ([`ask`]).
+const ASK_RETRY: Duration = Duration::from_millis(200);
+
 /// How often the loops look at their flags.
 const POLL: Duration = Duration::from_millis(100);
 
@@ -150,19 +153,11 @@ fn sync_clock(session: &zenoh::Session, rig: &str) -> Result<ClockOffset, Remote
     let mut samples = Vec::with_capacity(CLOCK_ROUND_TRIPS);
     for _ in 0..CLOCK_ROUND_TRIPS {
         let t1 = monotonic_ns();
-        let replies = session
-            .get(keys::CLOCK)
-            .consolidation(zenoh::query::ConsolidationMode::None)
-            .timeout(LOSS_DEADLINE)
-            .wait()
-            .map_err(zerr("get clock"))?;
-        let Ok(reply) = replies.recv() else { break };
+        let Some(sample) = ask(session, keys::CLOCK, None, LOSS_DEADLINE)? else { break };
         let t3 = monotonic_ns();
-        if let Ok(sample) = reply.result() {
-            let b = sample.payload().to_bytes();
-            if let Ok(arr) = <[u8; 8]>::try_from(&b[..]) {
-                samples.push(ClockSample { t1, t2: u64::from_le_bytes(arr), t3 });
-            }
+        let b = sample.payload().to_bytes();
+        if let Ok(arr) = <[u8; 8]>::try_from(&b[..]) {
+            samples.push(ClockSample { t1, t2: u64::from_le_bytes(arr), t3 });
         }
     }
     estimate(&samples).ok_or(RemoteError::NoAnswer {
@@ -170,6 +165,36 @@ fn sync_clock(session: &zenoh::Session, rig: &str) -> Result<ClockOffset, Remote
         what: "clock",
         secs: LOSS_DEADLINE.as_secs(),
     })
+}
+
+/// Sends a query on `key` and returns the first good reply, or `None` when none came within
+/// `timeout`. A query that ends without any reply has reached no queryable: a session just
+/// opened may not know the rig host's queryables yet, and Zenoh then ends the query at once with
+/// zero replies instead of waiting (eclipse-zenoh/zenoh issues 2516 and 2767; seen here about
+/// once in 30 TLS test runs). It is asked again after [`ASK_RETRY`] until the timeout. The rig
+/// host answers every query it receives, so it does not see one twice.
+fn ask(
+    session: &zenoh::Session,
+    key: &str,
+    payload: Option<Vec<u8>>,
+    timeout: Duration,
+) -> Result<Option<zenoh::sample::Sample>, RemoteError> {
+    let start = Instant::now();
+    loop {
+        let mut get = session
+            .get(key)
+            .consolidation(zenoh::query::ConsolidationMode::None)
+            .timeout(timeout.saturating_sub(start.elapsed()));
+        if let Some(p) = &payload {
+            get = get.payload(p.clone());
+        }
+        let replies = get.wait().map_err(zerr("get"))?;
+        match replies.recv().ok().map(|r| r.into_result()) {
+            Some(Ok(sample)) => return Ok(Some(sample)),
+            _ if start.elapsed() + ASK_RETRY < timeout => std::thread::sleep(ASK_RETRY),
+            _ => return Ok(None),
+        }
+    }
 }
 
 /// Sends the campaign request and waits for the rig host's answer.
@@ -193,17 +218,9 @@ fn start_campaign(session: &zenoh::Session, rig: &str, dir: &RunDir, args: &Proc
             files.push((format!("pipeline/{f}"), read(p)?));
         }
     }
-    let replies = session
-        .get(keys::CAMPAIGN)
-        .payload(encode_bundle(&files))
-        .consolidation(zenoh::query::ConsolidationMode::None)
-        .timeout(CAMPAIGN_TIMEOUT)
-        .wait()
-        .map_err(zerr("get campaign"))?;
     let no_answer =
         || RemoteError::NoAnswer { rig: rig.to_string(), what: "campaign", secs: CAMPAIGN_TIMEOUT.as_secs() };
-    let reply = replies.recv().map_err(|_| no_answer())?;
-    let sample = reply.result().map_err(|_| no_answer())?;
+    let sample = ask(session, keys::CAMPAIGN, Some(encode_bundle(&files)), CAMPAIGN_TIMEOUT)?.ok_or_else(no_answer)?;
     let r: CampaignReply = serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| RemoteError::Host {
         rig: rig.to_string(),
         code: 3,
