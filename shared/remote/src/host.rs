@@ -169,6 +169,11 @@ pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<()
             eprintln!("rigloop rig-host: campaign {run:016x} started");
             match campaign(&s, request, &p, &st, query) {
                 Ok(()) => eprintln!("rigloop rig-host: campaign {run:016x} finished"),
+                // this host's own failures carry the sentence the workstation gets; here it
+                // stands without the "the rig host at ..." that workstation reads
+                Err(RemoteError::Host { message, .. }) => {
+                    eprintln!("rigloop rig-host: campaign {run:016x} ended: {message}")
+                }
                 Err(e) => eprintln!("rigloop rig-host: campaign {run:016x} ended: {e}"),
             }
         });
