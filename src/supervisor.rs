@@ -13,7 +13,7 @@
 use crate::error::CliError;
 use crate::load::{load, ScenarioArgs};
 use crate::prepare::prepare;
-use rigloop_ipc::heartbeat::Heartbeat;
+use rigloop_ipc::heartbeat::{BeatWatch, Heartbeat};
 use rigloop_ipc::{cleanup, cleanup_stale_runs, RunIpc};
 use rigloop_protocol::{FaultAction, FaultSpec, Mode, ProcessArgs, Role, WaitMode};
 use rigloop_rundir::{FaultRecord, Summary};
@@ -138,7 +138,7 @@ struct Failure {
 struct StallWatch<'a> {
     heartbeat: &'a Heartbeat,
     deadline: Duration,
-    last: [(u64, Instant); 3],
+    last: [BeatWatch; 3],
     /// A role not watched (a remote plant's bridge).
     unwatched: Option<Role>,
 }
@@ -152,16 +152,9 @@ impl StallWatch<'_> {
             if Some(c.role) == self.unwatched {
                 continue;
             }
-            let slot = &mut self.last[c.role.index()];
-            let beats = self.heartbeat.beats(c.role);
-            if beats != slot.0 {
-                *slot = (beats, now);
-                continue;
-            }
-            let limit =
-                if beats == 0 { self.deadline + rigloop_ipc::process::HANDSHAKE_TIMEOUT } else { self.deadline };
-            if c.status.is_none() && now.duration_since(slot.1) > limit {
-                return Some((i, now.duration_since(slot.1)));
+            let silent = self.last[c.role.index()].stalled(self.heartbeat.beats(c.role), self.deadline, now);
+            if let Some(silent) = silent.filter(|_| c.status.is_none()) {
+                return Some((i, silent));
             }
         }
         None
@@ -336,7 +329,7 @@ fn generation(
     let now = Instant::now();
     // A remote plant's bridge keeps no heartbeat: its link has its own deadline (docs/remote.md).
     let unwatched = (*plant_side != crate::remote::PlantSide::Local).then_some(Role::Plant);
-    let mut watch = StallWatch { heartbeat, deadline, last: [(0, now); 3], unwatched };
+    let mut watch = StallWatch { heartbeat, deadline, last: [BeatWatch::new(now); 3], unwatched };
     let (failed, interrupted) = supervise(&mut children, &mut watch);
     (children, spawn_error, failed, interrupted)
 }

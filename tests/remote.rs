@@ -162,6 +162,18 @@ fn a_remote_campaign_equals_solo_and_the_host_serves_the_next_one() {
     host.stop();
 }
 
+/// After a campaign that failed, `host` serves the next one (the first to finish), and no
+/// campaign leaves shared memory on either side.
+fn serves_the_next_campaign(host: &RigHost, root: &Path) {
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id(RUN_ID_TAG);
+    let o = remote_command("thesis-2dof-lin", &host.locator, id, out.path(), root, &[]).output().unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
+    wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
+    host.assert_left_nothing(root);
+    assert_eq!(leftovers(id, root), Vec::<String>::new());
+}
+
 #[test]
 fn the_host_survives_a_workstation_that_dies_mid_play() {
     let root = tempfile::tempdir().unwrap();
@@ -186,13 +198,7 @@ fn the_host_survives_a_workstation_that_dies_mid_play() {
     let _ = child.wait();
     wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("workstation disconnected"));
     // the next campaign is served
-    let out2 = tempfile::tempdir().unwrap();
-    let id2 = run_id(RUN_ID_TAG);
-    let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
-    assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
-    wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
-    host.assert_left_nothing(root.path());
-    assert_eq!(leftovers(id2, root.path()), Vec::<String>::new());
+    serves_the_next_campaign(&host, root.path());
     host.stop();
 }
 
@@ -362,12 +368,7 @@ fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on
     wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("ended: "));
     assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
     // the host killed the stopped plant, removed its local run and serves the next campaign
-    let out2 = tempfile::tempdir().unwrap();
-    let id2 = run_id(RUN_ID_TAG);
-    let o = remote_command("thesis-2dof-lin", &host.locator, id2, out2.path(), root.path(), &[]).output().unwrap();
-    assert!(matches!(o.status.code(), Some(0 | 1)), "the next campaign failed: {}", stderr(&o));
-    wait_for("the second campaign to finish", Duration::from_secs(20), || host.count("finished") == 1);
-    host.assert_left_nothing(root.path());
+    serves_the_next_campaign(&host, root.path());
     host.stop();
 }
 

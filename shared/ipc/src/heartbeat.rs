@@ -13,7 +13,7 @@ use rigloop_protocol::Role;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// `u64` words per role.
 pub const WORDS: usize = 8;
@@ -38,6 +38,35 @@ pub fn stall_deadline(block: usize, dt: f64, pace: Option<f64>) -> Duration {
     let period = block as f64 * dt / pace;
     let d = Duration::try_from_secs_f64(STALL_PERIODS * period).unwrap_or(STALL_FLOOR);
     d.max(STALL_FLOOR)
+}
+
+/// When one process's beat counter last moved, for telling a stalled process (one whose counter
+/// has not moved for its deadline; before its first beat, the start-up handshake's time on top)
+/// from a working one. The supervisor keeps one per child, the rig host one for its plant.
+#[derive(Debug, Clone, Copy)]
+pub struct BeatWatch {
+    beats: u64,
+    since: Instant,
+}
+
+impl BeatWatch {
+    /// A watch that has seen no beat yet, from `now`.
+    pub fn new(now: Instant) -> BeatWatch {
+        BeatWatch { beats: 0, since: now }
+    }
+
+    /// Notes the counter `beats` read at `now`; when it has not moved for longer than `deadline`
+    /// (plus [`HANDSHAKE_TIMEOUT`](crate::process::HANDSHAKE_TIMEOUT) before the first beat),
+    /// how long it has been silent.
+    pub fn stalled(&mut self, beats: u64, deadline: Duration, now: Instant) -> Option<Duration> {
+        if beats != self.beats {
+            *self = BeatWatch { beats, since: now };
+            return None;
+        }
+        let limit = if beats == 0 { deadline + crate::process::HANDSHAKE_TIMEOUT } else { deadline };
+        let silent = now.duration_since(self.since);
+        (silent > limit).then_some(silent)
+    }
 }
 
 /// The heartbeat file of run `run_id`: `<root>/heartbeat`.
@@ -229,6 +258,22 @@ pub fn set_position(phase: u32, cycle: u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_watch_reports_a_counter_silent_past_its_deadline() {
+        let t0 = Instant::now();
+        let d = Duration::from_secs(5);
+        let hs = crate::process::HANDSHAKE_TIMEOUT;
+        let mut w = BeatWatch::new(t0);
+        // before the first beat the handshake's time is allowed on top
+        assert_eq!(w.stalled(0, d, t0 + d + Duration::from_secs(1)), None);
+        assert_eq!(w.stalled(0, d, t0 + d + hs + Duration::from_secs(1)), Some(d + hs + Duration::from_secs(1)));
+        // a moving counter is never stalled; after it stops, the deadline alone counts
+        let t1 = t0 + Duration::from_secs(100);
+        assert_eq!(w.stalled(3, d, t1), None);
+        assert_eq!(w.stalled(3, d, t1 + d), None);
+        assert_eq!(w.stalled(3, d, t1 + d + Duration::from_millis(1)), Some(d + Duration::from_millis(1)));
+    }
 
     #[test]
     fn two_mappings_see_each_others_beats() {

@@ -13,7 +13,7 @@ use crate::auth::AuthFile;
 use crate::session::{keys, open, Side, LOSS_DEADLINE};
 use crate::wire::{decode_block, decode_bundle, encode_block, Stamps};
 use crate::{wait_matching, zerr, RemoteError};
-use rigloop_ipc::heartbeat::{stall_deadline, Heartbeat};
+use rigloop_ipc::heartbeat::{stall_deadline, BeatWatch, Heartbeat};
 use rigloop_ipc::process::HANDSHAKE_TIMEOUT;
 use rigloop_ipc::{monotonic_ns, wait_any, IpcError, RunIpc};
 use rigloop_protocol::{BlockKind, Channel, Mode, ProcessArgs, Role, ServiceSpec, WaitMode};
@@ -358,7 +358,7 @@ fn campaign(
     // the campaign as a local run's supervisor would: `waitpid` cannot tell a stalled plant.
     let heartbeat = Heartbeat::create(local_run)?;
     let stall_after = stall_deadline(scenario.block, scenario.dt(), (args.mode == Mode::Paced).then_some(args.pace));
-    let mut beats = (0u64, Instant::now());
+    let mut watch = BeatWatch::new(Instant::now());
 
     let child = std::process::Command::new(plant)
         .args(args.to_args())
@@ -414,22 +414,11 @@ fn campaign(
             }
         }
         if plant_status.is_none() && failure.is_none() {
-            let now = Instant::now();
-            let b = heartbeat.beats(Role::Plant);
-            if b != beats.0 {
-                beats = (b, now);
-            } else {
-                let limit = if b == 0 { stall_after + HANDSHAKE_TIMEOUT } else { stall_after };
-                let silent = now.duration_since(beats.1);
-                if silent > limit {
-                    failure = Some((
-                        3,
-                        format!(
-                            "the plant process stalled: its heartbeat has not moved for {:.1} s",
-                            silent.as_secs_f64()
-                        ),
-                    ));
-                }
+            if let Some(silent) = watch.stalled(heartbeat.beats(Role::Plant), stall_after, Instant::now()) {
+                failure = Some((
+                    3,
+                    format!("the plant process stalled: its heartbeat has not moved for {:.1} s", silent.as_secs_f64()),
+                ));
             }
         }
         if down.as_ref().is_some_and(|h| h.is_finished()) {
