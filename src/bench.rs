@@ -95,17 +95,7 @@ extern "C" fn on_stop(_sig: libc::c_int) {
 /// SIGINT/SIGTERM stop the benchmark at its next round trip, so that it kills its pong child
 /// and removes its shared memory instead of leaving both behind.
 fn install_stop_handlers() {
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: a zeroed sigaction is valid; the handler only stores to an atomic, which is
-        // async-signal-safe.
-        unsafe {
-            let mut sa: libc::sigaction = std::mem::zeroed();
-            sa.sa_sigaction = on_stop as *const () as libc::sighandler_t;
-            libc::sigemptyset(&mut sa.sa_mask);
-            sa.sa_flags = 0;
-            libc::sigaction(sig, &sa, std::ptr::null_mut());
-        }
-    }
+    rigloop_runtime::stop::on_stop_signals(on_stop);
 }
 
 /// The pong side.

@@ -4,7 +4,7 @@
 //! other user's run are left alone (`docs/reliability.md`).
 
 use crate::error::CliError;
-use rigloop_ipc::owner::{clean_stale_runs, find_runs, FoundRun, RunState};
+use rigloop_runtime::owner::{clean_stale_runs, find_runs, FoundRun, RunState};
 
 /// One line about a run: its id, owner and files.
 fn describe(r: &FoundRun) -> String {

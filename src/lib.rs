@@ -41,8 +41,8 @@ pub fn plural(n: u64, word: &str) -> String {
 /// The exit code of a finished `run` or `solo` (`docs/cli.md`): 130/143 when SIGINT/SIGTERM
 /// stopped it (its results so far are written), else the summary's 0 or 1.
 pub fn exit_code(summary: &Summary) -> u8 {
-    match rigloop_ipc::stop::requested() {
-        Some(sig) if summary.status == "interrupted" => rigloop_ipc::stop::exit_code(sig),
+    match rigloop_runtime::stop::requested() {
+        Some(sig) if summary.status == "interrupted" => rigloop_runtime::stop::exit_code(sig),
         _ => summary.exit_code(),
     }
 }

@@ -196,8 +196,7 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
         None => format!("scenario {}", args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)),
     };
     let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("{label}: {e}")))?;
-    rigloop_plant::stability::check_step(&model, scenario.dt())
-        .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    rigloop_stability::check_step(&model, scenario.dt()).map_err(|e| CliError::input(format!("{label}: {e}")))?;
     Ok(Loaded { scenario, measured, target_channels, warnings })
 }
 

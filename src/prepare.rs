@@ -55,7 +55,7 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
     let (scenario, target_channels, warnings) = (loaded.scenario, loaded.target_channels, loaded.warnings);
     let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("model: {e}")))?;
     let (dt, n) = (scenario.dt(), scenario.samples());
-    rigloop_plant::stability::check_step(&model, dt).map_err(CliError::input)?;
+    rigloop_stability::check_step(&model, dt).map_err(CliError::input)?;
     let (target, sensor_noise) = match scenario.target.source {
         TargetSource::File => {
             let values = loaded.measured.ok_or_else(|| CliError::input("target.file: was not loaded"))?;

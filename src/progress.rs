@@ -4,7 +4,7 @@
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rigloop_estimator::{FrfMatrix, IterationRecord, Observer};
-use rigloop_scenario::play::{Phase, PlayRequest};
+use rigloop_rig::{Phase, PlayRequest};
 use std::io::IsTerminal;
 
 /// Writes progress to stderr.

@@ -1,7 +1,7 @@
 //! The rig on another host, seen from the root CLI (which does not link Zenoh): which binary
 //! takes the plant's place in `rigloop run` ([`PlantSide`]), `rigloop rig-host` (it becomes
 //! `rigloop-bridge host`), and merging the bridge's report into the summary. The Zenoh side
-//! lives in the `rigloop-remote` crate and its `rigloop-bridge` binary (docs/remote.md).
+//! lives in the `rigloop-bridge` crate and its `rigloop-bridge` binary (docs/remote.md).
 
 use crate::error::CliError;
 use rigloop_rundir::{RunDir, Summary};

@@ -8,8 +8,8 @@
 //! of an undisturbed one (`docs/reliability.md`).
 
 use crate::error::CliError;
-use rigloop_ipc::owner::{find_runs, RunState};
 use rigloop_rundir::{ConvergenceTable, RunDir, Summary};
+use rigloop_runtime::owner::{find_runs, RunState};
 use std::path::Path;
 
 /// Checks that `run_dir` holds an unfinished, unowned `rigloop run` and returns it.

@@ -205,7 +205,7 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
     let campaigns_dir = dir.join("campaigns");
     std::fs::create_dir_all(&campaigns_dir)
         .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", campaigns_dir.display())))?;
-    rigloop_ipc::stop::install();
+    rigloop_runtime::stop::install();
     let t0 = Instant::now();
     let started_utc = utc_stamp(true);
     let say = |msg: &str| {
@@ -222,13 +222,13 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
         }
         say(&format!("fault-free reference of {n} (rigloop solo)"));
         let r = reference(&exe, n, &dir.join("reference").join(n));
-        if let Some(sig) = rigloop_ipc::stop::requested() {
+        if let Some(sig) = rigloop_runtime::stop::requested() {
             // a terminal's Ctrl-C also reached the reference run: stop here, nothing to report
             return Err(CliError {
-                code: rigloop_ipc::stop::exit_code(sig),
+                code: rigloop_runtime::stop::exit_code(sig),
                 message: format!(
                     "the soak was interrupted by {} while computing the fault-free references; no campaign ran",
-                    rigloop_ipc::stop::signal_name(sig)
+                    rigloop_runtime::stop::signal_name(sig)
                 ),
             });
         }
@@ -263,11 +263,11 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
 
     loop {
         if stop_signal.is_none() {
-            if let Some(sig) = rigloop_ipc::stop::requested() {
+            if let Some(sig) = rigloop_runtime::stop::requested() {
                 stop_signal = Some(sig);
                 say(&format!(
                     "{} received: no new campaigns, stopping the {} running",
-                    rigloop_ipc::stop::signal_name(sig),
+                    rigloop_runtime::stop::signal_name(sig),
                     running.len()
                 ));
                 for r in &mut running {
@@ -413,10 +413,10 @@ pub fn soak(args: &SoakArgs) -> Result<u8, CliError> {
     let (status, code, message) = match stop_signal {
         Some(sig) => (
             "interrupted",
-            rigloop_ipc::stop::exit_code(sig),
+            rigloop_runtime::stop::exit_code(sig),
             format!(
                 "the soak was interrupted by {} after {} campaign(s); the report covers what was done",
-                rigloop_ipc::stop::signal_name(sig),
+                rigloop_runtime::stop::signal_name(sig),
                 totals.campaigns
             ),
         ),
@@ -578,7 +578,7 @@ fn start_campaign(
     t0: Instant,
 ) -> Result<Running, CliError> {
     use std::os::unix::process::CommandExt as _;
-    let run_id = rigloop_ipc::RunIpc::fresh_run_id();
+    let run_id = rigloop_runtime::RunIpc::fresh_run_id();
     let stem = format!("{index:06}-{}", r.name);
     let run_dir = campaigns_dir.join(&stem);
     let stdout = campaigns_dir.join(format!("{stem}.json"));
@@ -640,11 +640,11 @@ fn known_name(program: &str) -> Option<&'static str> {
 /// what it holds) and its owner file.
 pub fn leftovers(run_id: u64) -> Vec<PathBuf> {
     let mut out = Vec::new();
-    let prefix = rigloop_ipc::prefix_for(run_id);
+    let prefix = rigloop_runtime::prefix_for(run_id);
     if let Ok(d) = std::fs::read_dir("/dev/shm") {
         out.extend(d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with(&prefix)).map(|e| e.path()));
     }
-    let root = rigloop_ipc::root_dir_for(run_id);
+    let root = rigloop_runtime::root_dir_for(run_id);
     if root.exists() {
         let mut stack = vec![root.clone()];
         while let Some(p) = stack.pop() {
@@ -654,7 +654,7 @@ pub fn leftovers(run_id: u64) -> Vec<PathBuf> {
             out.push(p);
         }
     }
-    let owner = rigloop_ipc::owner::owner_file_for(run_id);
+    let owner = rigloop_runtime::owner::owner_file_for(run_id);
     if owner.exists() {
         out.push(owner);
     }
@@ -1058,7 +1058,7 @@ mod tests {
     fn leftovers_are_found_by_run_id() {
         let id = 0x7e57_0000_0000_0000 | u64::from(std::process::id());
         assert!(leftovers(id).is_empty());
-        let shm = PathBuf::from(format!("/dev/shm/{}soaktest", rigloop_ipc::prefix_for(id)));
+        let shm = PathBuf::from(format!("/dev/shm/{}soaktest", rigloop_runtime::prefix_for(id)));
         if std::fs::write(&shm, b"x").is_ok() {
             let found = leftovers(id);
             let _ = std::fs::remove_file(&shm);

@@ -6,8 +6,8 @@ use crate::load::{load, ScenarioArgs};
 use crate::prepare::{prepare, Prepared};
 use crate::progress::Progress;
 use rigloop_estimator::{Campaign, CampaignResult, Event, LawPlanner, Observer};
+use rigloop_rig::Rig as _;
 use rigloop_rundir::{Convergence, RunDir, Summary};
-use rigloop_scenario::play::Rig as _;
 use std::time::Instant;
 
 /// A finished in-process campaign.
@@ -19,7 +19,7 @@ pub struct SoloOutcome {
 }
 
 /// Runs a prepared campaign on its simulated rig. A SIGINT/SIGTERM noted by
-/// `rigloop_ipc::stop` (installed by `solo`) ends it between plays with status `interrupted`
+/// `rigloop_runtime::stop` (installed by `solo`) ends it between plays with status `interrupted`
 /// and everything finished so far in the result.
 pub fn run_prepared(prepared: Prepared, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
     let mut rig = prepared.rig();
@@ -27,7 +27,7 @@ pub fn run_prepared(prepared: Prepared, observer: &mut dyn Observer) -> Result<S
     let mut campaign = Campaign::new(&prepared.setup, planner);
     let hint = campaign.plays_hint();
     while let Some(play) = campaign.next_play() {
-        if rigloop_ipc::stop::requested().is_some() {
+        if rigloop_runtime::stop::requested().is_some() {
             break;
         }
         observer.play_started(&play.request, hint);
@@ -62,7 +62,7 @@ pub fn write_run_dir(
 /// The `solo` command: returns the summary (already written to the run directory).
 pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let t0 = Instant::now();
-    rigloop_ipc::stop::install();
+    rigloop_runtime::stop::install();
     let prepared = prepare(load(args)?)?;
     let scenario = &prepared.setup.scenario;
     let mut progress = Progress::new(&scenario.name, scenario.iteration.tolerance_pct, args.quiet);
@@ -79,10 +79,10 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
         outcome.prepared.annotate(&mut s);
         s
     })?;
-    if let Some(sig) = rigloop_ipc::stop::requested() {
+    if let Some(sig) = rigloop_runtime::stop::requested() {
         eprintln!(
             "rigloop: interrupted by {} after {}; the results so far are in {}",
-            rigloop_ipc::stop::signal_name(sig),
+            rigloop_runtime::stop::signal_name(sig),
             crate::plural(summary.iterations as u64, "cycle"),
             dir.path().display()
         );

@@ -13,10 +13,10 @@
 use crate::error::CliError;
 use crate::load::{load, ScenarioArgs};
 use crate::prepare::prepare;
-use rigloop_ipc::heartbeat::{BeatWatch, Heartbeat};
-use rigloop_ipc::{cleanup, cleanup_stale_runs, RunIpc};
-use rigloop_protocol::{FaultAction, FaultSpec, Mode, ProcessArgs, Role, WaitMode};
+use rigloop_launch::{FaultAction, FaultSpec, Mode, ProcessArgs, Role, WaitMode};
 use rigloop_rundir::{FaultRecord, Summary};
+use rigloop_runtime::heartbeat::{BeatWatch, Heartbeat};
+use rigloop_runtime::{cleanup, cleanup_stale_runs, RunIpc};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
@@ -85,7 +85,7 @@ const STOP_GRACE: Duration = Duration::from_secs(20);
 /// Restarts allowed per process after faults; one more fault of that process ends the run.
 pub const MAX_RESTARTS: u32 = 3;
 
-pub use rigloop_ipc::heartbeat::{stall_deadline, STALL_FLOOR, STALL_PERIODS};
+pub use rigloop_runtime::heartbeat::{stall_deadline, STALL_FLOOR, STALL_PERIODS};
 
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
@@ -96,24 +96,12 @@ extern "C" fn on_signal(sig: libc::c_int) {
 /// Installs SIGINT/SIGTERM handlers that note the signal, for one that arrives before the
 /// supervisor blocks them (see `supervise`).
 fn install_signal_handlers() {
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: a zeroed sigaction is valid; the handler only stores to an atomic, which is
-        // async-signal-safe.
-        unsafe {
-            let mut sa: libc::sigaction = std::mem::zeroed();
-            sa.sa_sigaction = on_signal as *const () as libc::sighandler_t;
-            libc::sigemptyset(&mut sa.sa_mask);
-            sa.sa_flags = 0;
-            libc::sigaction(sig, &sa, std::ptr::null_mut());
-        }
-    }
+    rigloop_runtime::stop::on_stop_signals(on_signal);
 }
 
 /// The directory holding the pipeline binaries: that of the running executable.
 pub fn binary_dir() -> Result<PathBuf, CliError> {
-    let exe =
-        std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot locate the rigloop executable: {e}")))?;
-    Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
+    rigloop_launch::binary_dir().map_err(|e| CliError::runtime(format!("cannot locate the rigloop executable: {e}")))
 }
 
 struct Child {
@@ -211,7 +199,7 @@ fn supervise(children: &mut [Child], watch: &mut StallWatch<'_>) -> (Option<Fail
             return;
         }
         *interrupted = Some(sig);
-        rigloop_ipc::stop::request(sig);
+        rigloop_runtime::stop::request(sig);
         *stop_deadline = Some(Instant::now() + STOP_GRACE);
         for c in children.iter().filter(|c| c.status.is_none() && c.name == "rigloop-estimator") {
             // SAFETY: kill has no memory-safety preconditions; the pid is our unreaped child.
@@ -267,13 +255,13 @@ fn supervise(children: &mut [Child], watch: &mut StallWatch<'_>) -> (Option<Fail
                 index,
                 stalled: false,
                 silent: Duration::ZERO,
-                noticed_ns: rigloop_ipc::monotonic_ns(),
+                noticed_ns: rigloop_runtime::monotonic_ns(),
             });
             kill_all(children, libc::SIGKILL);
         }
         if failed.is_none() && interrupted.is_none() {
             if let Some((index, silent)) = watch.stalled(children) {
-                let noticed_ns = rigloop_ipc::monotonic_ns();
+                let noticed_ns = rigloop_runtime::monotonic_ns();
                 failed = Some(Failure { index, stalled: true, silent, noticed_ns });
                 kill_all(children, libc::SIGKILL);
             }
@@ -354,7 +342,7 @@ fn fault_record(
     } else {
         "exited"
     };
-    let marker = rigloop_ipc::inject::fired(run_dir, specs.len())
+    let marker = rigloop_runtime::inject::fired(run_dir, specs.len())
         .into_iter()
         .find(|m| !accounted[m.index] && m.at_ns >= since_ns && specs[m.index].target == c.role);
     let mut record = FaultRecord {
@@ -377,7 +365,7 @@ fn fault_record(
         None => {
             // identification counts as cycle 0
             record.cycle = match heartbeat.position(Role::Estimator) {
-                Some((phase, cycle)) if phase == rigloop_scenario::Phase::Iteration as u32 => cycle,
+                Some((phase, cycle)) if phase == rigloop_rig::Phase::Iteration as u32 => cycle,
                 _ => 0,
             };
         }
@@ -452,7 +440,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     };
     // The run is ours while this process lives (`rigloop clean` and stale-run clean-up of
     // other runs leave it alone); the claim is dropped, and its file removed, on return.
-    let _owner = rigloop_ipc::owner::RunOwner::claim(run_id, dir.path()).map_err(CliError::runtime)?;
+    let _owner = rigloop_runtime::owner::RunOwner::claim(run_id, dir.path()).map_err(CliError::runtime)?;
     let args = ProcessArgs {
         run_id,
         run_dir: dir.path().to_path_buf(),
@@ -466,7 +454,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     }
     .to_args();
     // Markers of faults fired by an earlier run on this directory (`--resume`) do not count.
-    rigloop_ipc::inject::clear(dir.path(), pipeline.inject.len());
+    rigloop_runtime::inject::clear(dir.path(), pipeline.inject.len());
     let deadline = stall_deadline(block, dt, (mode == Mode::Paced).then_some(pipeline.pace));
     install_signal_handlers();
     let mut faults: Vec<FaultRecord> = Vec::new();
@@ -475,7 +463,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let mut lost_timing = 0u64;
     let interrupted = loop {
         let heartbeat = Heartbeat::create(run_id).map_err(CliError::runtime)?;
-        let started_ns = rigloop_ipc::monotonic_ns();
+        let started_ns = rigloop_runtime::monotonic_ns();
         let (children, spawn_error, failed, interrupted) = generation(&bins, &args, &plant_side, &heartbeat, deadline);
         let cleaned = cleanup(run_id);
         if let Some(e) = spawn_error {
@@ -485,9 +473,9 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
             // The estimator wound down and wrote what it finished: merge it like a finished run.
             let estimator_ok = children.iter().any(|c| c.name == "rigloop-estimator" && c.status.is_some_and(ok));
             if !(estimator_ok && dir.estimator_summary().is_file()) {
-                let name = rigloop_ipc::stop::signal_name(sig);
+                let name = rigloop_runtime::stop::signal_name(sig);
                 return Err(CliError {
-                    code: rigloop_ipc::stop::exit_code(sig),
+                    code: rigloop_runtime::stop::exit_code(sig),
                     message: format!(
                         "rigloop run was interrupted by {name} before it could save its results; its processes were stopped and its shared memory removed"
                     ),
@@ -548,7 +536,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         // Faults injected in this generation that had not shown yet (a recorder stalled shortly
         // before the estimator was killed): the restart ended them too, so they count as seen
         // and recovered, at the moment the generation's failure was noticed.
-        for m in rigloop_ipc::inject::fired(dir.path(), pipeline.inject.len()) {
+        for m in rigloop_runtime::inject::fired(dir.path(), pipeline.inject.len()) {
             if accounted[m.index] || m.at_ns < started_ns {
                 continue;
             }
@@ -576,7 +564,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
         let _ = std::fs::remove_file(dir.estimator_summary());
         let _ = std::fs::remove_file(dir.timing_json());
     };
-    let fired = rigloop_ipc::inject::fired(dir.path(), pipeline.inject.len());
+    let fired = rigloop_runtime::inject::fired(dir.path(), pipeline.inject.len());
     for (i, spec) in pipeline.inject.iter().enumerate() {
         if !fired.iter().any(|f| f.index == i) {
             let w = format!("--inject {spec} never fired: the campaign did not reach that point");
@@ -616,7 +604,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     if let Some(sig) = interrupted {
         eprintln!(
             "rigloop: interrupted by {} after {} cycle(s); the results so far are in {}",
-            rigloop_ipc::stop::signal_name(sig),
+            rigloop_runtime::stop::signal_name(sig),
             summary.iterations,
             dir.path().display()
         );

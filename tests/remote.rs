@@ -353,7 +353,7 @@ fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on
     let local = host.local_runs()[0];
     let beats = root.path().join(format!("rl{local:016x}")).join("heartbeat");
     wait_for("the host's plant to serve blocks", Duration::from_secs(60), || {
-        rigloop_ipc::heartbeat::Heartbeat::open_at(&beats).is_ok_and(|h| h.beats(rigloop_protocol::Role::Plant) > 20)
+        rigloop_runtime::heartbeat::Heartbeat::open_at(&beats).is_ok_and(|h| h.beats(rigloop_launch::Role::Plant) > 20)
     });
     // SIGSTOP: the plant still exists (waitpid sees nothing) but serves no more blocks.
     unsafe { libc_kill(plant.unwrap() as i32, SIGSTOP) };

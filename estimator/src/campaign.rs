@@ -16,7 +16,7 @@ use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
 use crate::setup::{limit_excess, CampaignSetup, DriveAbort};
 use crate::spectrum::CycleFft;
-use rigloop_scenario::play::{Phase, PlayRequest, Rig, RigError};
+use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::scenario::{Criterion, LawKind};
 
 /// How a campaign ended (contract spelling via [`Status::as_str`]).

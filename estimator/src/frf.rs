@@ -6,7 +6,7 @@ use crate::cmat;
 use crate::signals::{band_lines, BandNoise, Chirp, Multisine, Pulse, Schroeder};
 use crate::spectrum::CycleFft;
 use num_complex::Complex64;
-use rigloop_scenario::play::{Phase, PlayRequest};
+use rigloop_rig::{Phase, PlayRequest};
 use rigloop_scenario::rng::{stream, Purpose};
 use rigloop_scenario::scenario::{IdentMode, IdentificationSpec, SignalKind};
 

@@ -5,8 +5,8 @@ mod common;
 
 use common::{run, run_recorded};
 use rigloop_estimator::Status;
+use rigloop_rig::Phase;
 use rigloop_scenario::builtin::load_builtin;
-use rigloop_scenario::play::Phase;
 use rigloop_scenario::scenario::{Override, Scenario};
 
 fn set(key: &str, value: &str) -> Override {
@@ -228,13 +228,13 @@ struct ScriptedRig {
     cycle: usize,
 }
 
-impl rigloop_scenario::play::Rig for ScriptedRig {
+impl rigloop_rig::Rig for ScriptedRig {
     fn play(
         &mut self,
-        request: &rigloop_scenario::play::PlayRequest,
+        request: &rigloop_rig::PlayRequest,
         drive: &[f64],
         response: &mut [f64],
-    ) -> Result<(), rigloop_scenario::play::RigError> {
+    ) -> Result<(), rigloop_rig::RigError> {
         if request.phase == Phase::Identification {
             return self.inner.play(request, drive, response);
         }

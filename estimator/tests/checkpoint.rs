@@ -7,8 +7,8 @@ mod common;
 use common::prepare;
 use proptest::prelude::*;
 use rigloop_estimator::{Campaign, CampaignResult, LawPlanner};
+use rigloop_rig::Rig;
 use rigloop_scenario::builtin::load_builtin;
-use rigloop_scenario::play::Rig;
 use rigloop_scenario::scenario::Override;
 
 /// Runs the campaign to its end, resuming a fresh `Campaign` from the checkpoint after the

@@ -8,7 +8,7 @@ use rigloop_estimator::inverse::InverseFrf;
 use rigloop_estimator::signals::{band_lines, Schroeder};
 use rigloop_estimator::spectrum::CycleFft;
 use rigloop_plant::{presets, Model, SimulatedRig, Simulator};
-use rigloop_scenario::play::Rig;
+use rigloop_rig::Rig;
 use rigloop_scenario::scenario::{IdentMode, IdentificationSpec, SignalKind};
 use std::collections::BTreeMap;
 

@@ -160,7 +160,7 @@ fn identified(
     s: &Scenario,
 ) -> (rigloop_estimator::CampaignSetup, rigloop_plant::SimulatedRig, rigloop_estimator::frf::FrfMatrix) {
     use rigloop_estimator::{Campaign, Event, LawPlanner};
-    use rigloop_scenario::play::Rig;
+    use rigloop_rig::Rig;
     let (setup, mut rig) = common::prepare(s).unwrap();
     let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
     let frf = loop {
@@ -181,7 +181,7 @@ fn play_law(
     cycles: u32,
 ) -> Vec<f64> {
     use rigloop_estimator::PlayedCycle;
-    use rigloop_scenario::play::{Phase, PlayRequest, Rig};
+    use rigloop_rig::{Phase, PlayRequest, Rig};
     let target = &setup.target.values;
     let mut drive = vec![0.0; setup.n * setup.n_in];
     let mut response = vec![0.0; setup.n * setup.n_out];

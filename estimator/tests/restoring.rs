@@ -84,7 +84,7 @@ fn converges_on_the_cubic_sdof_cosine_case_where_frf_laws_diverge() {
 #[test]
 fn law_state_round_trips_to_the_same_steps() {
     use rigloop_estimator::{Campaign, Event, LawPlanner, PlayedCycle};
-    use rigloop_scenario::play::Rig;
+    use rigloop_rig::Rig;
     let s = restoring("thesis-1dof-nl-cosine", "\"sdof-cubic\"", &[]);
     let (setup, mut rig) = common::prepare(&s).unwrap();
     let planner = LawPlanner::from_spec(&s.iteration);

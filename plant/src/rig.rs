@@ -3,7 +3,7 @@
 
 use crate::noise::NoiseStream;
 use crate::simulator::{Diverged, Simulator};
-use rigloop_scenario::play::{Phase, PlayRequest, Rig, RigError};
+use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::rng::Purpose;
 
 /// Noise the rig's sensors add to every measured response (`noise.on = "all"`).

@@ -6,7 +6,7 @@ use crate::noise::{noise_sigma, NoiseStream};
 use crate::rig::{SensorNoise, SimulatedRig};
 use crate::simulator::Simulator;
 use crate::Model;
-use rigloop_scenario::play::{Phase, PlayRequest, Rig, RigError};
+use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::rng::Purpose;
 use rigloop_scenario::scenario::{NoiseOn, NoiseSpec};
 

@@ -1,8 +1,8 @@
 //! RK4 against the exact response of a damped linear SDOF, and the step check.
 
 use rigloop_plant::presets;
-use rigloop_plant::stability::{check_step, StepError};
 use rigloop_plant::{Model, Simulator};
+use rigloop_stability::{check_step, StepError};
 use std::collections::BTreeMap;
 
 const M: f64 = 100.0;
@@ -130,7 +130,7 @@ fn first_sample_after_reset_is_rest() {
 
 #[test]
 fn a_model_without_a_ground_is_a_rigid_body_mode_not_unstable() {
-    use rigloop_plant::stability::rigid_body_mode;
+    use rigloop_stability::rigid_body_mode;
     // Two masses joined by one spring: they can translate together.
     let k = [100.0, -100.0, -100.0, 100.0];
     let mode = rigid_body_mode(&k, 2).expect("singular");

@@ -18,11 +18,12 @@
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::Histogram;
-use rigloop_ipc::process::{check_peers, LIVENESS_PERIOD};
-use rigloop_ipc::{wait_any, IpcError, RunIpc};
+use rigloop_launch::{Mode, ProcessArgs};
 use rigloop_protocol::record::RECORD_COLUMNS;
-use rigloop_protocol::{BlockKind, Channel, Mode, ProcessArgs, RecordKind, ServiceSpec};
+use rigloop_protocol::{BlockKind, Channel, RecordKind, ServiceSpec};
 use rigloop_rundir::{ConvergenceWriter, RunDir, RunDirError, TimingReport, TimingStats};
+use rigloop_runtime::process::{check_peers, LIVENESS_PERIOD};
+use rigloop_runtime::{wait_any, IpcError, RunIpc};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -270,7 +271,7 @@ pub fn run_recorder(args: &ProcessArgs) -> Result<(), RecorderError> {
     let mut ended = [false, false];
     let result = (|| -> Result<(), RecorderError> {
         while !(ended[0] && ended[1]) {
-            rigloop_ipc::heartbeat::beat();
+            rigloop_runtime::heartbeat::beat();
             let mut got = false;
             for (k, sub) in [&mut plant, &mut estimator].into_iter().enumerate() {
                 while let Some(b) = sub.try_receive()? {

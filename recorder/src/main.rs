@@ -5,8 +5,8 @@ use rigloop_rundir::RunDir;
 
 fn main() -> std::process::ExitCode {
     // Ctrl-C reaches the whole process group: keep serving until the estimator ends the stream.
-    rigloop_ipc::stop::ignore();
-    rigloop_ipc::process::process_main("recorder", run_recorder, RecorderError::exit_code, |args, message| {
+    rigloop_runtime::stop::ignore();
+    rigloop_runtime::process::process_main("recorder", run_recorder, RecorderError::exit_code, |args, message| {
         RunDir::new(&args.run_dir).write_process_error("recorder", message)
     })
 }

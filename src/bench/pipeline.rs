@@ -479,7 +479,7 @@ fn run_child(
             Ok(None) => {}
             Err(e) => return Err(CliError::runtime(format!("waiting for {}: {e}", exe.display()))),
         }
-        let stop = rigloop_ipc::stop::requested();
+        let stop = rigloop_runtime::stop::requested();
         if (stop.is_some() || (t0.elapsed() > limit && !timed_out)) && !forwarded {
             timed_out = stop.is_none();
             forwarded = true;
@@ -493,10 +493,10 @@ fn run_child(
     let err_text = err_reader.join().unwrap_or_default();
     let text = std::fs::read_to_string(&stdout_path).unwrap_or_default();
     let _ = std::fs::remove_file(&stdout_path);
-    if let Some(sig) = rigloop_ipc::stop::requested() {
+    if let Some(sig) = rigloop_runtime::stop::requested() {
         return Err(CliError {
-            code: rigloop_ipc::stop::exit_code(sig),
-            message: format!("stopped by {}", rigloop_ipc::stop::signal_name(sig)),
+            code: rigloop_runtime::stop::exit_code(sig),
+            message: format!("stopped by {}", rigloop_runtime::stop::signal_name(sig)),
         });
     }
     let summary: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or(serde_json::Value::Null);
@@ -525,7 +525,7 @@ pub fn run(opts: &SweepOptions) -> Result<SweepReport, CliError> {
     let points_dir = opts.out.join("points");
     std::fs::create_dir_all(&points_dir)
         .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", points_dir.display())))?;
-    rigloop_ipc::stop::install();
+    rigloop_runtime::stop::install();
     let plan = plan(opts);
     let mut next_id = opts.run_id;
     let mut take_id = || {

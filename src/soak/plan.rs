@@ -2,6 +2,7 @@
 //! the seeded random fault schedule of each campaign. Pure functions, so a schedule can be
 //! reproduced from its seed and checked in tests.
 
+use rigloop_scenario::rng::SplitMix64;
 use std::time::Duration;
 
 /// Parses a soak duration such as `90s`, `10m`, `1h`, `1h30m` or `45` (seconds): one or more
@@ -72,33 +73,15 @@ impl Fault {
     }
 }
 
-/// splitmix64: a tiny, well-mixed generator; enough for choosing fault points reproducibly.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// A number in `0..n` (`n > 0`).
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-}
-
 /// The faults of campaign `index` of a soak seeded with `seed`: 0, 1 or 2 faults (equally
 /// likely), each a random kind and process at a random point inside the campaign, cycles
 /// `0..=cycles` (0 = identification; `cycles` the number of drive cycles the fault-free campaign
 /// plays) and blocks `0..blocks_per_cycle`. No two faults of a campaign hit the same process at
 /// the same point. Depends only on its arguments.
 pub fn fault_schedule(seed: u64, index: u64, cycles: u32, blocks_per_cycle: u32) -> Vec<Fault> {
-    let mut rng = SplitMix(seed ^ index.wrapping_mul(0xd6e8_feb8_6659_fd93));
+    let mut rng = SplitMix64(seed ^ index.wrapping_mul(0xd6e8_feb8_6659_fd93));
     // discard one output so that seed 0, index 0 does not start from the all-zero state
-    rng.next();
+    rng.next_u64();
     let n = rng.below(3) as usize;
     let mut faults: Vec<Fault> = Vec::with_capacity(n);
     while faults.len() < n {

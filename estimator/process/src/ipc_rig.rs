@@ -3,11 +3,11 @@
 //! recorder on the same statistics service as the response latencies.
 
 use rigloop_estimator::IterationRecord;
-use rigloop_ipc::runtime::{PlayOutcome, PlayStreamer};
-use rigloop_ipc::stats::StatsWriter;
-use rigloop_ipc::{IpcError, RunIpc};
 use rigloop_protocol::RecordKind;
-use rigloop_scenario::play::{PlayRequest, Rig, RigError};
+use rigloop_rig::{PlayRequest, Rig, RigError};
+use rigloop_runtime::runtime::{PlayOutcome, PlayStreamer};
+use rigloop_runtime::stats::StatsWriter;
+use rigloop_runtime::{IpcError, RunIpc};
 
 /// The plant process behind the drive and response services.
 pub struct IpcRig {
@@ -35,8 +35,8 @@ impl IpcRig {
     pub fn finish(&mut self, timeout: std::time::Duration) -> Result<(), IpcError> {
         self.streamer.end_of_stream()?;
         self.stats.finish()?;
-        rigloop_ipc::process::wait_until_unsubscribed(self.streamer.drive(), timeout);
-        rigloop_ipc::process::wait_until_unsubscribed(self.stats.publisher(), timeout);
+        rigloop_runtime::process::wait_until_unsubscribed(self.streamer.drive(), timeout);
+        rigloop_runtime::process::wait_until_unsubscribed(self.stats.publisher(), timeout);
         Ok(())
     }
 }

@@ -7,13 +7,14 @@ mod ipc_rig;
 
 use ipc_rig::IpcRig;
 use rigloop_estimator::{Campaign, CampaignSetup, CheckpointError, Event, LawPlanner, SetupError};
-use rigloop_ipc::process::{handshake, pin_for_spin, process_main, SpinRole};
-use rigloop_ipc::runtime::PlayStreamer;
-use rigloop_ipc::stats::StatsWriter;
-use rigloop_ipc::{IpcError, RunIpc};
-use rigloop_protocol::{Channel, Mode, ProcessArgs, ServiceSpec, WaitMode, PACED_AHEAD};
+use rigloop_launch::{Mode, ProcessArgs, WaitMode};
+use rigloop_protocol::{Channel, ServiceSpec, PACED_AHEAD};
+use rigloop_rig::{Phase, Rig, RigError};
 use rigloop_rundir::{Convergence, RunDir, RunDirError, Summary};
-use rigloop_scenario::play::{Phase, Rig, RigError};
+use rigloop_runtime::process::{handshake, pin_for_spin, process_main, SpinRole};
+use rigloop_runtime::runtime::PlayStreamer;
+use rigloop_runtime::stats::StatsWriter;
+use rigloop_runtime::{IpcError, RunIpc};
 use std::time::Duration;
 
 /// Why the estimator process failed.
@@ -72,7 +73,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
     handshake(&run, response.service(), 1, |t| response.wait_for_peers(1, t))?;
     let name = &scenario.name;
-    if let Some(g) = rigloop_ipc::realtime::harden_if_asked("estimator", args.rt_priority) {
+    if let Some(g) = rigloop_runtime::realtime::harden_if_asked("estimator", args.rt_priority) {
         let grant = rigloop_rundir::RtGrant { mlockall: g.mlockall, sched_fifo: g.sched_fifo, priority: g.priority };
         dir.write_rt_grant("estimator", &grant)?;
     }
@@ -82,7 +83,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     };
     let mut streamer = PlayStreamer::new(drive, response, args.wait, window);
     if !args.inject.is_empty() {
-        streamer.set_injector(rigloop_ipc::inject::Injector::arm(&args.run_dir, &args.inject));
+        streamer.set_injector(rigloop_runtime::inject::Injector::arm(&args.run_dir, &args.inject));
     }
     let mut rig = IpcRig::new(run, streamer, stats);
 
@@ -104,7 +105,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     };
     // written with fsync: a slow disk must not look like a stall
     let save = |campaign: &Campaign<'_>| -> Result<(), EstimatorError> {
-        rigloop_ipc::heartbeat::busy(|| -> Result<(), EstimatorError> {
+        rigloop_runtime::heartbeat::busy(|| -> Result<(), EstimatorError> {
             if campaign.checkpointable() {
                 rigloop_rundir::write_atomic_with(&checkpoint, |w| campaign.write_checkpoint(w).map(|_| ()))?;
             }
@@ -112,21 +113,21 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
         })
     };
     while let Some(play) = campaign.next_play() {
-        rigloop_ipc::heartbeat::beat();
-        if rigloop_ipc::stop::requested().is_some() {
+        rigloop_runtime::heartbeat::beat();
+        if rigloop_runtime::stop::requested().is_some() {
             break;
         }
-        rigloop_ipc::heartbeat::set_position(play.request.phase as u32, play.request.cycle);
+        rigloop_runtime::heartbeat::set_position(play.request.phase as u32, play.request.cycle);
         if !args.quiet && play.request.phase == Phase::Identification {
             eprintln!("{name}: identification play {}", play.request.cycle + 1);
         }
         let outcome = rig.play(&play.request, play.drive, play.response);
-        let completed = match rigloop_ipc::heartbeat::busy(|| campaign.complete(outcome)) {
+        let completed = match rigloop_runtime::heartbeat::busy(|| campaign.complete(outcome)) {
             // SIGINT/SIGTERM: the interrupted play is dropped, everything finished is kept.
-            Err(_) if rigloop_ipc::stop::requested().is_some() => break,
+            Err(_) if rigloop_runtime::stop::requested().is_some() => break,
             other => other?,
         };
-        rigloop_ipc::heartbeat::beat();
+        rigloop_runtime::heartbeat::beat();
         match completed {
             Some(Event::Identified) if !args.quiet => {
                 let frf = campaign.frf().expect("identified");
@@ -153,18 +154,18 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     }
     let result = campaign.finish();
     rig.finish(Duration::from_secs(5))?;
-    rigloop_ipc::heartbeat::beat();
+    rigloop_runtime::heartbeat::beat();
     if !args.quiet {
         eprintln!("{name}: writing the results to {}", args.run_dir.display());
     }
-    rigloop_ipc::heartbeat::busy(|| dir.write_results(&setup, &result, &channels, Convergence::Recorded))?;
+    rigloop_runtime::heartbeat::busy(|| dir.write_results(&setup, &result, &channels, Convergence::Recorded))?;
     let summary = Summary::new(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;
     Ok(())
 }
 
 fn main() -> std::process::ExitCode {
-    rigloop_ipc::stop::install();
+    rigloop_runtime::stop::install();
     process_main("estimator", run_estimator, EstimatorError::exit_code, |args, message| {
         RunDir::new(&args.run_dir).write_process_error("estimator", message)
     })

@@ -13,6 +13,7 @@ use crate::frf::FrfMatrix;
 use crate::law::LawPlanner;
 use crate::setup::CampaignSetup;
 use num_complex::Complex64;
+use rigloop_scenario::rng::Fnv1a;
 
 const MAGIC: &[u8; 8] = b"RLCKPT01";
 
@@ -21,20 +22,11 @@ const MAGIC: &[u8; 8] = b"RLCKPT01";
 #[error("campaign checkpoint: {0}")]
 pub struct CheckpointError(pub String);
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
-}
-
 /// Streams the body to a sink, hashing it on the way, so a large checkpoint (the FRF of a long
 /// cycle is hundreds of MB) is never held in memory a second time.
 struct Writer<W: std::io::Write> {
     sink: W,
-    hash: u64,
+    hash: Fnv1a,
     error: Option<std::io::Error>,
 }
 
@@ -47,10 +39,7 @@ impl<W: std::io::Write> Writer<W> {
         }
     }
     fn put(&mut self, b: &[u8]) {
-        for x in b {
-            self.hash ^= *x as u64;
-            self.hash = self.hash.wrapping_mul(0x0100_0000_01b3);
-        }
+        self.hash.write(b);
         self.raw(b);
     }
     fn u64(&mut self, x: u64) {
@@ -170,7 +159,7 @@ impl<'s> Campaign<'s> {
             return Ok(false);
         };
         let (n, n_in, n_out) = (self.setup.n, self.setup.n_in, self.setup.n_out);
-        let mut w = Writer { sink, hash: 0xcbf2_9ce4_8422_2325, error: None };
+        let mut w = Writer { sink, hash: Fnv1a::default(), error: None };
         w.raw(MAGIC);
         w.u64(n as u64);
         w.u64(n_in as u64);
@@ -208,7 +197,7 @@ impl<'s> Campaign<'s> {
             w.f64s(&r.error_pct);
         }
         w.bytes(&self.law.as_ref().map(|l| l.save_state()).unwrap_or_default());
-        let hash = w.hash;
+        let hash = w.hash.finish();
         w.raw(&hash.to_le_bytes());
         match w.error {
             Some(e) => Err(e),
@@ -229,7 +218,7 @@ impl<'s> Campaign<'s> {
         }
         let body = &bytes[8..bytes.len() - 8];
         let sum = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().expect("8 bytes"));
-        if fnv1a(body) != sum {
+        if Fnv1a::of(body) != sum {
             return Err(CheckpointError("checksum mismatch: the file is corrupt".into()));
         }
         let mut r = Reader { bytes: body, at: 0 };

@@ -9,7 +9,7 @@ use rigloop_scenario::scenario::{CycleKind, Scenario};
 /// The checked campaign and its simulated rig, or the first error as a sentence.
 pub fn prepare(s: &Scenario) -> Result<(CampaignSetup, SimulatedRig), String> {
     let model = Model::from_spec(&s.model).map_err(|e| e.to_string())?;
-    rigloop_plant::stability::check_step(&model, s.dt()).map_err(|e| e.to_string())?;
+    rigloop_stability::check_step(&model, s.dt()).map_err(|e| e.to_string())?;
     let (n, dt) = (s.samples(), s.dt());
     let force = road_force(s, model.n_inputs(), n, dt).map_err(|e| e.to_string())?;
     let lead_in = if s.cycle == CycleKind::Periodic { s.settle_cycles } else { 0 };
@@ -42,7 +42,7 @@ pub struct RecordingRig {
     /// Largest |drive| per input over identification plays only.
     pub ident_peak: Vec<f64>,
     /// The phase of every play, in order.
-    pub phases: Vec<rigloop_scenario::play::Phase>,
+    pub phases: Vec<rigloop_rig::Phase>,
 }
 
 #[allow(dead_code)]
@@ -53,14 +53,14 @@ impl RecordingRig {
     }
 }
 
-impl rigloop_scenario::play::Rig for RecordingRig {
+impl rigloop_rig::Rig for RecordingRig {
     fn play(
         &mut self,
-        request: &rigloop_scenario::play::PlayRequest,
+        request: &rigloop_rig::PlayRequest,
         drive: &[f64],
         response: &mut [f64],
-    ) -> Result<(), rigloop_scenario::play::RigError> {
-        let ident = request.phase == rigloop_scenario::play::Phase::Identification;
+    ) -> Result<(), rigloop_rig::RigError> {
+        let ident = request.phase == rigloop_rig::Phase::Identification;
         for frame in drive.chunks_exact(self.n_in) {
             for (j, x) in frame.iter().enumerate() {
                 // NaN must count as over any limit.

@@ -4,13 +4,14 @@
 
 mod task;
 
-use rigloop_ipc::process::{handshake, pin_for_spin, process_main, wait_until_unsubscribed, SpinRole};
-use rigloop_ipc::runtime::{serve, Schedule, ServeError};
-use rigloop_ipc::stats::StatsWriter;
-use rigloop_ipc::{IpcError, RunIpc};
+use rigloop_launch::{ProcessArgs, WaitMode};
 use rigloop_plant::{Model, ModelError, SensorNoise, SimulatedRig, Simulator};
-use rigloop_protocol::{Channel, ProcessArgs, ServiceSpec, WaitMode};
+use rigloop_protocol::{Channel, ServiceSpec};
 use rigloop_rundir::{RunDir, RunDirError};
+use rigloop_runtime::process::{handshake, pin_for_spin, process_main, wait_until_unsubscribed, SpinRole};
+use rigloop_runtime::runtime::{serve, Schedule, ServeError};
+use rigloop_runtime::stats::StatsWriter;
+use rigloop_runtime::{IpcError, RunIpc};
 use std::time::Duration;
 
 /// Why the plant process failed.
@@ -57,7 +58,7 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
     let publisher = stats.publisher();
     handshake(&run, publisher.service(), 1, |t| publisher.wait_for_peers(1, t))?;
     handshake(&run, drive.service(), 1, |t| drive.wait_for_peers(1, t))?;
-    if let Some(g) = rigloop_ipc::realtime::harden_if_asked("plant", args.rt_priority) {
+    if let Some(g) = rigloop_runtime::realtime::harden_if_asked("plant", args.rt_priority) {
         let grant = rigloop_rundir::RtGrant { mlockall: g.mlockall, sched_fifo: g.sched_fifo, priority: g.priority };
         dir.write_rt_grant("plant", &grant)?;
     }
@@ -75,7 +76,7 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
 
 fn main() -> std::process::ExitCode {
     // Ctrl-C reaches the whole process group: keep serving until the estimator ends the stream.
-    rigloop_ipc::stop::ignore();
+    rigloop_runtime::stop::ignore();
     process_main("plant", run_plant, PlantError::exit_code, |args, message| {
         RunDir::new(&args.run_dir).write_process_error("plant", message)
     })

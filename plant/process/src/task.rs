@@ -3,9 +3,9 @@
 //! its state across blocks and the sensor noise streams are per (phase, cycle, channel), so the
 //! results equal a whole-cycle play of the simulated rig bit for bit.
 
-use rigloop_ipc::runtime::{BlockOutcome, BlockTask};
 use rigloop_plant::SimulatedRig;
 use rigloop_protocol::BlockHeader;
+use rigloop_runtime::runtime::{BlockOutcome, BlockTask};
 
 /// The rig behind the plant process.
 pub struct PlantTask {
@@ -47,7 +47,7 @@ impl BlockTask for PlantTask {
 mod tests {
     use super::*;
     use rigloop_plant::{Model, Simulator};
-    use rigloop_scenario::play::{Phase, PlayRequest, Rig};
+    use rigloop_rig::{Phase, PlayRequest, Rig};
     use rigloop_scenario::scenario::ModelSpec;
 
     fn rig() -> SimulatedRig {

@@ -7,7 +7,7 @@
 
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
-use rigloop_scenario::{Phase, PlayRequest};
+use rigloop_rig::{Phase, PlayRequest};
 
 use crate::record::RecordKind;
 

@@ -1,0 +1,149 @@
+//! rigloop over iceoryx2: the block protocol (`rigloop-protocol`) carried in zero-copy shared
+//! memory, and everything a pipeline process needs around it.
+//!
+//! Layout of one block on the wire: an iceoryx2 publish-subscribe sample whose *user header* is a
+//! [`BlockHeader`] and whose payload is an `[f64]` slice of the fixed length `block * channels`
+//! (samples in time order, channels interleaved). The user header lives in the same shared-memory
+//! chunk as the payload, so a block is one allocation, one loan and one pointer hand-over; the
+//! fixed slice length (the publisher's `initial_max_slice_len`) keeps every chunk the same size so
+//! the data segment never has to grow. A cycle's partial last block uses the same length and says
+//! in `valid_samples` how many sample rows are meaningful; the rest is zeroed.
+//!
+//! Isolation: every run gets its own iceoryx2 config with a unique `global.prefix`
+//! (`rl<16 hex digits of the run id>_`) and its own root path (`<tmp>/rigloop-ipc/rl<hex>/`),
+//! built explicitly so that no `config/iceoryx2.toml` in the working directory is ever picked
+//! up. [`cleanup`] removes everything a run left in `/dev/shm` and its root path.
+//!
+//! Modules: [`run`] (a run's config, node, liveness and clean-up), [`block`] (publisher and
+//! subscriber), [`stats`] (batched statistics records), [`process`] (what every pipeline
+//! process does around its loop: arguments, parent death, pinning, handshake), [`runtime`] (the
+//! block loops: serving a [`runtime::BlockTask`] and streaming plays to it), [`heartbeat`]
+//! (progress counters the supervisor watches for stalls) and [`inject`] (`--inject` faults).
+
+pub mod block;
+pub mod heartbeat;
+pub mod inject;
+pub mod owner;
+pub mod process;
+pub mod realtime;
+pub mod run;
+pub mod runtime;
+pub mod stats;
+pub mod stop;
+
+pub use block::{wait_any, Block, BlockPublisher, BlockSubscriber};
+pub use rigloop_launch::WaitMode;
+pub use rigloop_protocol::{BlockHeader, Channel, ServiceSpec};
+pub use run::{
+    base_root_dir, cleanup, cleanup_stale_runs, monotonic_ns, prefix_for, root_dir_for, CleanupReport, PeerInfo,
+    RunIpc, ROOT_ENV,
+};
+
+/// Errors of the transport layer; each message is one sentence naming what failed.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// An iceoryx2 call failed; `op` names the call, `detail` carries iceoryx2's error.
+    #[error("iceoryx2 call {op} failed: {detail}")]
+    Iceoryx {
+        /// The iceoryx2 operation that failed.
+        op: &'static str,
+        /// iceoryx2's error, formatted.
+        detail: String,
+    },
+    /// A name (service, node, path, prefix) was rejected by iceoryx2.
+    #[error("the name {name:?} is not valid for iceoryx2: {detail}")]
+    InvalidName {
+        /// The rejected name.
+        name: String,
+        /// Why iceoryx2 rejected it.
+        detail: String,
+    },
+    /// The subscriber saw a sequence number other than the one it expected, so blocks were lost.
+    #[error("sequence gap on service {service}: expected block {expected}, got {got}")]
+    SequenceGap {
+        /// The service on which the gap occurred.
+        service: String,
+        /// The sequence number that should have arrived.
+        expected: u64,
+        /// The sequence number that did arrive.
+        got: u64,
+    },
+    /// A received block's payload length differs from the service's fixed `block * channels`.
+    #[error("block on service {service} has {got} payload values, expected {expected}")]
+    PayloadLength {
+        /// The service on which the block arrived.
+        service: String,
+        /// The expected slice length.
+        expected: usize,
+        /// The received slice length.
+        got: usize,
+    },
+    /// The header written by the caller is inconsistent (e.g. more valid samples than the block).
+    #[error("invalid block header for service {service}: {reason}")]
+    InvalidHeader {
+        /// The service the block was meant for.
+        service: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The expected number of peers did not connect before the handshake timeout.
+    #[error("handshake on service {service} timed out: {found} of {expected} peers connected")]
+    HandshakeTimeout {
+        /// The service on which the handshake ran.
+        service: String,
+        /// How many peers were expected.
+        expected: usize,
+        /// How many were connected when the timeout hit.
+        found: usize,
+    },
+    /// A wait was ended by SIGINT or SIGTERM (iceoryx2 signal handling).
+    #[error("waiting on service {service} was interrupted by a termination signal")]
+    Interrupted {
+        /// The service that was being waited on.
+        service: String,
+    },
+    /// A file-system operation during set-up or cleanup failed.
+    #[error("{op} {path} failed: {source}")]
+    Io {
+        /// What was attempted.
+        op: &'static str,
+        /// The path involved.
+        path: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A peer process of the run died (detected after a receive deadline passed).
+    #[error("the {who} process of the run died while {doing}")]
+    PeerDied {
+        /// Which peer(s): node names, comma separated.
+        who: String,
+        /// What this process was doing.
+        doing: String,
+    },
+    /// A block arrived that does not fit the protocol at this point (wrong play, block or shape).
+    #[error("protocol error on service {service}: {reason}")]
+    Protocol {
+        /// The service on which the block arrived.
+        service: String,
+        /// What was expected and what came.
+        reason: String,
+    },
+    /// A received header holds values the protocol does not define.
+    #[error("bad block header on service {service}: {source}")]
+    Header {
+        /// The service on which the block arrived.
+        service: String,
+        /// What is wrong with it.
+        #[source]
+        source: rigloop_protocol::HeaderError,
+    },
+}
+
+/// Shorthand for results of this module.
+pub type Result<T, E = IpcError> = std::result::Result<T, E>;
+
+/// Maps an iceoryx2 error (any `Debug` type) into [`IpcError::Iceoryx`] naming the operation.
+pub(crate) fn ice<E: core::fmt::Debug>(op: &'static str) -> impl FnOnce(E) -> IpcError {
+    move |e| IpcError::Iceoryx { op, detail: format!("{e:?}") }
+}
