@@ -35,11 +35,11 @@ impl Prepared {
 
     /// What the supervisor hands to the pipeline processes.
     pub fn handover(&self) -> Handover {
-        Handover {
-            channels: self.channels.clone(),
-            target: self.setup.target.clone(),
-            sensor_sigma: self.sensor_noise.as_ref().map(|n| n.sigma.clone()),
-        }
+        rigloop_estimator::record::handover(
+            self.channels.clone(),
+            &self.setup.target,
+            self.sensor_noise.as_ref().map(|n| n.sigma.clone()),
+        )
     }
 
     /// Adds what the loader found (channel mapping, warnings) to a campaign's summary.

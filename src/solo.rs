@@ -5,7 +5,7 @@ use crate::error::CliError;
 use crate::load::{load, ScenarioArgs};
 use crate::prepare::{prepare, Prepared};
 use crate::progress::Progress;
-use rigloop_estimator::{Campaign, CampaignResult, Event, LawPlanner, Observer};
+use rigloop_estimator::{record, Campaign, CampaignResult, Event, LawPlanner, Observer};
 use rigloop_rig::Rig as _;
 use rigloop_rundir::{Convergence, RunDir, Summary};
 use std::time::Instant;
@@ -51,7 +51,8 @@ pub fn write_run_dir(
 ) -> Result<Summary, CliError> {
     dir.create().map_err(CliError::runtime)?;
     let p = &outcome.prepared;
-    dir.write_results(&p.setup, &outcome.result, &p.channels, Convergence::Write).map_err(CliError::runtime)?;
+    let results = record::results(&p.setup, &outcome.result, &p.channels);
+    dir.write_results(&results, &p.channels, Convergence::Write).map_err(CliError::runtime)?;
     let _ = std::fs::remove_dir(dir.pipeline_dir());
     let summary = summary();
     dir.write_summary(&summary).map_err(CliError::runtime)?;
@@ -75,7 +76,7 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
         eprintln!("{}: writing the run directory {run_dir}", outcome.prepared.setup.scenario.name);
     }
     let summary = write_run_dir(&dir, &outcome, || {
-        let mut s = Summary::new(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir);
+        let mut s = record::summary(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir);
         outcome.prepared.annotate(&mut s);
         s
     })?;

@@ -6,7 +6,8 @@ use crate::load::{load, ScenarioArgs};
 use crate::prepare::prepare;
 use crate::progress::Progress;
 use crate::solo::{run_prepared, write_run_dir};
-use rigloop_rundir::{RunDir, Summary};
+use rigloop_estimator::record;
+use rigloop_rundir::RunDir;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -99,7 +100,7 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
         if let Some(out) = out {
             let dir = RunDir::new(out.join(fig.scenario));
             write_run_dir(&dir, &outcome, || {
-                Summary::new(&outcome.prepared.setup, r, wall, 1, &dir.path().display().to_string())
+                record::summary(&outcome.prepared.setup, r, wall, 1, &dir.path().display().to_string())
             })?;
         }
         let row = ThesisRow {

@@ -2,9 +2,9 @@
 //! FRF estimation (`frf`), the regularised per-line pseudo-inverse (`inverse`, with the small
 //! dense algebra of `cmat`; `packed_inverse` lays it out for the per-cycle product), the error
 //! metric (`metrics`), the correction laws (`law`) and the campaign itself (`campaign`), checked
-//! by `setup`. Pure library code: no IPC, no files, no
-//! knowledge of the rig's model; the same campaign runs in `rigloop solo`, in the estimator
-//! process and in tests.
+//! by `setup`; `record` turns its results into run-directory data. Pure library code: no IPC,
+//! no files, no knowledge of the rig's model; the same campaign runs in `rigloop solo`, in the
+//! estimator process and in tests.
 
 pub mod campaign;
 pub mod cmat;
@@ -13,6 +13,7 @@ pub mod inverse;
 pub mod law;
 pub mod metrics;
 pub mod packed_inverse;
+pub mod record;
 pub mod setup;
 pub mod signals;
 pub mod spectrum;

@@ -6,11 +6,11 @@
 mod ipc_rig;
 
 use ipc_rig::IpcRig;
-use rigloop_estimator::{Campaign, CampaignSetup, CheckpointError, Event, LawPlanner, SetupError};
+use rigloop_estimator::{record, Campaign, CampaignSetup, CheckpointError, Event, LawPlanner, SetupError};
 use rigloop_launch::{Mode, ProcessArgs, WaitMode};
 use rigloop_protocol::{Channel, ServiceSpec, PACED_AHEAD};
 use rigloop_rig::{Phase, Rig, RigError};
-use rigloop_rundir::{Convergence, RunDir, RunDirError, Summary};
+use rigloop_rundir::{Convergence, RunDir, RunDirError};
 use rigloop_runtime::process::{handshake, pin_for_spin, process_main, SpinRole};
 use rigloop_runtime::runtime::PlayStreamer;
 use rigloop_runtime::stats::StatsWriter;
@@ -60,8 +60,9 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let dir = RunDir::new(&args.run_dir);
     let scenario = dir.read_scenario()?;
     let handover = dir.read_handover()?;
-    let channels = handover.channels;
-    let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), handover.target)?;
+    let channels = handover.channels.clone();
+    let target = record::target(&handover);
+    let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)?;
     let block = scenario.block;
 
     let run = RunIpc::new(args.run_id, "estimator")?;
@@ -158,8 +159,9 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     if !args.quiet {
         eprintln!("{name}: writing the results to {}", args.run_dir.display());
     }
-    rigloop_runtime::heartbeat::busy(|| dir.write_results(&setup, &result, &channels, Convergence::Recorded))?;
-    let summary = Summary::new(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
+    let results = record::results(&setup, &result, &channels);
+    rigloop_runtime::heartbeat::busy(|| dir.write_results(&results, &channels, Convergence::Recorded))?;
+    let summary = record::summary(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;
     Ok(())
 }

@@ -108,6 +108,36 @@ fn overlay_long_signal_is_small_and_labelled() {
         assert!(s.contains(label), "missing label {label}");
     }
     assert!(has_line(&s));
+    // The peak is 9 where everything else stays within ±2.5: the target's line must reach well
+    // above the response's (SVG y grows downwards), by about 6.5/5 of the response's height.
+    let (target_top, _) = y_extent(&s, TARGET_STROKE);
+    let (response_top, response_bottom) = y_extent(&s, RESPONSE_STROKE);
+    let gap = response_top - target_top;
+    assert!(gap > 0.8 * (response_bottom - response_top), "the peak was lost: {gap} px above the response");
+}
+
+/// Stroke colours of an overlay's target and response lines (the first two palette colours).
+const TARGET_STROKE: &str = "#1F77B4";
+const RESPONSE_STROKE: &str = "#FF7F0E";
+
+/// The smallest and largest y of the data lines drawn in `stroke` (case-insensitive): polylines
+/// of more than two points, which leaves out the legend's swatches.
+fn y_extent(svg: &str, stroke: &str) -> (f64, f64) {
+    let mut ys = Vec::new();
+    for line in svg.split("<polyline").skip(1) {
+        let line = &line[..line.find("/>").unwrap_or(line.len())];
+        if !line.to_ascii_uppercase().contains(&format!("STROKE=\"{}\"", stroke.to_ascii_uppercase())) {
+            continue;
+        }
+        let Some(points) = line.split("points=\"").nth(1).and_then(|p| p.split('"').next()) else { continue };
+        let line_ys: Vec<f64> =
+            points.split_whitespace().filter_map(|xy| xy.split(',').nth(1)?.parse::<f64>().ok()).collect();
+        if line_ys.len() > 2 {
+            ys.extend(line_ys);
+        }
+    }
+    assert!(!ys.is_empty(), "no polyline drawn in {stroke}");
+    (ys.iter().copied().fold(f64::INFINITY, f64::min), ys.iter().copied().fold(f64::NEG_INFINITY, f64::max))
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! channel, channel by name. Written whole by `solo` and row by row by the recorder; read back
 //! by `report` for the plots.
 
+use crate::table::{data_lines, fields_exact, parse_f64, position_or_push};
 use crate::{RunDir, RunDirError};
-use rigloop_estimator::IterationRecord;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -21,14 +21,6 @@ pub struct ConvergenceTable {
 }
 
 impl ConvergenceTable {
-    /// The table of a campaign's history.
-    pub fn from_records(channels: &[String], records: &[IterationRecord]) -> ConvergenceTable {
-        ConvergenceTable {
-            channels: channels.to_vec(),
-            history: records.iter().map(|r| (r.iteration, r.error_pct.clone())).collect(),
-        }
-    }
-
     /// The CSV text; floats in Rust's shortest round-trip form, so [`ConvergenceTable::parse`]
     /// reads back exactly what was written. NaN entries (a blown-up cycle) are written as `NaN`.
     pub fn to_csv(&self) -> String {
@@ -56,20 +48,8 @@ impl ConvergenceTable {
                 return Err(err(line, "empty channel name".into()));
             }
             let error_pct = parse_f64("error_pct", e).map_err(|m| err(line, m))?;
-            let j = match channels.iter().position(|c| c == ch) {
-                Some(j) => j,
-                None => {
-                    channels.push(ch.to_string());
-                    channels.len() - 1
-                }
-            };
-            let row = match history.iter().position(|(i, _)| *i == iteration) {
-                Some(r) => r,
-                None => {
-                    history.push((iteration, Vec::new()));
-                    history.len() - 1
-                }
-            };
+            let j = position_or_push(&mut channels, |c| c == ch, || ch.to_string());
+            let row = position_or_push(&mut history, |(i, _)| *i == iteration, || (iteration, Vec::new()));
             let values = &mut history[row].1;
             if values.len() <= j {
                 values.resize(j + 1, f64::NAN);
@@ -93,11 +73,7 @@ impl RunDir {
 
     /// Reads `convergence.csv`, `None` when there is none.
     pub fn read_convergence(&self) -> crate::Result<Option<ConvergenceTable>> {
-        let path = self.convergence_csv();
-        if !path.exists() {
-            return Ok(None);
-        }
-        ConvergenceTable::parse(&crate::read_text(&path)?, &path).map(Some)
+        crate::table::read_opt(&self.convergence_csv(), ConvergenceTable::parse)
     }
 }
 
@@ -134,33 +110,6 @@ impl ConvergenceWriter {
     pub fn flush(&mut self) -> crate::Result<()> {
         self.file.flush().map_err(|source| RunDirError::Io { op: "write", path: self.path.clone(), source })
     }
-}
-
-/// Checks the header and yields `(1-based line number, trimmed fields)` per non-blank data
-/// line; errors are `(line, message)`.
-pub(crate) fn data_lines<'a>(
-    text: &'a str,
-    header: &str,
-) -> Result<impl Iterator<Item = (usize, Vec<&'a str>)> + 'a, (usize, String)> {
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
-    let found =
-        lines.by_ref().find(|(_, l)| !l.trim().is_empty()).map(|(n, l)| (n, l.trim().trim_start_matches('\u{feff}')));
-    match found {
-        Some((_, l)) if l.split(',').map(str::trim).collect::<Vec<_>>().join(",") == header => {}
-        Some((n, l)) => return Err((n, format!("expected header '{header}', found '{l}'"))),
-        None => return Err((1, format!("missing header '{header}'"))),
-    }
-    Ok(lines.filter(|(_, l)| !l.trim().is_empty()).map(|(n, l)| (n, l.split(',').map(str::trim).collect())))
-}
-
-/// Exactly `N` fields.
-pub(crate) fn fields_exact<'a, const N: usize>(fields: &[&'a str]) -> Result<[&'a str; N], String> {
-    <[&str; N]>::try_from(fields).map_err(|_| format!("expected {N} comma-separated fields, found {}", fields.len()))
-}
-
-/// A number field.
-pub(crate) fn parse_f64(what: &str, s: &str) -> Result<f64, String> {
-    s.parse().map_err(|_| format!("{what} '{s}' is not a number"))
 }
 
 #[cfg(test)]

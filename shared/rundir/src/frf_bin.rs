@@ -19,9 +19,9 @@
 //! of each output, so it is stored once per output, not once per pair. Files of the first
 //! version (`RLFRF001`: `Re H`, `Im H`, coherence per pair) are still read.
 
+use crate::frf::IdentifiedFrf;
 use crate::frf_table::{FrfSeries, FrfTable};
 use crate::{RunDir, RunDirError};
-use rigloop_estimator::FrfMatrix;
 use std::path::{Path, PathBuf};
 
 /// The file's first eight bytes.
@@ -33,37 +33,42 @@ pub const MAGIC_V1: &[u8; 8] = b"RLFRF001";
 /// Most rows per (output, input) pair in the decimated `frf.csv`.
 pub const CSV_MAX_LINES: usize = 2048;
 
-/// Encodes the active lines of `frf` with channel names.
-pub fn encode_frf_bin(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> Vec<u8> {
-    let m = frf.n_out * frf.n_in;
-    let active: Vec<u32> = (0..frf.lines()).filter(|&k| frf.active[k]).map(|k| k as u32).collect();
-    let names: usize = outputs.iter().chain(inputs).map(|s| 4 + s.len()).sum();
-    let mut out = Vec::with_capacity(40 + names + active.len() * (4 + 4 * frf.n_out + 8 * m));
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&(frf.n_out as u32).to_le_bytes());
-    out.extend_from_slice(&(frf.n_in as u32).to_le_bytes());
-    out.extend_from_slice(&(frf.n as u64).to_le_bytes());
-    out.extend_from_slice(&frf.dt.to_le_bytes());
-    out.extend_from_slice(&(active.len() as u64).to_le_bytes());
-    for s in outputs.iter().chain(inputs) {
-        out.extend_from_slice(&(s.len() as u32).to_le_bytes());
-        out.extend_from_slice(s.as_bytes());
-    }
-    for k in &active {
-        out.extend_from_slice(&k.to_le_bytes());
-    }
-    for &k in &active {
-        let (h, c) = (frf.at(k as usize), frf.coherence_at(k as usize));
+/// Encodes `frf` (its identified lines and channel names).
+pub fn encode_frf_bin(frf: &IdentifiedFrf) -> Vec<u8> {
+    let (n_out, n_in) = (frf.n_out(), frf.n_in());
+    let m = n_out * n_in;
+    let names: usize = frf.outputs.iter().chain(&frf.inputs).map(|s| 4 + s.len()).sum();
+    let mut out = Vec::with_capacity(40 + names + frf.lines.len() * (4 + 4 * n_out + 8 * m));
+    write_head(&mut out, MAGIC, frf);
+    for r in 0..frf.lines.len() {
+        let (h, c) = (frf.at(r), frf.coherence_at(r));
         // the coherence of a row is the same for every input: its first entry
-        for o in 0..frf.n_out {
-            out.extend_from_slice(&(c[o * frf.n_in] as f32).to_le_bytes());
+        for o in 0..n_out {
+            out.extend_from_slice(&(c[o * n_in] as f32).to_le_bytes());
         }
-        for z in &h[..m] {
+        for z in h {
             out.extend_from_slice(&(z.re as f32).to_le_bytes());
             out.extend_from_slice(&(z.im as f32).to_le_bytes());
         }
     }
     out
+}
+
+/// Everything before the per-line values: magic, sizes, channel names and line indices.
+fn write_head(out: &mut Vec<u8>, magic: &[u8; 8], frf: &IdentifiedFrf) {
+    out.extend_from_slice(magic);
+    out.extend_from_slice(&(frf.n_out() as u32).to_le_bytes());
+    out.extend_from_slice(&(frf.n_in() as u32).to_le_bytes());
+    out.extend_from_slice(&(frf.n as u64).to_le_bytes());
+    out.extend_from_slice(&frf.dt.to_le_bytes());
+    out.extend_from_slice(&(frf.lines.len() as u64).to_le_bytes());
+    for s in frf.outputs.iter().chain(&frf.inputs) {
+        out.extend_from_slice(&(s.len() as u32).to_le_bytes());
+        out.extend_from_slice(s.as_bytes());
+    }
+    for &k in &frf.lines {
+        out.extend_from_slice(&(k as u32).to_le_bytes());
+    }
 }
 
 struct Cursor<'a> {
@@ -141,20 +146,13 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
         idx.push(k);
     }
     let mut series: Vec<FrfSeries> = Vec::with_capacity(m);
-    for o in 0..n_out {
-        for i in 0..n_in {
-            series.push(FrfSeries {
-                output: names[o].clone(),
-                input: names[n_out + i].clone(),
-                freq_hz: idx.iter().map(|&k| k as f64 / (n as f64 * dt)).collect(),
-                magnitude: Vec::with_capacity(lines),
-                phase_deg: Vec::with_capacity(lines),
-                coherence: Vec::with_capacity(lines),
-            });
+    for o in &names[..n_out] {
+        for i in &names[n_out..] {
+            series.push(FrfSeries::empty(o, i));
         }
     }
     let mut row_coherence = vec![0.0; n_out];
-    for _ in 0..lines {
+    for r in 0..lines {
         if !v1 {
             for r in row_coherence.iter_mut() {
                 *r = c.f32("coherence")? as f64;
@@ -163,9 +161,7 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
         for (p, s) in series.iter_mut().enumerate() {
             let (re, im) = (c.f32("H")? as f64, c.f32("H")? as f64);
             let coh = if v1 { c.f32("coherence")? as f64 } else { row_coherence[p / n_in] };
-            s.magnitude.push(re.hypot(im));
-            s.phase_deg.push(im.atan2(re).to_degrees());
-            s.coherence.push(coh);
+            s.push(idx[r] as f64 / (n as f64 * dt), re.hypot(im), im.atan2(re).to_degrees(), coh);
         }
     }
     if c.pos != bytes.len() {
@@ -174,10 +170,10 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
     Ok(FrfTable { series })
 }
 
-/// The table of `frf.csv`: at most [`CSV_MAX_LINES`] of the active lines per pair, evenly spaced
-/// (every `ceil(active / CSV_MAX_LINES)`-th, starting with the first).
-pub fn decimated_table(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> FrfTable {
-    let mut t = FrfTable::from_frf(frf, outputs, inputs);
+/// The table of `frf.csv`: at most [`CSV_MAX_LINES`] of the identified lines per pair, evenly
+/// spaced (every `ceil(lines / CSV_MAX_LINES)`-th, starting with the first).
+pub fn decimated_table(frf: &IdentifiedFrf) -> FrfTable {
+    let mut t = FrfTable::from_identified(frf);
     for s in &mut t.series {
         let stride = s.freq_hz.len().div_ceil(CSV_MAX_LINES).max(1);
         let pick = |v: &mut Vec<f64>| *v = v.iter().step_by(stride).copied().collect();
@@ -196,8 +192,8 @@ impl RunDir {
     }
 
     /// Writes `frf.bin` (full resolution).
-    pub fn write_frf_bin(&self, frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> crate::Result<()> {
-        crate::write_atomic(&self.frf_bin(), &encode_frf_bin(frf, outputs, inputs))
+    pub fn write_frf_bin(&self, frf: &IdentifiedFrf) -> crate::Result<()> {
+        crate::write_atomic(&self.frf_bin(), &encode_frf_bin(frf))
     }
 
     /// The FRF at the best resolution the directory holds: `frf.bin` when present, else
@@ -218,110 +214,109 @@ mod tests {
     use super::*;
     use num_complex::Complex64;
 
-    fn frf(n: usize) -> FrfMatrix {
-        let lines = n / 2 + 1;
-        let (n_out, n_in) = (2, 1);
-        let mut h = Vec::new();
-        let mut coherence = Vec::new();
-        for k in 0..lines {
-            for p in 0..n_out * n_in {
-                h.push(Complex64::new(1.0 / (1.0 + k as f64), -(p as f64) - 0.5 * k as f64));
-                coherence.push(1.0 - 1e-3 * k as f64);
-            }
-        }
-        FrfMatrix { n_out, n_in, n, dt: 0.01, h, coherence, active: (0..lines).map(|k| k % 3 != 1).collect() }
+    fn names(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
     }
 
-    #[test]
-    fn binary_round_trip_equals_the_table_to_f32_precision() {
-        let f = frf(64);
-        let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
-        let bytes = encode_frf_bin(&f, &o, &i);
-        let lines = (0..33).filter(|k| k % 3 != 1).count();
-        assert_eq!(bytes.len(), 40 + (4 + 1) + (4 + 2) + (4 + 1) + lines * (4 + 4 * 2 + 8 * 2));
-        let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
-        let want = FrfTable::from_frf(&f, &o, &i);
+    /// An FRF of `outputs` x `inputs` on the lines `keep` accepts, `H` and coherence by
+    /// `(line, output, input)`.
+    fn identified(
+        (outputs, inputs): (&[&str], &[&str]),
+        (n, dt): (usize, f64),
+        keep: impl Fn(usize) -> bool,
+        value: impl Fn(usize, usize, usize) -> (Complex64, f64),
+    ) -> IdentifiedFrf {
+        let lines: Vec<usize> = (0..=n / 2).filter(|&k| keep(k)).collect();
+        let (mut h, mut coherence) = (Vec::new(), Vec::new());
+        for &k in &lines {
+            for o in 0..outputs.len() {
+                for i in 0..inputs.len() {
+                    let (z, c) = value(k, o, i);
+                    h.push(z);
+                    coherence.push(c);
+                }
+            }
+        }
+        IdentifiedFrf { outputs: names(outputs), inputs: names(inputs), n, dt, lines, h, coherence }
+    }
+
+    fn frf(n: usize) -> IdentifiedFrf {
+        identified(
+            (&["z", "zu"], &["f"]),
+            (n, 0.01),
+            |k| k % 3 != 1,
+            |k, o, _| (Complex64::new(1.0 / (1.0 + k as f64), -(o as f64) - 0.5 * k as f64), 1.0 - 1e-3 * k as f64),
+        )
+    }
+
+    /// A 2 x 2 FRF whose coherence differs per output and is repeated across the row's inputs.
+    fn mimo(n: usize) -> IdentifiedFrf {
+        identified(
+            (&["a", "b"], &["f", "r"]),
+            (n, 0.002),
+            |k| k != 0,
+            |k, o, i| {
+                (
+                    Complex64::new(1.0 + (o * 2 + i) as f64, 0.25 * k as f64 - i as f64),
+                    0.9 - 0.1 * o as f64 - 1e-3 * k as f64,
+                )
+            },
+        )
+    }
+
+    /// Every series of `back` equals `want`'s to f32 precision.
+    fn assert_close(back: &FrfTable, want: &FrfTable) {
         assert_eq!(back.series.len(), want.series.len());
         for (a, b) in back.series.iter().zip(&want.series) {
             assert_eq!((&a.output, &a.input, &a.freq_hz), (&b.output, &b.input, &b.freq_hz));
             for r in 0..a.freq_hz.len() {
                 assert!((a.magnitude[r] - b.magnitude[r]).abs() <= 1e-6 * b.magnitude[r]);
                 assert!((a.phase_deg[r] - b.phase_deg[r]).abs() <= 1e-4);
-                assert!((a.coherence[r] - b.coherence[r]).abs() <= 1e-6);
+                assert!((a.coherence[r] - b.coherence[r]).abs() <= 1e-6, "{} {}: {r}", a.output, a.input);
             }
         }
     }
 
-    /// A 2 x 2 FRF whose coherence differs per output and is repeated across the row's inputs.
-    fn mimo(n: usize) -> FrfMatrix {
-        let lines = n / 2 + 1;
-        let (n_out, n_in) = (2, 2);
-        let (mut h, mut coherence) = (Vec::new(), Vec::new());
-        for k in 0..lines {
-            for o in 0..n_out {
-                for i in 0..n_in {
-                    h.push(Complex64::new(1.0 + (o * 2 + i) as f64, 0.25 * k as f64 - i as f64));
-                    coherence.push(0.9 - 0.1 * o as f64 - 1e-3 * k as f64);
-                }
-            }
-        }
-        FrfMatrix { n_out, n_in, n, dt: 0.002, h, coherence, active: (0..lines).map(|k| k != 0).collect() }
+    #[test]
+    fn binary_round_trip_equals_the_table_to_f32_precision() {
+        let f = frf(64);
+        let bytes = encode_frf_bin(&f);
+        let lines = (0..33).filter(|k| k % 3 != 1).count();
+        assert_eq!(bytes.len(), 40 + (4 + 1) + (4 + 2) + (4 + 1) + lines * (4 + 4 * 2 + 8 * 2));
+        let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
+        assert_close(&back, &FrfTable::from_identified(&f));
     }
 
     #[test]
     fn mimo_coherence_is_stored_once_per_output_and_read_back_per_pair() {
         let f = mimo(32);
-        let (o, i) = (vec!["a".to_string(), "b".to_string()], vec!["f".to_string(), "r".to_string()]);
-        let bytes = encode_frf_bin(&f, &o, &i);
+        let bytes = encode_frf_bin(&f);
         assert_eq!(bytes.len(), 40 + 4 * 4 + 4 + 16 * (4 + 4 * 2 + 8 * 4));
         let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
-        let want = FrfTable::from_frf(&f, &o, &i);
-        for (a, b) in back.series.iter().zip(&want.series) {
-            for r in 0..a.freq_hz.len() {
-                assert!((a.coherence[r] - b.coherence[r]).abs() <= 1e-6, "{} {}: {r}", a.output, a.input);
-                assert!((a.magnitude[r] - b.magnitude[r]).abs() <= 1e-6 * b.magnitude[r]);
-            }
-        }
+        assert_close(&back, &FrfTable::from_identified(&f));
     }
 
     #[test]
     fn first_version_files_are_still_read() {
         // RLFRF001 by hand: per line and pair Re H, Im H, coherence.
         let f = mimo(8);
-        let (o, i) = (vec!["a".to_string(), "b".to_string()], vec!["f".to_string(), "r".to_string()]);
-        let active: Vec<u32> = (1..5).collect();
         let mut v1 = Vec::new();
-        v1.extend_from_slice(MAGIC_V1);
-        v1.extend_from_slice(&2u32.to_le_bytes());
-        v1.extend_from_slice(&2u32.to_le_bytes());
-        v1.extend_from_slice(&8u64.to_le_bytes());
-        v1.extend_from_slice(&0.002f64.to_le_bytes());
-        v1.extend_from_slice(&(active.len() as u64).to_le_bytes());
-        for s in o.iter().chain(&i) {
-            v1.extend_from_slice(&(s.len() as u32).to_le_bytes());
-            v1.extend_from_slice(s.as_bytes());
-        }
-        for k in &active {
-            v1.extend_from_slice(&k.to_le_bytes());
-        }
-        for &k in &active {
-            let (h, c) = (f.at(k as usize), f.coherence_at(k as usize));
-            for p in 0..4 {
-                for x in [h[p].re as f32, h[p].im as f32, c[p] as f32] {
+        write_head(&mut v1, MAGIC_V1, &f);
+        for r in 0..f.lines.len() {
+            for (h, c) in f.at(r).iter().zip(f.coherence_at(r)) {
+                for x in [h.re as f32, h.im as f32, *c as f32] {
                     v1.extend_from_slice(&x.to_le_bytes());
                 }
             }
         }
         let old = parse_frf_bin(&v1, Path::new("old.bin")).unwrap();
-        let new = parse_frf_bin(&encode_frf_bin(&f, &o, &i), Path::new("new.bin")).unwrap();
+        let new = parse_frf_bin(&encode_frf_bin(&f), Path::new("new.bin")).unwrap();
         assert_eq!(old, new);
     }
 
     #[test]
     fn bad_files_name_the_offset_and_never_panic() {
-        let f = frf(16);
-        let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
-        let good = encode_frf_bin(&f, &o, &i);
+        let good = encode_frf_bin(&frf(16));
         for cut in 0..good.len() {
             assert!(parse_frf_bin(&good[..cut], Path::new("x.bin")).is_err(), "cut at {cut}");
         }
@@ -337,9 +332,8 @@ mod tests {
     #[test]
     fn decimated_csv_keeps_the_first_line_and_bounds_the_rows() {
         let f = frf(3 * 2 * CSV_MAX_LINES * 2);
-        let (o, i) = (vec!["z".to_string(), "zu".to_string()], vec!["f".to_string()]);
-        let full = FrfTable::from_frf(&f, &o, &i);
-        let t = decimated_table(&f, &o, &i);
+        let full = FrfTable::from_identified(&f);
+        let t = decimated_table(&f);
         for (d, s) in t.series.iter().zip(&full.series) {
             assert!(d.freq_hz.len() <= CSV_MAX_LINES && d.freq_hz.len() * 2 >= CSV_MAX_LINES);
             assert_eq!(d.freq_hz[0], s.freq_hz[0]);
@@ -347,6 +341,6 @@ mod tests {
         }
         // Small FRFs are kept whole.
         let f = frf(64);
-        assert_eq!(decimated_table(&f, &o, &i), FrfTable::from_frf(&f, &o, &i));
+        assert_eq!(decimated_table(&f), FrfTable::from_identified(&f));
     }
 }

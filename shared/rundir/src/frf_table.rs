@@ -1,9 +1,9 @@
 //! `frf.csv`: `frequency_hz,output,input,magnitude,phase_deg,coherence` on every identified
 //! line, output and input by name.
 
-use crate::convergence::{data_lines, fields_exact, parse_f64};
+use crate::frf::IdentifiedFrf;
+use crate::table::{data_lines, fields_exact, parse_f64, position_or_push};
 use crate::{RunDir, RunDirError};
-use rigloop_estimator::FrfMatrix;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -34,26 +34,39 @@ pub struct FrfTable {
     pub series: Vec<FrfSeries>,
 }
 
+impl FrfSeries {
+    /// The pair `output`/`input` with no lines yet.
+    pub fn empty(output: &str, input: &str) -> FrfSeries {
+        FrfSeries {
+            output: output.to_string(),
+            input: input.to_string(),
+            freq_hz: Vec::new(),
+            magnitude: Vec::new(),
+            phase_deg: Vec::new(),
+            coherence: Vec::new(),
+        }
+    }
+
+    /// Appends one line.
+    pub fn push(&mut self, freq_hz: f64, magnitude: f64, phase_deg: f64, coherence: f64) {
+        self.freq_hz.push(freq_hz);
+        self.magnitude.push(magnitude);
+        self.phase_deg.push(phase_deg);
+        self.coherence.push(coherence);
+    }
+}
+
 impl FrfTable {
-    /// The identified lines of `frf`, channels named by `outputs` and `inputs`.
-    pub fn from_frf(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> FrfTable {
+    /// The identified lines of `frf`, one series per (output, input) pair, outputs outer.
+    pub fn from_identified(frf: &IdentifiedFrf) -> FrfTable {
+        let n_in = frf.n_in();
         let mut series = Vec::new();
-        for (i, o) in outputs.iter().enumerate() {
-            for (j, inp) in inputs.iter().enumerate() {
-                let mut s = FrfSeries {
-                    output: o.clone(),
-                    input: inp.clone(),
-                    freq_hz: Vec::new(),
-                    magnitude: Vec::new(),
-                    phase_deg: Vec::new(),
-                    coherence: Vec::new(),
-                };
-                for k in (0..frf.lines()).filter(|&k| frf.active[k]) {
-                    let v = frf.at(k)[i * frf.n_in + j];
-                    s.freq_hz.push(frf.frequency(k));
-                    s.magnitude.push(v.norm());
-                    s.phase_deg.push(v.arg().to_degrees());
-                    s.coherence.push(frf.coherence_at(k)[i * frf.n_in + j]);
+        for (i, o) in frf.outputs.iter().enumerate() {
+            for (j, inp) in frf.inputs.iter().enumerate() {
+                let mut s = FrfSeries::empty(o, inp);
+                for (r, &k) in frf.lines.iter().enumerate() {
+                    let v = frf.at(r)[i * n_in + j];
+                    s.push(frf.frequency(k), v.norm(), v.arg().to_degrees(), frf.coherence_at(r)[i * n_in + j]);
                 }
                 series.push(s);
             }
@@ -89,25 +102,12 @@ impl FrfTable {
             let num = |what, s| parse_f64(what, s).map_err(|m| err(line, m));
             let (f, mag, phase, coh) =
                 (num("frequency_hz", f)?, num("magnitude", mag)?, num("phase_deg", phase)?, num("coherence", coh)?);
-            let idx = match out.iter().position(|s| s.output == output && s.input == input) {
-                Some(i) => i,
-                None => {
-                    out.push(FrfSeries {
-                        output: output.to_string(),
-                        input: input.to_string(),
-                        freq_hz: Vec::new(),
-                        magnitude: Vec::new(),
-                        phase_deg: Vec::new(),
-                        coherence: Vec::new(),
-                    });
-                    out.len() - 1
-                }
-            };
-            let s = &mut out[idx];
-            s.freq_hz.push(f);
-            s.magnitude.push(mag);
-            s.phase_deg.push(phase);
-            s.coherence.push(coh);
+            let idx = position_or_push(
+                &mut out,
+                |s| s.output == output && s.input == input,
+                || FrfSeries::empty(output, input),
+            );
+            out[idx].push(f, mag, phase, coh);
         }
         Ok(FrfTable { series: out })
     }
@@ -121,11 +121,7 @@ impl RunDir {
 
     /// Reads `frf.csv`, `None` when there is none.
     pub fn read_frf(&self) -> crate::Result<Option<FrfTable>> {
-        let path = self.frf_csv();
-        if !path.exists() {
-            return Ok(None);
-        }
-        FrfTable::parse(&crate::read_text(&path)?, &path).map(Some)
+        crate::table::read_opt(&self.frf_csv(), FrfTable::parse)
     }
 }
 

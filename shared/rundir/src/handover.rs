@@ -5,7 +5,6 @@
 //! here.
 
 use crate::{read_json, write_json, RunDir, RunDirError};
-use rigloop_estimator::Target;
 use rigloop_formats::raw::{read_f64_file, write_f64_file};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -45,8 +44,12 @@ impl Channels {
 pub struct Handover {
     /// The rig's channels.
     pub channels: Channels,
-    /// The target, with its truths when simulated.
-    pub target: Target,
+    /// The target: `n` samples, outputs interleaved.
+    pub target: Vec<f64>,
+    /// The noise-free target (simulated targets only).
+    pub clean_target: Option<Vec<f64>>,
+    /// The true road force (simulated targets only): `n` samples, inputs interleaved.
+    pub force: Option<Vec<f64>>,
     /// Standard deviation per output of the sensors' noise (`noise.on = "all"`).
     pub sensor_sigma: Option<Vec<f64>>,
 }
@@ -64,7 +67,7 @@ impl RunDir {
     /// Writes the hand-over files.
     pub fn write_handover(&self, h: &Handover) -> crate::Result<()> {
         write_json(&self.channels_json(), &h.channels)?;
-        let f64s = |name: &str, v: &Option<Vec<f64>>| -> crate::Result<()> {
+        let f64s = |name: &str, v: Option<&[f64]>| -> crate::Result<()> {
             let path = self.handover_path(name);
             match v {
                 Some(v) => write_f64_file(&path, v).map_err(|source| RunDirError::Io { op: "write", path, source }),
@@ -76,10 +79,10 @@ impl RunDir {
                 },
             }
         };
-        f64s("target.f64", &Some(h.target.values.clone()))?;
-        f64s("clean_target.f64", &h.target.clean)?;
-        f64s("force.f64", &h.target.force)?;
-        f64s("sensor_noise.f64", &h.sensor_sigma)
+        f64s("target.f64", Some(&h.target))?;
+        f64s("clean_target.f64", h.clean_target.as_deref())?;
+        f64s("force.f64", h.force.as_deref())?;
+        f64s("sensor_noise.f64", h.sensor_sigma.as_deref())
     }
 
     /// Reads the rig's channels only (what the recorder needs).
@@ -97,11 +100,11 @@ impl RunDir {
             }
             read_f64_file(&path).map(Some).map_err(|source| RunDirError::Io { op: "read", path, source })
         };
-        let values = read("target.f64")?.ok_or_else(|| RunDirError::Handover {
+        let target = read("target.f64")?.ok_or_else(|| RunDirError::Handover {
             path: self.handover_path("target.f64"),
             message: "the target is missing".into(),
         })?;
-        let target = Target { values, clean: read("clean_target.f64")?, force: read("force.f64")? };
+        let (clean_target, force) = (read("clean_target.f64")?, read("force.f64")?);
         let sensor_sigma = read("sensor_noise.f64")?;
         let (n_in, n_out) = (channels.inputs.len(), channels.outputs.len());
         let check = |name: &str, len: usize, per: usize| {
@@ -113,11 +116,11 @@ impl RunDir {
             }
             Ok(())
         };
-        check("target.f64", target.values.len(), n_out)?;
-        if let Some(c) = &target.clean {
+        check("target.f64", target.len(), n_out)?;
+        if let Some(c) = &clean_target {
             check("clean_target.f64", c.len(), n_out)?;
         }
-        if let Some(f) = &target.force {
+        if let Some(f) = &force {
             check("force.f64", f.len(), n_in)?;
         }
         if let Some(s) = &sensor_sigma {
@@ -128,6 +131,6 @@ impl RunDir {
                 });
             }
         }
-        Ok(Handover { channels, target, sensor_sigma })
+        Ok(Handover { channels, target, clean_target, force, sensor_sigma })
     }
 }

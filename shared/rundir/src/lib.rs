@@ -1,24 +1,29 @@
 //! rigloop's run directory (`docs/run-directory.md`): one typed home for every file a run
 //! leaves and every file the supervisor hands to the pipeline processes. [`RunDir`] names the
-//! paths; `summary`, `convergence`, `frf_table`, `timing` and `handover` are the typed contents
-//! with their writers and readers; `results` writes a finished campaign. Used by `rigloop solo`,
-//! the supervisor, the three processes, `rigloop report` and the plots alike.
+//! paths; `summary`, `convergence`, `frf`, `frf_table`, `timing` and `handover` are the typed
+//! contents with their writers and readers; `results` writes a finished campaign. Every type is
+//! plain data: the estimator's types become these at the estimator's edge
+//! (`rigloop_estimator::record`), so the rig side links none of its numerics. Used by
+//! `rigloop solo`, the supervisor, the three processes, `rigloop report` and the plots alike.
 
 pub mod convergence;
+pub mod frf;
 pub mod frf_bin;
 pub mod frf_table;
 pub mod handover;
 pub mod remote;
 pub mod results;
 pub mod rt;
-pub use results::Convergence;
 pub mod summary;
+mod table;
 pub mod timing;
 
 pub use convergence::{ConvergenceTable, ConvergenceWriter};
+pub use frf::IdentifiedFrf;
 pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover};
 pub use remote::{RemoteReport, RemoteSummary};
+pub use results::{CampaignResults, Convergence};
 pub use rt::{RtGrant, RtSummary};
 pub use summary::{drive_digest, AbortSummary, FaultRecord, HistoryEntry, Summary, TargetChannels};
 pub use timing::{TimingReport, TimingStats};
@@ -231,15 +236,15 @@ pub fn read_text(path: &Path) -> Result<String> {
 
 /// Reads a JSON file into `T`.
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = read_text(path)?;
-    serde_json::from_str(&text).map_err(|e| RunDirError::Json { path: path.to_path_buf(), message: e.to_string() })
+    parse_json(&read_text(path)?, path)
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| RunDirError::Json { path: path.to_path_buf(), message: e.to_string() })
 }
 
 fn read_json_opt<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
-    if !path.exists() {
-        return Ok(None);
-    }
-    read_json(path).map(Some)
+    table::read_opt(path, parse_json)
 }
 
 /// Writes `value` as pretty JSON.

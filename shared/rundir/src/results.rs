@@ -4,12 +4,37 @@
 //! writes it (a pipeline run). The summary is written separately, last.
 
 use crate::convergence::ConvergenceTable;
+use crate::frf::IdentifiedFrf;
 use crate::handover::Channels;
 use crate::{Result, RunDir};
-use rigloop_estimator::{CampaignResult, CampaignSetup};
 use rigloop_formats::rpc3::{write_rpc3, DataType, Rpc3WriteOptions};
 use rigloop_formats::{ChannelInfo, TimeHistory, TimeType};
+use rigloop_scenario::Scenario;
 use std::path::Path;
+
+/// A finished campaign as plain data: what [`RunDir::write_results`] writes. The estimator's
+/// result becomes one at its edge (`rigloop_estimator::record::results`).
+#[derive(Debug, Clone)]
+pub struct CampaignResults<'a> {
+    /// The resolved scenario.
+    pub scenario: &'a Scenario,
+    /// Sample interval, s.
+    pub dt: f64,
+    /// The identified FRF.
+    pub frf: IdentifiedFrf,
+    /// Errors per output and cycle.
+    pub convergence: ConvergenceTable,
+    /// The target as the campaign saw it: outputs interleaved.
+    pub target: &'a [f64],
+    /// The noise-free target (simulated targets).
+    pub clean_target: Option<&'a [f64]>,
+    /// The true road force (simulated targets): inputs interleaved.
+    pub force: Option<&'a [f64]>,
+    /// The final drive's measured response.
+    pub final_response: &'a [f64],
+    /// The final drive.
+    pub final_drive: &'a [f64],
+}
 
 /// Whether `convergence.csv` is written here or streamed by the recorder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,32 +53,25 @@ fn write_history(path: &Path, dt: f64, channels: Vec<ChannelInfo>, values: &[f64
 
 impl RunDir {
     /// Writes everything of a finished campaign but the plots and the summary.
-    pub fn write_results(
-        &self,
-        setup: &CampaignSetup,
-        result: &CampaignResult,
-        channels: &Channels,
-        convergence: Convergence,
-    ) -> Result<()> {
-        let (outputs, inputs) = (channels.output_names(), channels.input_names());
+    pub fn write_results(&self, r: &CampaignResults, channels: &Channels, convergence: Convergence) -> Result<()> {
         if convergence == Convergence::Write {
-            self.write_convergence(&ConvergenceTable::from_records(&outputs, &result.history))?;
+            self.write_convergence(&r.convergence)?;
         }
-        self.write_scenario(&setup.scenario)?;
+        self.write_scenario(r.scenario)?;
         // Full resolution in frf.bin; frf.csv decimated for people (frf_bin.rs).
-        self.write_frf_bin(&result.frf, &outputs, &inputs)?;
-        self.write_frf(&crate::frf_bin::decimated_table(&result.frf, &outputs, &inputs))?;
+        self.write_frf_bin(&r.frf)?;
+        self.write_frf(&crate::frf_bin::decimated_table(&r.frf))?;
         let info = |v: &[crate::ChannelLabel]| v.iter().map(|c| ChannelInfo::new(&c.name, &c.unit)).collect::<Vec<_>>();
         let (outs, ins) = (info(&channels.outputs), info(&channels.inputs));
-        let dt = setup.dt;
-        write_history(&self.target_rsp(), dt, outs.clone(), &setup.target.values, TimeType::Response)?;
-        write_history(&self.response_rsp(), dt, outs.clone(), &result.final_response, TimeType::Response)?;
-        write_history(&self.drive_drv(), dt, ins.clone(), &result.final_drive, TimeType::Drive)?;
-        if let Some(f) = &setup.target.force {
+        let dt = r.dt;
+        write_history(&self.target_rsp(), dt, outs.clone(), r.target, TimeType::Response)?;
+        write_history(&self.response_rsp(), dt, outs.clone(), r.final_response, TimeType::Response)?;
+        write_history(&self.drive_drv(), dt, ins.clone(), r.final_drive, TimeType::Drive)?;
+        if let Some(f) = r.force {
             write_history(&self.force_drv(), dt, ins, f, TimeType::Drive)?;
         }
         // Only when noise was added: a noise-free target would be written twice.
-        if let Some(c) = setup.target.clean.as_ref().filter(|c| !same_bits(c, &setup.target.values)) {
+        if let Some(c) = r.clean_target.filter(|c| !same_bits(c, r.target)) {
             write_history(&self.clean_target_rsp(), dt, outs, c, TimeType::Response)?;
         }
         Ok(())

@@ -2,10 +2,15 @@
 //! `summary.json`, identical in shape for `solo` and `run`.
 
 use crate::timing::TimingStats;
-use rigloop_estimator::{CampaignResult, CampaignSetup, Status};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
+
+/// The schema version of the summary object this rigloop writes.
+pub const SCHEMA: u32 = 1;
+
+/// This rigloop's version, as the summary states it.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// One history entry.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -161,57 +166,6 @@ pub fn drive_digest(drive: &[f64]) -> String {
 }
 
 impl Summary {
-    /// The summary of `result` for the campaign `setup`.
-    pub fn new(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, processes: u32, run_dir: &str) -> Summary {
-        let scenario = &setup.scenario;
-        Summary {
-            scenario: scenario.name.clone(),
-            rigloop_version: env!("CARGO_PKG_VERSION").to_string(),
-            schema: 1,
-            status: result.status.as_str().to_string(),
-            law: result.law.as_str().to_string(),
-            converged: result.status == Status::Converged,
-            iterations: result.iterations,
-            tolerance_pct: scenario.iteration.tolerance_pct,
-            criterion: scenario.iteration.criterion.as_str().to_string(),
-            best_iteration: result.best_iteration,
-            error_pct: result.error_pct.clone(),
-            united_error_pct: result.united_error_pct,
-            clean_error_pct: result.clean_error_pct.clone(),
-            force_error_pct: result.force_error_pct.clone(),
-            drive_peak_ratio: result.drive_peak_ratio.clone(),
-            noise_floor_pct: result.noise_floor_pct.clone(),
-            history: result
-                .history
-                .iter()
-                .map(|h| HistoryEntry {
-                    iteration: h.iteration,
-                    error_pct: h.error_pct.clone(),
-                    united_error_pct: h.united_error_pct,
-                })
-                .collect(),
-            drive_digest: drive_digest(&result.final_drive),
-            wall_s,
-            processes,
-            run_dir: run_dir.to_string(),
-            timing: None,
-            deadline_misses: None,
-            target_channels: None,
-            abort: result.abort.as_ref().map(|a| AbortSummary {
-                input: setup.inputs.get(a.input).cloned().unwrap_or_else(|| format!("input {}", a.input)),
-                sample: a.sample,
-                peak: a.peak,
-                limit: a.limit,
-                gain: a.gain,
-            }),
-            warnings: Vec::new(),
-            rt: None,
-            faults: Vec::new(),
-            lost_timing_samples: None,
-            remote: None,
-        }
-    }
-
     /// The exit code (`docs/cli.md`): 0 converged, 1 finished without converging.
     pub fn exit_code(&self) -> u8 {
         if self.converged {

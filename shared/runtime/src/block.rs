@@ -15,9 +15,9 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::waitset::WaitSetRunResult;
 
 use super::run::{monotonic_ns, RunIpc};
-use super::{ice, IpcError, Result};
+use super::{ice, invalid_name, IpcError, Result};
 use rigloop_launch::WaitMode;
-use rigloop_protocol::{BlockHeader, ServiceSpec};
+use rigloop_protocol::{BlockHeader, Channel, ServiceSpec};
 
 /// Polls of [`WaitMode::Spin`] before it starts yielding the CPU between polls (a few µs).
 const SPIN_BEFORE_YIELD: u32 = 4096;
@@ -26,7 +26,7 @@ const SPIN_BEFORE_YIELD: u32 = 4096;
 const SPIN_BUDGET: Duration = Duration::from_micros(200);
 
 fn service_name(name: &str) -> Result<ServiceName> {
-    ServiceName::new(name).map_err(|e| IpcError::InvalidName { name: name.to_string(), detail: format!("{e:?}") })
+    ServiceName::new(name).map_err(invalid_name(name))
 }
 
 fn open_pubsub(
@@ -63,6 +63,18 @@ fn wait_for_count(service: &str, expected: usize, timeout: Duration, mut count: 
             return Err(IpcError::HandshakeTimeout { service: service.to_string(), expected, found });
         }
         std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+impl RunIpc {
+    /// Creates the publisher of `channel`; it notifies event-mode subscribers after every block.
+    pub fn publisher(&self, channel: Channel, spec: ServiceSpec) -> Result<BlockPublisher> {
+        BlockPublisher::new(self, &self.service_name(channel), spec)
+    }
+
+    /// Creates a subscriber of `channel` (with its event listener, for either wait mode).
+    pub fn subscriber(&self, channel: Channel, spec: ServiceSpec) -> Result<BlockSubscriber> {
+        BlockSubscriber::new(self, &self.service_name(channel), spec)
     }
 }
 

@@ -1,5 +1,5 @@
 //! Liveness beyond "the process exists": every pipeline process bumps a counter from its main
-//! loop (each block, and at least every [`LIVENESS_PERIOD`](crate::process::LIVENESS_PERIOD)
+//! loop (each block, and at least every [`LIVENESS_PERIOD`](crate::deadlines::LIVENESS_PERIOD)
 //! while it waits), in a small file shared by `mmap` in the run's root directory. The supervisor
 //! reads the counters: a process whose counter stops moving is stalled (SIGSTOP, a hang), which
 //! `waitpid` cannot tell.
@@ -56,14 +56,14 @@ impl BeatWatch {
     }
 
     /// Notes the counter `beats` read at `now`; when it has not moved for longer than `deadline`
-    /// (plus [`HANDSHAKE_TIMEOUT`](crate::process::HANDSHAKE_TIMEOUT) before the first beat),
+    /// (plus [`HANDSHAKE_TIMEOUT`](crate::deadlines::HANDSHAKE_TIMEOUT) before the first beat),
     /// how long it has been silent.
     pub fn stalled(&mut self, beats: u64, deadline: Duration, now: Instant) -> Option<Duration> {
         if beats != self.beats {
             *self = BeatWatch { beats, since: now };
             return None;
         }
-        let limit = if beats == 0 { deadline + crate::process::HANDSHAKE_TIMEOUT } else { deadline };
+        let limit = if beats == 0 { deadline + crate::deadlines::HANDSHAKE_TIMEOUT } else { deadline };
         let silent = now.duration_since(self.since);
         (silent > limit).then_some(silent)
     }
@@ -263,7 +263,7 @@ mod tests {
     fn a_watch_reports_a_counter_silent_past_its_deadline() {
         let t0 = Instant::now();
         let d = Duration::from_secs(5);
-        let hs = crate::process::HANDSHAKE_TIMEOUT;
+        let hs = crate::deadlines::HANDSHAKE_TIMEOUT;
         let mut w = BeatWatch::new(t0);
         // before the first beat the handshake's time is allowed on top
         assert_eq!(w.stalled(0, d, t0 + d + Duration::from_secs(1)), None);

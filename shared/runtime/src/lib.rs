@@ -18,9 +18,12 @@
 //! subscriber), [`stats`] (batched statistics records), [`process`] (what every pipeline
 //! process does around its loop: arguments, parent death, pinning, handshake), [`runtime`] (the
 //! block loops: serving a [`runtime::BlockTask`] and streaming plays to it), [`heartbeat`]
-//! (progress counters the supervisor watches for stalls) and [`inject`] (`--inject` faults).
+//! (progress counters the supervisor watches for stalls), [`deadlines`] (the time limits both
+//! share), [`owner`] (which runs are alive, and cleaning up the dead ones) and [`inject`]
+//! (`--inject` faults).
 
 pub mod block;
+pub mod deadlines;
 pub mod heartbeat;
 pub mod inject;
 pub mod owner;
@@ -32,31 +35,33 @@ pub mod stats;
 pub mod stop;
 
 pub use block::{wait_any, Block, BlockPublisher, BlockSubscriber};
+pub use owner::cleanup_stale_runs;
 pub use rigloop_launch::WaitMode;
 pub use rigloop_protocol::{BlockHeader, Channel, ServiceSpec};
 pub use run::{
-    base_root_dir, cleanup, cleanup_stale_runs, monotonic_ns, prefix_for, root_dir_for, CleanupReport, PeerInfo,
-    RunIpc, ROOT_ENV,
+    base_root_dir, cleanup, monotonic_ns, prefix_for, root_dir_for, CleanupReport, PeerInfo, RunIpc, ROOT_ENV,
 };
 
 /// Errors of the transport layer; each message is one sentence naming what failed.
 #[derive(Debug, thiserror::Error)]
 pub enum IpcError {
-    /// An iceoryx2 call failed; `op` names the call, `detail` carries iceoryx2's error.
-    #[error("iceoryx2 call {op} failed: {detail}")]
+    /// An iceoryx2 call failed; `op` names the call, `source` is iceoryx2's error.
+    #[error("iceoryx2 call {op} failed: {source}")]
     Iceoryx {
         /// The iceoryx2 operation that failed.
         op: &'static str,
-        /// iceoryx2's error, formatted.
-        detail: String,
+        /// iceoryx2's error.
+        #[source]
+        source: BoxedError,
     },
     /// A name (service, node, path, prefix) was rejected by iceoryx2.
-    #[error("the name {name:?} is not valid for iceoryx2: {detail}")]
+    #[error("the name {name:?} is not valid for iceoryx2: {source}")]
     InvalidName {
         /// The rejected name.
         name: String,
         /// Why iceoryx2 rejected it.
-        detail: String,
+        #[source]
+        source: BoxedError,
     },
     /// The subscriber saw a sequence number other than the one it expected, so blocks were lost.
     #[error("sequence gap on service {service}: expected block {expected}, got {got}")]
@@ -143,7 +148,17 @@ pub enum IpcError {
 /// Shorthand for results of this module.
 pub type Result<T, E = IpcError> = std::result::Result<T, E>;
 
-/// Maps an iceoryx2 error (any `Debug` type) into [`IpcError::Iceoryx`] naming the operation.
-pub(crate) fn ice<E: core::fmt::Debug>(op: &'static str) -> impl FnOnce(E) -> IpcError {
-    move |e| IpcError::Iceoryx { op, detail: format!("{e:?}") }
+/// An error of a lower layer (iceoryx2's many error types), kept whole as a source.
+pub type BoxedError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Maps an iceoryx2 error into [`IpcError::Iceoryx`] naming the operation.
+pub(crate) fn ice<E: std::error::Error + Send + Sync + 'static>(op: &'static str) -> impl FnOnce(E) -> IpcError {
+    move |e| IpcError::Iceoryx { op, source: Box::new(e) }
+}
+
+/// Maps iceoryx2's rejection of `name` into [`IpcError::InvalidName`].
+pub(crate) fn invalid_name<E: std::error::Error + Send + Sync + 'static>(
+    name: &str,
+) -> impl FnOnce(E) -> IpcError + '_ {
+    move |e| IpcError::InvalidName { name: name.to_string(), source: Box::new(e) }
 }

@@ -315,6 +315,16 @@ pub fn clean_stale_runs(dry_run: bool) -> Result<Vec<FoundRun>> {
     Ok(stale)
 }
 
+/// Cleans up every dead run of this user found in the base root dir or `/dev/shm` (leftovers
+/// of a SIGKILLed supervisor; see this module: a run whose supervisor holds its lock or
+/// that has a live node is left alone, as is another user's); returns the run ids cleaned.
+///
+/// A run with no nodes at all whose root dir is younger than a short grace period is treated as
+/// still starting and left alone.
+pub fn cleanup_stale_runs() -> Result<Vec<u64>> {
+    Ok(clean_stale_runs(false)?.into_iter().map(|r| r.run_id).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,15 +2,10 @@
 //! with the supervisor, pin a spinning process to its own CPU, wait for its peers (handshake),
 //! tell a dead peer from a slow one, and let its last blocks be read before it leaves.
 
+pub use crate::deadlines::{HANDSHAKE_TIMEOUT, LIVENESS_PERIOD};
 use crate::{BlockPublisher, IpcError, RunIpc};
 use rigloop_launch::ProcessArgs;
 use std::time::{Duration, Instant};
-
-/// How long a receive waits before checking whether the peers are still alive.
-pub const LIVENESS_PERIOD: Duration = Duration::from_millis(500);
-
-/// How long the start-up handshake may take.
-pub const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(20);
 
 /// Ties this process's life to its parent (Linux `PR_SET_PDEATHSIG`): when the supervisor dies,
 /// even by SIGKILL, the kernel sends this process SIGKILL. Returns false when the parent had

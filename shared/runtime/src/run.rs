@@ -7,9 +7,8 @@ use iceoryx2::config::Config;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
-use super::block::{BlockPublisher, BlockSubscriber};
-use super::{ice, IpcError, Result};
-use rigloop_protocol::{Channel, ServiceSpec};
+use super::{ice, invalid_name, IpcError, Result};
+use rigloop_protocol::Channel;
 
 /// Environment variable that overrides the base directory under which every run's iceoryx2 root
 /// path is created (default: `<std::env::temp_dir()>/rigloop-ipc`).
@@ -38,7 +37,8 @@ pub struct CleanupReport {
 
 /// A process's (or thread's) membership in one run: the isolated config and its node.
 ///
-/// Ports created from it ([`BlockPublisher`], [`BlockSubscriber`]) are neither `Send` nor `Sync`;
+/// Ports created from it ([`BlockPublisher`](crate::BlockPublisher),
+/// [`BlockSubscriber`](crate::BlockSubscriber)) are neither `Send` nor `Sync`;
 /// create them on the thread that uses them. Dropping all ports and the `RunIpc` releases the
 /// iceoryx2 resources; [`cleanup`] then removes the files left behind (root directories).
 pub struct RunIpc {
@@ -98,14 +98,12 @@ impl RunIpc {
         std::fs::create_dir_all(&root).map_err(io_err("creating", &root))?;
         let mut config = Config::default();
         let prefix = prefix_for(run_id);
-        config.global.prefix = FileName::new(prefix.as_bytes())
-            .map_err(|e| IpcError::InvalidName { name: prefix.clone(), detail: format!("{e:?}") })?;
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(invalid_name(&prefix))?;
         let mut root_str = root.display().to_string();
         if !root_str.ends_with('/') {
             root_str.push('/');
         }
-        let root_path = Path::new(root_str.as_bytes())
-            .map_err(|e| IpcError::InvalidName { name: root_str.clone(), detail: format!("{e:?}") })?;
+        let root_path = Path::new(root_str.as_bytes()).map_err(invalid_name(&root_str))?;
         config.global.set_root_path(&root_path);
         Ok(config)
     }
@@ -121,8 +119,7 @@ impl RunIpc {
     /// event-mode receives then end with [`IpcError::Interrupted`].
     pub fn with_signal_handling(run_id: u64, node_name: &str, mode: SignalHandlingMode) -> Result<Self> {
         let config = Self::config_for(run_id)?;
-        let name = NodeName::new(node_name)
-            .map_err(|e| IpcError::InvalidName { name: node_name.to_string(), detail: format!("{e:?}") })?;
+        let name = NodeName::new(node_name).map_err(invalid_name(node_name))?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)
@@ -160,16 +157,6 @@ impl RunIpc {
     /// The full service name of `channel` in this run: `rigloop/<run-id hex>/<channel>`.
     pub fn service_name(&self, channel: Channel) -> String {
         channel.service_name(self.run_id)
-    }
-
-    /// Creates the publisher of `channel`; it notifies event-mode subscribers after every block.
-    pub fn publisher(&self, channel: Channel, spec: ServiceSpec) -> Result<BlockPublisher> {
-        BlockPublisher::new(self, &self.service_name(channel), spec)
-    }
-
-    /// Creates a subscriber of `channel` (with its event listener, for either wait mode).
-    pub fn subscriber(&self, channel: Channel, spec: ServiceSpec) -> Result<BlockSubscriber> {
-        BlockSubscriber::new(self, &self.service_name(channel), spec)
     }
 
     /// Other nodes of this run whose process is alive.
@@ -237,7 +224,7 @@ fn peer_info(details: &Option<iceoryx2::node::NodeDetails>) -> PeerInfo {
 /// the run's root directory.
 ///
 /// Call it only when no process of the run is still using it: at the end of a run (after every
-/// child exited, also after a crash) or for leftovers (see [`cleanup_stale_runs`]).
+/// child exited, also after a crash) or for leftovers (see [`cleanup_stale_runs`](crate::owner::cleanup_stale_runs)).
 pub fn cleanup(run_id: u64) -> Result<CleanupReport> {
     let prefix = prefix_for(run_id);
     let mut report = CleanupReport::default();
@@ -272,16 +259,6 @@ pub(crate) fn parse_run_dir_name(name: &str) -> Option<u64> {
         return None;
     }
     u64::from_str_radix(hex, 16).ok()
-}
-
-/// Cleans up every dead run of this user found in the base root dir or `/dev/shm` (leftovers
-/// of a SIGKILLed supervisor; see [`crate::owner`]: a run whose supervisor holds its lock or
-/// that has a live node is left alone, as is another user's); returns the run ids cleaned.
-///
-/// A run with no nodes at all whose root dir is younger than a short grace period is treated as
-/// still starting and left alone.
-pub fn cleanup_stale_runs() -> Result<Vec<u64>> {
-    Ok(crate::owner::clean_stale_runs(false)?.into_iter().map(|r| r.run_id).collect())
 }
 
 #[cfg(test)]

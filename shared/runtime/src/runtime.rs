@@ -5,7 +5,8 @@
 //! only compute, so they are tested without any IPC.
 
 use crate::block::{BlockPublisher, BlockSubscriber};
-use crate::process::{check_peers, LIVENESS_PERIOD};
+use crate::deadlines::LIVENESS_PERIOD;
+use crate::process::check_peers;
 use crate::stats::StatsWriter;
 use crate::{monotonic_ns, Block, IpcError, RunIpc};
 use rigloop_launch::{Mode, WaitMode};

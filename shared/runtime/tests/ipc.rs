@@ -1,9 +1,11 @@
 //! Transport tests: ordering and headers, partial blocks, forced sequence gaps, run isolation,
 //! cleanup, spin and event modes, deadlines without a publisher and dead-peer detection.
 //!
-//! Ports are not `Send`, so every thread creates its own `RunIpc` and ports. Tests that need
-//! another process re-execute this test binary with an `#[ignore]`d helper test selected by name
-//! and its parameters in environment variables. No test asserts on wall-clock durations.
+//! Ports are not `Send`, so every thread creates its own `RunIpc` and ports. A test that needs
+//! another process re-executes this test binary selecting itself by name, with the role the child
+//! plays and its parameters in environment variables; the test's first line hands the child
+//! process to that role ([`run_as_child`]), so no helper is counted as a test. No test asserts on
+//! wall-clock durations.
 
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -14,6 +16,9 @@ use rigloop_runtime::{
     ServiceSpec, WaitMode,
 };
 
+/// Set in a child process: the role it plays (`gap-publisher`, `sleeper`).
+const CHILD_ROLE_ENV: &str = "RIGLOOP_TEST_CHILD_ROLE";
+/// Set in a child process: the run it joins (hex).
 const CHILD_RUN_ENV: &str = "RIGLOOP_TEST_CHILD_RUN";
 /// Tells a child helper publisher which sequence number to skip.
 const CHILD_SKIP_ENV: &str = "RIGLOOP_TEST_CHILD_SKIP";
@@ -190,10 +195,13 @@ fn invalid_valid_samples_is_rejected_without_using_a_sequence_number() {
     assert_clean(run_id);
 }
 
-fn spawn_child(test: &str, run_id: u64, extra_env: &[(&str, &str)]) -> Child {
+/// Starts this test binary again running only `test`, as a child in the role `role` of run
+/// `run_id`.
+fn spawn_child(test: &str, role: &str, run_id: u64, extra_env: &[(&str, &str)]) -> Child {
     let exe = std::env::current_exe().expect("test binary path");
     let mut cmd = Command::new(exe);
-    cmd.args([test, "--exact", "--ignored", "--nocapture", "--test-threads=1"])
+    cmd.args([test, "--exact", "--nocapture", "--test-threads=1"])
+        .env(CHILD_ROLE_ENV, role)
         .env(CHILD_RUN_ENV, format!("{run_id:x}"))
         .env_remove(CHILD_SKIP_ENV)
         .stdout(Stdio::null());
@@ -203,16 +211,23 @@ fn spawn_child(test: &str, run_id: u64, extra_env: &[(&str, &str)]) -> Child {
     cmd.spawn().expect("spawn child test process")
 }
 
-fn child_run_id() -> Option<u64> {
-    let hex = std::env::var(CHILD_RUN_ENV).ok()?;
-    u64::from_str_radix(&hex, 16).ok()
+/// In a child process started by [`spawn_child`]: plays its role and returns true (the test
+/// then returns at once). In the test process itself: false.
+fn run_as_child() -> bool {
+    let Ok(role) = std::env::var(CHILD_ROLE_ENV) else { return false };
+    let hex = std::env::var(CHILD_RUN_ENV).expect("a child process is given its run");
+    let run_id = u64::from_str_radix(&hex, 16).expect("the run id is hex");
+    match role.as_str() {
+        "gap-publisher" => gap_publisher(run_id),
+        "sleeper" => sleeper(run_id),
+        other => panic!("unknown child role {other:?}"),
+    }
+    true
 }
 
-/// Child helper: publishes 5 blocks after the handshake, then waits for the subscriber to leave.
-#[test]
-#[ignore = "helper run in a child process by forced_sequence_gap_is_reported"]
-fn child_gap_publisher() {
-    let Some(run_id) = child_run_id() else { return };
+/// Child role: publishes 5 blocks after the handshake (skipping the sequence number
+/// `CHILD_SKIP_ENV` names), then waits for the subscriber to leave.
+fn gap_publisher(run_id: u64) {
     let run = RunIpc::new(run_id, "gap-pub").expect("node");
     let mut publisher = run.publisher(Channel::Drive, SPEC).expect("publisher");
     publisher.skip_sequence(std::env::var(CHILD_SKIP_ENV).ok().and_then(|v| v.parse().ok()));
@@ -224,13 +239,24 @@ fn child_gap_publisher() {
     }
 }
 
+/// Child role: joins the run with a publisher and sleeps until killed.
+fn sleeper(run_id: u64) {
+    let run = RunIpc::new(run_id, "sleeper").expect("node");
+    let _publisher = run.publisher(Channel::Response, SPEC).expect("publisher");
+    std::thread::sleep(Duration::from_secs(30));
+}
+
 #[test]
 fn forced_sequence_gap_is_reported() {
+    if run_as_child() {
+        return;
+    }
     let run_id = RunIpc::fresh_run_id();
     {
         let run = RunIpc::new(run_id, "gap-sub").expect("node");
         let mut sub = run.subscriber(Channel::Drive, SPEC).expect("subscriber");
-        let mut child = spawn_child("child_gap_publisher", run_id, &[(CHILD_SKIP_ENV, "2")]);
+        let mut child =
+            spawn_child("forced_sequence_gap_is_reported", "gap-publisher", run_id, &[(CHILD_SKIP_ENV, "2")]);
         for seq in 0..2 {
             let b = sub.receive(WaitMode::Event, deadline()).expect("receive").expect("block");
             assert_eq!(b.header().sequence, seq);
@@ -253,20 +279,13 @@ fn forced_sequence_gap_is_reported() {
     assert_clean(run_id);
 }
 
-/// Child helper: joins the run and sleeps until killed.
-#[test]
-#[ignore = "helper run in a child process by killed_peer_is_detected_and_cleaned"]
-fn child_sleeper() {
-    let Some(run_id) = child_run_id() else { return };
-    let run = RunIpc::new(run_id, "sleeper").expect("node");
-    let _publisher = run.publisher(Channel::Response, SPEC).expect("publisher");
-    std::thread::sleep(Duration::from_secs(30));
-}
-
 #[test]
 fn killed_peer_is_detected_and_cleaned() {
+    if run_as_child() {
+        return;
+    }
     let run_id = RunIpc::fresh_run_id();
-    let mut child = spawn_child("child_sleeper", run_id, &[]);
+    let mut child = spawn_child("killed_peer_is_detected_and_cleaned", "sleeper", run_id, &[]);
     {
         let run = RunIpc::new(run_id, "watcher").expect("node");
         let mut sub = run.subscriber(Channel::Response, SPEC).expect("subscriber");
@@ -291,8 +310,11 @@ fn killed_peer_is_detected_and_cleaned() {
 
 #[test]
 fn stale_run_of_killed_process_is_cleaned_at_start() {
+    if run_as_child() {
+        return;
+    }
     let run_id = RunIpc::fresh_run_id();
-    let mut child = spawn_child("child_sleeper", run_id, &[]);
+    let mut child = spawn_child("stale_run_of_killed_process_is_cleaned_at_start", "sleeper", run_id, &[]);
     // wait until the child's node exists, observing only through the file system
     let start = Instant::now();
     loop {
