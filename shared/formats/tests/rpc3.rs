@@ -133,23 +133,10 @@ fn missing_scale_defaults_to_one_and_missing_desc_gets_a_name() {
 
 #[test]
 fn big_endian_floating_point_fixture() {
-    let mut f = header(
-        "BINARY_IEEE_BIG_END",
-        3,
-        &[
-            ("FILE_TYPE", "TIME_HISTORY"),
-            ("DELTA_T", "0.001"),
-            ("CHANNELS", "1"),
-            ("PTS_PER_FRAME", "2"),
-            ("PTS_PER_GROUP", "2"),
-            ("FRAMES", "2"),
-            ("DATA_TYPE", "FLOATING_POINT"),
-            ("DESC.CHAN_1", "disp"),
-            ("SCALE.CHAN_1", "1.0"),
-        ],
-    );
     let vals = [1.5f32, -2.25, 3.0e6, 1.0e-3];
-    f.extend(be32f(&vals));
+    let overrides =
+        [("DELTA_T", "0.001"), ("DATA_TYPE", "FLOATING_POINT"), ("DESC.CHAN_1", "disp"), ("SCALE.CHAN_1", "1.0")];
+    let f = minimal_in("BINARY_IEEE_BIG_END", &overrides, &be32f(&vals));
     let th = parse_rpc3(&f, "be.rsp").unwrap();
     assert_eq!(th.time_type, TimeType::Response, "TIME_TYPE absent: RESPONSE");
     let want: Vec<f64> = vals.iter().map(|&v| f64::from(v)).collect();
@@ -158,40 +145,16 @@ fn big_endian_floating_point_fixture() {
 
 #[test]
 fn big_endian_short_integer_fixture() {
-    let mut f = header(
-        "BINARY_IEEE_BIG_END",
-        3,
-        &[
-            ("FILE_TYPE", "TIME_HISTORY"),
-            ("DELTA_T", "0.5"),
-            ("CHANNELS", "1"),
-            ("PTS_PER_FRAME", "2"),
-            ("PTS_PER_GROUP", "2"),
-            ("FRAMES", "1"),
-            ("SCALE.CHAN_1", "0.25"),
-        ],
-    );
-    f.extend(be16(&[258, -3])); // 0x0102: read little-endian it would be 513
+    // 0x0102: read little-endian it would be 513
+    let overrides = [("DELTA_T", "0.5"), ("FRAMES", "1"), ("SCALE.CHAN_1", "0.25")];
+    let f = minimal_in("BINARY_IEEE_BIG_END", &overrides, &be16(&[258, -3]));
     let th = parse_rpc3(&f, "be.rsp").unwrap();
     assert_eq!(th.data[0], vec![64.5, -0.75]);
 }
 
 #[test]
 fn binary_format_reads_as_little_endian_and_data_type_defaults_to_short_integer() {
-    let mut f = header(
-        "BINARY",
-        3,
-        &[
-            ("FILE_TYPE", "TIME_HISTORY"),
-            ("DELTA_T", "0.5"),
-            ("CHANNELS", "1"),
-            ("PTS_PER_FRAME", "2"),
-            ("PTS_PER_GROUP", "2"),
-            ("FRAMES", "1"),
-            ("SCALE.CHAN_1", "10"),
-        ],
-    );
-    f.extend(le16(&[258, -7]));
+    let f = minimal_in("BINARY", &[("DELTA_T", "0.5"), ("FRAMES", "1"), ("SCALE.CHAN_1", "10")], &le16(&[258, -7]));
     let th = parse_rpc3(&f, "bin.tim").unwrap();
     assert_eq!(th.data[0], vec![2580.0, -70.0]);
 }
@@ -249,58 +212,41 @@ fn samples_key_is_honoured() {
 #[test]
 fn half_frames_forms() {
     for v in ["0", "1", "YES", "NO", "yes"] {
-        let mut f = header(
-            "BINARY_IEEE_LITTLE_END",
-            3,
-            &[
-                ("FILE_TYPE", "TIME_HISTORY"),
-                ("DELTA_T", "0.1"),
-                ("CHANNELS", "1"),
-                ("PTS_PER_FRAME", "2"),
-                ("PTS_PER_GROUP", "2"),
-                ("FRAMES", "1"),
-                ("HALF_FRAMES", v),
-            ],
-        );
-        f.extend(le16(&[3, 4]));
+        let f = minimal(&[("FRAMES", "1"), ("HALF_FRAMES", v)], &le16(&[3, 4]));
         assert_eq!(parse_rpc3(&f, "h.rsp").unwrap().data[0], vec![3.0, 4.0], "HALF_FRAMES {v}");
     }
-    let mut f = header(
-        "BINARY_IEEE_LITTLE_END",
-        3,
-        &[
-            ("FILE_TYPE", "TIME_HISTORY"),
-            ("DELTA_T", "0.1"),
-            ("CHANNELS", "1"),
-            ("PTS_PER_FRAME", "2"),
-            ("PTS_PER_GROUP", "2"),
-            ("FRAMES", "1"),
-            ("HALF_FRAMES", "MAYBE"),
-        ],
-    );
-    f.extend(le16(&[3, 4]));
+    let f = minimal(&[("FRAMES", "1"), ("HALF_FRAMES", "MAYBE")], &le16(&[3, 4]));
     let e = err_text(parse_rpc3(&f, "h.rsp"));
     assert!(e.contains("HALF_FRAMES at byte 1152") && e.contains("MAYBE"), "{e}");
 }
 
 // ---------------------------------------------------------------- bad input
 
+/// The keys of the smallest valid file: one channel, 2 frames of 2 points, one frame per group.
+const MINIMAL_KEYS: [(&str, &str); 6] = [
+    ("FILE_TYPE", "TIME_HISTORY"),
+    ("DELTA_T", "0.1"),
+    ("CHANNELS", "1"),
+    ("PTS_PER_FRAME", "2"),
+    ("PTS_PER_GROUP", "2"),
+    ("FRAMES", "2"),
+];
+
+/// The minimal little-endian file with `rest_override` replacing keys in place or appended.
 fn minimal(rest_override: &[(&str, &str)], data: &[u8]) -> Vec<u8> {
-    let mut keys: Vec<(&str, &str)> = vec![
-        ("FILE_TYPE", "TIME_HISTORY"),
-        ("DELTA_T", "0.1"),
-        ("CHANNELS", "1"),
-        ("PTS_PER_FRAME", "2"),
-        ("PTS_PER_GROUP", "2"),
-        ("FRAMES", "2"),
-    ];
+    minimal_in("BINARY_IEEE_LITTLE_END", rest_override, data)
+}
+
+/// The minimal file in `format`, `rest_override` replacing keys in place or appended after them.
+fn minimal_in(format: &str, rest_override: &[(&str, &str)], data: &[u8]) -> Vec<u8> {
+    let mut keys: Vec<(&str, &str)> = MINIMAL_KEYS.to_vec();
     for (k, v) in rest_override {
         match keys.iter_mut().find(|(kk, _)| kk == k) {
             Some(slot) => slot.1 = v,
             None => keys.push((k, v)),
         }
     }
-    let mut f = header("BINARY_IEEE_LITTLE_END", 3, &keys);
+    let mut f = header(format, 3, &keys);
     f.extend_from_slice(data);
     f
 }
@@ -381,17 +327,7 @@ fn first_record_must_be_format() {
 #[test]
 fn missing_required_key() {
     for key in ["DELTA_T", "CHANNELS", "PTS_PER_FRAME", "FRAMES", "FILE_TYPE"] {
-        let keys: Vec<(&str, &str)> = [
-            ("FILE_TYPE", "TIME_HISTORY"),
-            ("DELTA_T", "0.1"),
-            ("CHANNELS", "1"),
-            ("PTS_PER_FRAME", "2"),
-            ("PTS_PER_GROUP", "2"),
-            ("FRAMES", "2"),
-        ]
-        .into_iter()
-        .filter(|(k, _)| *k != key)
-        .collect();
+        let keys: Vec<(&str, &str)> = MINIMAL_KEYS.into_iter().filter(|(k, _)| *k != key).collect();
         let mut f = header("BINARY_IEEE_LITTLE_END", 3, &keys);
         f.extend(le16(&[1, 2, 3, 4]));
         assert_eq!(err_text(parse_rpc3(&f, "m.rsp")), format!("m.rsp: header key {key} is missing"));

@@ -93,13 +93,19 @@ pub struct BlockPublisher {
     skip_sequence: Option<u64>,
 }
 
+/// The `Debug` form of a port: its service, its shape and the sequence number it is at.
+fn fmt_port(
+    f: &mut std::fmt::Formatter<'_>,
+    port: &str,
+    (service, spec): (&str, &ServiceSpec),
+    (what, sequence): (&str, u64),
+) -> std::fmt::Result {
+    f.debug_struct(port).field("service", &service).field("spec", spec).field(what, &sequence).finish()
+}
+
 impl std::fmt::Debug for BlockPublisher {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("BlockPublisher")
-            .field("service", &self.name)
-            .field("spec", &self.spec)
-            .field("next_sequence", &self.next_sequence)
-            .finish()
+        fmt_port(f, "BlockPublisher", (&self.name, &self.spec), ("next_sequence", self.next_sequence))
     }
 }
 
@@ -272,11 +278,7 @@ pub struct BlockSubscriber {
 
 impl std::fmt::Debug for BlockSubscriber {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("BlockSubscriber")
-            .field("service", &self.name)
-            .field("spec", &self.spec)
-            .field("expected_sequence", &self.expected_sequence)
-            .finish()
+        fmt_port(f, "BlockSubscriber", (&self.name, &self.spec), ("expected_sequence", self.expected_sequence))
     }
 }
 
