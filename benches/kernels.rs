@@ -21,7 +21,7 @@ use rigloop::load::{load, ScenarioArgs};
 use rigloop::prepare::prepare;
 use rigloop_estimator::law::linconv::LinearConvolution;
 use rigloop_estimator::{run_campaign, CorrectionLaw, FixedFrfLaw, LawPlanner, NoObserver, PlayedCycle};
-use rigloop_plant::reference::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
+use rigloop_plant_testdata::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
 use rigloop_scenario::scenario::{CycleKind, LawKind};
 use std::collections::BTreeMap;

@@ -6,7 +6,7 @@
 //!
 //! `cargo run --release -p rigloop-plant --example rk4_timing [ROUNDS]`
 
-use rigloop_plant::reference::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
+use rigloop_plant_testdata::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
 use std::collections::BTreeMap;
 use std::hint::black_box;

@@ -8,7 +8,7 @@
 //! A model runs on a pattern kernel when its structure fits one of [`PATTERNS`] (the shapes of
 //! the built-in presets); the choice looks at the model's vectors only, never at a preset's
 //! name, so a scenario that spells out the same elements gets the same kernel. Any other model
-//! runs on the general kernel (`simulator.rs`).
+//! runs on the general kernel (`general.rs`).
 //!
 //! Results are bit-identical to the general kernel's: every sum starts at `+0` like the dense one
 //! and adds the same terms in the same order, a product with an entry `1` is the coordinate itself
@@ -19,7 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::model::Model;
-use crate::simulator::{blown_up, rk4_step, Diverged};
+use crate::rk4::{blown_up, rk4_step, Diverged};
 
 /// What one entry of a coupling, input or selection vector is, as far as the code goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

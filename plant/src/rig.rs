@@ -2,7 +2,8 @@
 //! requests (lead-in and measured repetitions) or block by block for the plant process.
 
 use crate::noise::NoiseStream;
-use crate::simulator::{Diverged, Simulator};
+use crate::rk4::Diverged;
+use crate::simulator::Simulator;
 use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::rng::Purpose;
 

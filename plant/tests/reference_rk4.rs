@@ -2,7 +2,7 @@
 //! the same scheme as the generic simulator on the `half-car` preset: their trajectories agree to
 //! rounding over a few hundred steps, linear and cubic, so the bench compares like with like.
 
-use rigloop_plant::reference::{thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
+use rigloop_plant_testdata::{thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
 use std::collections::BTreeMap;
 

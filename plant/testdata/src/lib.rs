@@ -1,5 +1,5 @@
 //! A hand-written RK4 of the (cubic) half car: the same equations and the same integration scheme
-//! as the generic [`Simulator`](crate::Simulator) on the `half-car` preset, written out with a
+//! as the generic [`Simulator`](rigloop_plant::Simulator) on the `half-car` preset, written out with a
 //! `[f64; 8]` state and no model machinery. It is the baseline of the `rk4` criterion bench (how
 //! much the generic kernel costs over code written for one model) and a cross-check of the generic
 //! kernel's equations (`plant/tests/reference_rk4.rs`). Not used by rigloop's runs.
@@ -53,7 +53,7 @@ impl HalfCarParams {
     /// The `half-car` preset's defaults with `overrides` applied (unknown names are ignored:
     /// this is a bench and test helper, the preset builder validates names).
     pub fn preset(overrides: &BTreeMap<String, f64>) -> HalfCarParams {
-        let defaults = crate::presets::default_params("half-car").unwrap_or_default();
+        let defaults = rigloop_plant::presets::default_params("half-car").unwrap_or_default();
         let g = |name: &str| {
             overrides
                 .get(name)
