@@ -8,6 +8,7 @@
 
 pub mod campaign;
 pub mod cmat;
+pub mod dense;
 pub mod frf;
 pub mod inverse;
 pub mod law;

@@ -16,6 +16,7 @@
 use super::linconv::LinearConvolution;
 use super::noise::NoiseModel;
 use super::{CorrectionLaw, FixedFrfLaw, LawStateError, PlayedCycle, StateReader, StateWriter};
+use crate::dense::solve_in_place;
 use crate::frf::FrfMatrix;
 use crate::spectrum::CycleFft;
 use num_complex::Complex64;
@@ -238,7 +239,7 @@ impl AutoLaw {
                 row[i] += SECANT_REGULARISATION * diag_max;
             }
             let mut g = rhs[b];
-            if solve_small(&mut a, &mut g, m) && g[..m].iter().all(|x| x.is_finite() && x.abs() <= MAX_COEFFICIENT) {
+            if solve_in_place(&mut a, &mut g, m, 0.0) && g[..m].iter().all(|x| x.is_finite() && x.abs() <= MAX_COEFFICIENT) {
                 gamma[b] = g;
             }
         }
@@ -294,35 +295,6 @@ impl AutoLaw {
         }
         total / n_out as f64
     }
-}
-
-/// Solves the symmetric `m x m` system `a x = b` in place (Gaussian elimination with partial
-/// pivoting); false when it is singular.
-#[allow(clippy::needless_range_loop)]
-fn solve_small(a: &mut [[f64; MEMORY]; MEMORY], b: &mut [f64; MEMORY], m: usize) -> bool {
-    for col in 0..m {
-        let piv = (col..m).max_by(|x, y| a[*x][col].abs().total_cmp(&a[*y][col].abs())).unwrap_or(col);
-        if a[piv][col].abs() <= 0.0 || !a[piv][col].is_finite() {
-            return false;
-        }
-        a.swap(col, piv);
-        b.swap(col, piv);
-        for row in col + 1..m {
-            let f = a[row][col] / a[col][col];
-            for k in col..m {
-                a[row][k] -= f * a[col][k];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    for col in (0..m).rev() {
-        let mut s = b[col];
-        for k in col + 1..m {
-            s -= a[col][k] * b[k];
-        }
-        b[col] = s / a[col][col];
-    }
-    true
 }
 
 const ZERO: Complex64 = Complex64::new(0.0, 0.0);

@@ -31,6 +31,7 @@
 //! response. Nothing of the rig's true parameters reaches it.
 
 use super::{AutoLaw, CorrectionLaw, LawStateError, PlayedCycle, StateReader, StateWriter};
+use crate::dense::solve_in_place;
 use crate::frf::FrfMatrix;
 use crate::spectrum::CycleFft;
 use num_complex::Complex64;
@@ -229,35 +230,19 @@ impl RestoringFit {
             }
             *s = 1.0 / d.sqrt();
         }
-        let mut m = [[0.0; MAX_TERMS + 1]; MAX_TERMS];
+        let mut m = [[0.0; MAX_TERMS]; MAX_TERMS];
+        let mut x = [0.0; MAX_TERMS];
         for r in 0..p {
             for c in 0..p {
                 m[r][c] = self.gram[idx[r] * full + idx[c]] * scale[r] * scale[c];
             }
             m[r][r] += RIDGE;
-            m[r][p] = self.rhs[idx[r]] * scale[r];
+            x[r] = self.rhs[idx[r]] * scale[r];
         }
-        // Gaussian elimination with partial pivoting on the (symmetric positive) p x p system.
-        for col in 0..p {
-            let piv = (col..p).max_by(|a, b| m[*a][col].abs().total_cmp(&m[*b][col].abs()))?;
-            if m[piv][col].abs() < 1e-14 {
-                return None;
-            }
-            m.swap(col, piv);
-            for r in col + 1..p {
-                let f = m[r][col] / m[col][col];
-                for c in col..=p {
-                    m[r][c] -= f * m[col][c];
-                }
-            }
-        }
-        let mut x = [0.0; MAX_TERMS];
-        for r in (0..p).rev() {
-            let mut s = m[r][p];
-            for c in r + 1..p {
-                s -= m[r][c] * x[c];
-            }
-            x[r] = s / m[r][r];
+        // The scaled system is symmetric positive: a pivot this small means a term the plays
+        // do not excite.
+        if !solve_in_place(&mut m, &mut x, p, 1e-14) {
+            return None;
         }
         theta[..full].iter_mut().for_each(|t| *t = 0.0);
         for r in 0..p {

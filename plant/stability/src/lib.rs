@@ -114,62 +114,29 @@ pub fn check_step(model: &Model, dt: f64) -> Result<(), StepError> {
     Ok(())
 }
 
-/// A null vector of the `n` x `n` stiffness matrix `k` (row-major), normalised to a largest
-/// weight of 1, when the matrix is singular to within rounding; `None` when it is regular.
-/// Gaussian elimination with full pivoting: the models are small.
+/// A null vector of the `n` x `n` symmetric stiffness matrix `k` (row-major), scaled so that its
+/// largest weight is `1`, when the matrix is singular to within rounding; `None` when it is
+/// regular. The eigenvector of the eigenvalue nearest zero, from faer's self-adjoint
+/// eigendecomposition (the one dense solver of the step check).
 pub fn rigid_body_mode(k: &[f64], n: usize) -> Option<Vec<f64>> {
-    let scale = k.iter().map(|x| x.abs()).fold(0.0, f64::max);
     if n == 0 {
         return None;
     }
+    let scale = k.iter().map(|x| x.abs()).fold(0.0, f64::max);
     if scale == 0.0 {
         let mut v = vec![0.0; n];
         v[0] = 1.0;
         return Some(v);
     }
-    let tol = 1e-10 * scale * n as f64;
-    let mut a = k.to_vec();
-    let mut cols: Vec<usize> = (0..n).collect();
-    for r in 0..n {
-        // Largest remaining entry as the pivot.
-        let (mut pr, mut pc, mut best) = (r, r, 0.0);
-        for i in r..n {
-            for j in r..n {
-                if a[i * n + j].abs() > best {
-                    (pr, pc, best) = (i, j, a[i * n + j].abs());
-                }
-            }
-        }
-        if best <= tol {
-            // Rank r: back-substitute a null vector with the free column r set to 1.
-            let mut y = vec![0.0; n];
-            y[r] = 1.0;
-            for i in (0..r).rev() {
-                let s: f64 = (i + 1..n).map(|j| a[i * n + j] * y[j]).sum();
-                y[i] = -s / a[i * n + i];
-            }
-            let mut v = vec![0.0; n];
-            for (j, c) in cols.iter().enumerate() {
-                v[*c] = y[j];
-            }
-            let m = v.iter().map(|x| x.abs()).fold(0.0, f64::max);
-            return Some(v.iter().map(|x| x / m).collect());
-        }
-        for j in 0..n {
-            a.swap(r * n + j, pr * n + j);
-        }
-        for i in 0..n {
-            a.swap(i * n + r, i * n + pc);
-        }
-        cols.swap(r, pc);
-        for i in r + 1..n {
-            let f = a[i * n + r] / a[r * n + r];
-            for j in r..n {
-                a[i * n + j] -= f * a[r * n + j];
-            }
-        }
+    let evd = Mat::<f64>::from_fn(n, n, |r, c| k[r * n + c]).self_adjoint_eigen(faer::Side::Lower).ok()?;
+    let s = evd.S().column_vector();
+    let nearest = (0..n).min_by(|a, b| s[*a].abs().total_cmp(&s[*b].abs()))?;
+    if s[nearest].abs() > 1e-10 * scale * n as f64 {
+        return None;
     }
-    None
+    let u = evd.U().col(nearest);
+    let largest = (0..n).map(|i| u[i]).max_by(|a, b| a.abs().total_cmp(&b.abs()))?;
+    Some((0..n).map(|i| u[i] / largest).collect())
 }
 
 /// The largest step `h` with `lambda * h` inside the stability region (bisection along the ray).
