@@ -52,12 +52,15 @@ fn campaign(c: &mut Criterion) {
     g.bench_function("inverse 4x2 on 4097 lines (faer SVD)", |b| {
         b.iter(|| black_box(rigloop_estimator::InverseFrf::new(&result.frf, 1e-3)))
     });
-    let mut law = FixedFrfLaw::new(&result.frf, setup.scenario.iteration.regularisation);
+    let mut law = FixedFrfLaw::new(
+        &result.frf,
+        setup.scenario.iteration.regularisation,
+        &mut rigloop_estimator::spectrum::FftPlanner::new(),
+    );
     let mut step = vec![0.0; setup.n * 2];
     g.bench_function("one correction (FFT 4 ch, H+ E, iFFT 2 ch)", |b| {
         b.iter(|| {
             let cycle = PlayedCycle {
-                iteration: 1,
                 target: &setup.target.values,
                 drive: &result.final_drive,
                 response: Some(black_box(&result.final_response)),

@@ -20,9 +20,10 @@ use realfft::RealFftPlanner;
 use rigloop::load::{load, ScenarioArgs};
 use rigloop::prepare::prepare;
 use rigloop_estimator::law::linconv::LinearConvolution;
+use rigloop_estimator::spectrum::FftPlanner;
 use rigloop_estimator::{run_campaign, CorrectionLaw, FixedFrfLaw, LawPlanner, NoObserver, PlayedCycle};
-use rigloop_plant_testdata::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
+use rigloop_plant_testdata::{bench_forces, thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_scenario::scenario::{CycleKind, LawKind};
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -70,6 +71,22 @@ fn rk4(c: &mut Criterion) {
         });
     }
     g.finish();
+}
+
+/// One correction step of `law` on the bench's played cycle (drive and response fixed), as the
+/// closure criterion and the min-of-N rounds time.
+fn stepper<'a>(
+    law: &'a mut dyn CorrectionLaw,
+    target: &'a [f64],
+    drive: &'a [f64],
+    response: &'a [f64],
+    step: &'a mut [f64],
+) -> impl FnMut() -> f64 + 'a {
+    move || {
+        let cycle = PlayedCycle { target, drive, response: Some(black_box(response)) };
+        law.step(&cycle, step);
+        black_box(step[0])
+    }
 }
 
 fn correction(c: &mut Criterion) {
@@ -123,23 +140,16 @@ fn correction(c: &mut Criterion) {
         let label_floor = format!("FFTs alone ({n_out} forward + {n_in} inverse) n={n}");
         g.bench_function(&label_floor, |b| b.iter(&mut floor));
 
-        let mut fixed_law = FixedFrfLaw::new(&result.frf, r);
-        let mut fixed = || {
-            let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
-            fixed_law.step(&cycle, &mut step);
-            black_box(step[0])
-        };
+        let mut fixed_law = FixedFrfLaw::new(&result.frf, r, &mut FftPlanner::new());
+        let mut fixed = stepper(&mut fixed_law, target, drive, response, &mut step);
         let label_fixed = format!("fixed-frf step n={n}");
         g.bench_function(&label_fixed, |b| b.iter(&mut fixed));
 
         // padded/auto on a periodic cycle: the circular correction behind the law's bookkeeping.
-        let mut periodic_law = LawPlanner::new(LawKind::Padded, r).plan(&result.frf, CycleKind::Periodic);
+        let mut periodic_law =
+            LawPlanner::new(LawKind::Padded, r).plan(&result.frf, CycleKind::Periodic, &mut FftPlanner::new());
         periodic_law.prepare(target);
-        let mut periodic = || {
-            let cycle = PlayedCycle { iteration: 1, target, drive, response: Some(black_box(response)) };
-            periodic_law.step(&cycle, &mut step2);
-            black_box(step2[0])
-        };
+        let mut periodic = stepper(&mut *periodic_law, target, drive, response, &mut step2);
         let label_periodic = format!("padded step, periodic cycle n={n}");
         g.bench_function(&label_periodic, |b| b.iter(&mut periodic));
 
@@ -173,9 +183,12 @@ fn correction(c: &mut Criterion) {
             );
         }
 
+        // The two step closures hold `step` and `step2` until here.
+        drop((fixed, periodic));
+
         // padded/auto on a transient cycle (thesis-4dof-nl's kind): the linear-convolution
         // least-squares solve by preconditioned conjugate gradients on the 2n-padded cycle.
-        let mut lin = LinearConvolution::new(&result.frf, r);
+        let mut lin = LinearConvolution::new(&result.frf, r, &mut FftPlanner::new());
         lin.solve(&error, &mut step);
         eprintln!("n={n}: linear-convolution solve takes {} CG iterations", lin.last_iterations);
         g.sample_size(10);

@@ -15,7 +15,7 @@ use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPl
 use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
 use crate::setup::{limit_excess, CampaignSetup, DriveAbort};
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::scenario::{Criterion, LawKind};
 
@@ -81,8 +81,11 @@ impl Observer for NoObserver {}
 pub struct CampaignResult {
     /// How it ended.
     pub status: Status,
-    /// The correction law used.
+    /// The correction law asked for (`iteration.law`).
     pub law: LawKind,
+    /// The correction law that ran, which `auto` picks (`restoring-force` when a structure is
+    /// declared); `None` when no law was built (identification diverged).
+    pub law_ran: Option<LawKind>,
     /// Drive cycles played after identification.
     pub iterations: u32,
     /// Iteration of the final (best) drive; 0 when no drive was played.
@@ -144,6 +147,9 @@ enum Stage {
 pub struct Campaign<'s> {
     setup: &'s CampaignSetup,
     planner: LawPlanner,
+    /// The one FFT planner of the campaign: identification and the law plan their transforms
+    /// from it.
+    fft_planner: FftPlanner,
     plan: IdentificationPlan,
     stage: Stage,
     pending: Option<PlayRequest>,
@@ -182,13 +188,15 @@ impl<'s> Campaign<'s> {
         let plan = plan_identification(&scn.identification, setup.n, setup.dt, setup.n_in, scn.settle_cycles, scn.seed);
         let stage = if plan.requests.is_empty() { Stage::Done(Status::Diverged) } else { Stage::Identify(0) };
         let (n, n_in, n_out) = (setup.n, setup.n_in, setup.n_out);
+        let mut fft_planner = FftPlanner::new();
         Campaign {
             setup,
             planner,
             stage,
             pending: None,
-            fft: Some(CycleFft::new(n)),
-            accumulator: Some(H1Accumulator::new(&plan, n_out)),
+            fft: Some(CycleFft::planned(n, &mut fft_planner)),
+            accumulator: Some(H1Accumulator::new(&plan, n_out, &mut fft_planner)),
+            fft_planner,
             ident_drive: vec![0.0; n * n_in],
             ident_response: vec![0.0; n * n_out * scn.identification.periods as usize],
             plan,
@@ -298,7 +306,7 @@ impl<'s> Campaign<'s> {
             Stage::Identify(index) => {
                 if diverged {
                     // Identification itself blew up: nothing to invert, no drive played.
-                    let empty = H1Accumulator::new(&self.plan, self.setup.n_out);
+                    let empty = H1Accumulator::new(&self.plan, self.setup.n_out, &mut self.fft_planner);
                     self.frf = Some(empty.finish(&self.plan));
                     self.stage = Stage::Done(Status::Diverged);
                     self.release_identification();
@@ -316,15 +324,14 @@ impl<'s> Campaign<'s> {
                 }
                 let frf = self.accumulator.take().expect("present").finish(&self.plan);
                 self.release_identification();
-                let mut law = self.planner.plan(&frf, self.setup.scenario.cycle);
+                let mut law = self.planner.plan(&frf, self.setup.scenario.cycle, &mut self.fft_planner);
                 law.prepare(&self.setup.target.values);
                 for (drive, response) in std::mem::take(&mut self.ident_plays) {
                     law.observe_identification(&drive, &response);
                 }
                 self.frf = Some(frf);
                 let t0 = std::time::Instant::now();
-                let first =
-                    PlayedCycle { iteration: 0, target: &self.setup.target.values, drive: &self.drive, response: None };
+                let first = PlayedCycle { target: &self.setup.target.values, drive: &self.drive, response: None };
                 law.step(&first, &mut self.step);
                 self.correction_ns = t0.elapsed().as_nanos() as u64;
                 self.law = Some(law);
@@ -411,7 +418,7 @@ impl<'s> Campaign<'s> {
             Some(s) => self.stage = Stage::Done(s),
             None => {
                 let t0 = std::time::Instant::now();
-                let cycle = PlayedCycle { iteration: k, target, drive: &self.drive, response: Some(&self.response) };
+                let cycle = PlayedCycle { target, drive: &self.drive, response: Some(&self.response) };
                 self.law.as_mut().expect("iteration has a law").step(&cycle, &mut self.step);
                 self.correction_ns = t0.elapsed().as_nanos() as u64;
                 self.gain = it.gain;
@@ -429,7 +436,10 @@ impl<'s> Campaign<'s> {
         let iterations = if self.pending.is_some() && self.stage == Stage::Iterate { self.k - 1 } else { self.k };
         let (final_drive, final_response) =
             if self.best_iteration > 0 { (self.best_drive, self.best_response) } else { (self.drive, self.response) };
-        let frf = self.frf.unwrap_or_else(|| H1Accumulator::new(&self.plan, setup.n_out).finish(&self.plan));
+        let mut fft_planner = self.fft_planner;
+        let frf = self
+            .frf
+            .unwrap_or_else(|| H1Accumulator::new(&self.plan, setup.n_out, &mut fft_planner).finish(&self.plan));
         let target = &setup.target.values;
         let error_pct = channel_errors_pct(target, &final_response, setup.n_out);
         let united = united_error_pct(target, &final_response);
@@ -440,6 +450,7 @@ impl<'s> Campaign<'s> {
         CampaignResult {
             status,
             law: self.planner.kind(),
+            law_ran: self.law.as_ref().map(|l| l.kind()),
             iterations,
             best_iteration: self.best_iteration,
             history: self.history,

@@ -4,7 +4,7 @@
 
 use crate::cmat;
 use crate::signals::{band_lines, BandNoise, Chirp, Multisine, Pulse, Schroeder};
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use num_complex::Complex64;
 use rigloop_rig::{Phase, PlayRequest};
 use rigloop_scenario::rng::{stream, Purpose};
@@ -195,15 +195,15 @@ pub struct H1Accumulator {
 }
 
 impl H1Accumulator {
-    /// Empty accumulators for `plan` with `n_out` outputs.
-    pub fn new(plan: &IdentificationPlan, n_out: usize) -> H1Accumulator {
+    /// Empty accumulators for `plan` with `n_out` outputs, their FFT from `planner`.
+    pub fn new(plan: &IdentificationPlan, n_out: usize, planner: &mut FftPlanner) -> H1Accumulator {
         let (n, n_in) = (plan.n, plan.n_in);
         let lines = n / 2 + 1;
         H1Accumulator {
             n,
             n_in,
             n_out,
-            fft: CycleFft::new(n),
+            fft: CycleFft::planned(n, planner),
             suu: vec![ZERO; lines * n_in * n_in],
             syu: vec![ZERO; lines * n_out * n_in],
             syy: vec![0.0; lines * n_out],
@@ -301,8 +301,9 @@ impl H1Accumulator {
 /// H1 estimate from the plan and the measured responses of all its plays (one per play:
 /// `measured` periods of `n` samples with `n_out` channels interleaved, back to back).
 pub fn estimate_h1(plan: &IdentificationPlan, responses: &[Vec<f64>], n_out: usize) -> FrfMatrix {
-    let mut acc = H1Accumulator::new(plan, n_out);
-    let mut fft = CycleFft::new(plan.n);
+    let mut planner = FftPlanner::new();
+    let mut acc = H1Accumulator::new(plan, n_out, &mut planner);
+    let mut fft = CycleFft::planned(plan.n, &mut planner);
     let mut drive = vec![0.0; plan.n * plan.n_in];
     for (i, (req, resp)) in plan.requests.iter().zip(responses).enumerate() {
         plan.render(i, &mut fft, &mut drive);

@@ -4,6 +4,11 @@ use num_complex::Complex64;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use std::sync::Arc;
 
+/// The FFT planner a campaign shares among its identification and its law: RustFFT's planner
+/// caches every plan it makes, so the transforms of one cycle length are planned once and
+/// shared (`Arc`) by every [`CycleFft`] planned from it.
+pub type FftPlanner = RealFftPlanner<f64>;
+
 /// A forward/inverse real FFT pair for one cycle length, with its scratch buffers.
 pub struct CycleFft {
     n: usize,
@@ -15,9 +20,14 @@ pub struct CycleFft {
 }
 
 impl CycleFft {
-    /// Plans both transforms for cycles of `n` samples.
+    /// Plans both transforms for cycles of `n` samples with a planner of its own (one-off
+    /// transforms: target set-up, tests).
     pub fn new(n: usize) -> CycleFft {
-        let mut planner = RealFftPlanner::<f64>::new();
+        CycleFft::planned(n, &mut FftPlanner::new())
+    }
+
+    /// Both transforms for cycles of `n` samples from the shared `planner`.
+    pub fn planned(n: usize, planner: &mut FftPlanner) -> CycleFft {
         let forward = planner.plan_fft_forward(n);
         let inverse = planner.plan_fft_inverse(n);
         let scratch_len = forward.get_scratch_len().max(inverse.get_scratch_len());

@@ -4,6 +4,7 @@
 mod common;
 
 use common::run;
+use rigloop_estimator::spectrum::FftPlanner;
 use rigloop_estimator::{CampaignResult, Status};
 use rigloop_scenario::builtin::load_builtin;
 use rigloop_scenario::scenario::{Override, Scenario};
@@ -134,23 +135,23 @@ fn auto_law_state_round_trips_to_the_same_steps() {
     // Identify through a campaign, then drive two laws from the same FRF by hand.
     let (setup, _rig, frf) = identified(&s);
     let planner = LawPlanner::from_spec(&s.iteration);
-    let mut a = planner.plan(&frf, s.cycle);
+    let mut a = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
     let n = setup.n * setup.n_in;
     let target = &setup.target.values;
     let zero = vec![0.0; n];
     let mut step = vec![0.0; n];
-    a.step(&PlayedCycle { iteration: 0, target, drive: &zero, response: None }, &mut step);
+    a.step(&PlayedCycle { target, drive: &zero, response: None }, &mut step);
     // A made-up response (half the target) for the drive just stepped to.
     let half: Vec<f64> = target.iter().map(|t| 0.5 * t).collect();
-    a.step(&PlayedCycle { iteration: 1, target, drive: &step, response: Some(&half) }, &mut vec![0.0; n]);
+    a.step(&PlayedCycle { target, drive: &step, response: Some(&half) }, &mut vec![0.0; n]);
     let saved = a.save_state();
     assert!(!saved.is_empty());
-    let mut b = planner.plan(&frf, s.cycle);
+    let mut b = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
     b.restore_state(&saved).expect("the saved state restores");
     let worse: Vec<f64> = target.iter().map(|t| -t).collect();
     let (mut sa, mut sb) = (vec![0.0; n], vec![0.0; n]);
-    a.step(&PlayedCycle { iteration: 2, target, drive: &step, response: Some(&worse) }, &mut sa);
-    b.step(&PlayedCycle { iteration: 2, target, drive: &step, response: Some(&worse) }, &mut sb);
+    a.step(&PlayedCycle { target, drive: &step, response: Some(&worse) }, &mut sa);
+    b.step(&PlayedCycle { target, drive: &step, response: Some(&worse) }, &mut sb);
     assert_eq!(sa, sb, "restored law steps differently");
     assert_eq!(a.save_state(), b.save_state());
 }
@@ -186,7 +187,7 @@ fn play_law(
     let mut drive = vec![0.0; setup.n * setup.n_in];
     let mut response = vec![0.0; setup.n * setup.n_out];
     let mut step = vec![0.0; drive.len()];
-    law.step(&PlayedCycle { iteration: 0, target, drive: &drive, response: None }, &mut step);
+    law.step(&PlayedCycle { target, drive: &drive, response: None }, &mut step);
     let t2: f64 = target.iter().map(|t| t * t).sum();
     let mut errors = Vec::new();
     for k in 1..=cycles {
@@ -195,7 +196,7 @@ fn play_law(
         rig.play(&request, &drive, &mut response).unwrap();
         let e2: f64 = target.iter().zip(&response).map(|(t, y)| (t - y) * (t - y)).sum();
         errors.push(100.0 * (e2 / t2).sqrt());
-        law.step(&PlayedCycle { iteration: k, target, drive: &drive, response: Some(&response) }, &mut step);
+        law.step(&PlayedCycle { target, drive: &drive, response: Some(&response) }, &mut step);
     }
     errors
 }
@@ -210,7 +211,9 @@ fn multisecant_step_recovers_from_an_undershooting_frf() {
     let s = with_law("thesis-2dof-lin", "auto", &[]);
     let (setup, mut rig, mut frf) = identified(&s);
     frf.h.iter_mut().for_each(|h| *h *= 3.0);
-    let plan = |kind| rigloop_estimator::LawPlanner::new(kind, s.iteration.regularisation).plan(&frf, s.cycle);
+    let plan = |kind| {
+        rigloop_estimator::LawPlanner::new(kind, s.iteration.regularisation).plan(&frf, s.cycle, &mut FftPlanner::new())
+    };
     let padded = play_law(&mut *plan(rigloop_scenario::scenario::LawKind::Padded), &setup, &mut rig, 4);
     let auto = play_law(&mut *plan(rigloop_scenario::scenario::LawKind::Auto), &setup, &mut rig, 4);
     // Both play the same first two cycles (no pair is known before the second).
@@ -235,29 +238,73 @@ fn multisecant_state_round_trips_mid_iteration() {
     let s = with_law("thesis-2dof-lin", "auto", &[]);
     let (setup, _, frf) = identified(&s);
     let planner = LawPlanner::from_spec(&s.iteration);
-    let mut a = planner.plan(&frf, s.cycle);
+    let mut a = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
     let target = &setup.target.values;
     let n = setup.n * setup.n_in;
     let mut drive = vec![0.0; n];
     let mut step = vec![0.0; n];
-    a.step(&PlayedCycle { iteration: 0, target, drive: &drive, response: None }, &mut step);
+    a.step(&PlayedCycle { target, drive: &drive, response: None }, &mut step);
     // Made-up responses closing in on the target: every cycle improves.
     let toward = |f: f64| target.iter().map(|t| f * t).collect::<Vec<f64>>();
-    for (k, f) in [(1, 0.5), (2, 0.8)] {
+    for f in [0.5, 0.8] {
         drive.iter_mut().zip(&step).for_each(|(d, s)| *d += s);
-        a.step(&PlayedCycle { iteration: k, target, drive: &drive, response: Some(&toward(f)) }, &mut step);
+        a.step(&PlayedCycle { target, drive: &drive, response: Some(&toward(f)) }, &mut step);
     }
     let saved = a.save_state();
-    let mut b = planner.plan(&frf, s.cycle);
+    let mut b = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
     b.restore_state(&saved).expect("the saved state restores");
     drive.iter_mut().zip(&step).for_each(|(d, s)| *d += s);
     let y = toward(0.9);
     let (mut sa, mut sb) = (vec![0.0; n], vec![0.0; n]);
-    a.step(&PlayedCycle { iteration: 3, target, drive: &drive, response: Some(&y) }, &mut sa);
-    b.step(&PlayedCycle { iteration: 3, target, drive: &drive, response: Some(&y) }, &mut sb);
+    a.step(&PlayedCycle { target, drive: &drive, response: Some(&y) }, &mut sa);
+    b.step(&PlayedCycle { target, drive: &drive, response: Some(&y) }, &mut sb);
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&sa), bits(&sb), "restored law steps differently");
     assert_eq!(a.save_state(), b.save_state());
     // Truncated state is refused, never a panic.
-    assert!(planner.plan(&frf, s.cycle).restore_state(&saved[..saved.len() - 8]).is_err());
+    assert!(planner.plan(&frf, s.cycle, &mut FftPlanner::new()).restore_state(&saved[..saved.len() - 8]).is_err());
+}
+
+#[test]
+fn a_rejected_law_state_leaves_the_law_as_it_was() {
+    // A state that fails late (its last remembered pair cut short) is refused, and the law it
+    // was handed to keeps its own state: nothing of the rejected bytes is taken over.
+    use rigloop_estimator::PlayedCycle;
+    let s = with_law("thesis-2dof-lin", "auto", &[]);
+    let (setup, _, frf) = identified(&s);
+    let planner = rigloop_estimator::LawPlanner::from_spec(&s.iteration);
+    let target = &setup.target.values;
+    let n = setup.n * setup.n_in;
+    let toward = |f: f64| target.iter().map(|t| f * t).collect::<Vec<f64>>();
+    // Two laws with different histories: `a` has seen two improving cycles, `b` one other.
+    let played = |responses: &[f64]| {
+        let mut law = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
+        let (mut drive, mut step) = (vec![0.0; n], vec![0.0; n]);
+        law.step(&PlayedCycle { target, drive: &drive, response: None }, &mut step);
+        for f in responses {
+            drive.iter_mut().zip(&step).for_each(|(d, s)| *d += s);
+            law.step(&PlayedCycle { target, drive: &drive, response: Some(&toward(*f)) }, &mut step);
+        }
+        law
+    };
+    let a = played(&[0.5, 0.8]);
+    let mut b = played(&[0.3]);
+    let before = b.save_state();
+    let saved = a.save_state();
+    assert_ne!(before, saved, "the two laws must differ for the test to mean anything");
+    assert!(b.restore_state(&saved[..saved.len() - 8]).is_err());
+    assert_eq!(b.save_state(), before, "a refused state changed the law");
+}
+
+#[test]
+fn the_result_names_the_law_that_ran_beside_the_one_asked_for() {
+    use rigloop_scenario::scenario::LawKind;
+    // `auto` with a declared structure on a one-input, one-output rig runs the restoring-force
+    // fit; without one it runs itself.
+    let structured = with_law("thesis-1dof-nl-cosine", "auto", &[set("iteration.structure", "\"sdof-cubic\"")]);
+    let r = run(&structured);
+    assert_eq!((r.law, r.law_ran), (LawKind::Auto, Some(LawKind::RestoringForce)));
+    let plain = with_law("thesis-2dof-lin", "auto", &[]);
+    let r = run(&plain);
+    assert_eq!((r.law, r.law_ran), (LawKind::Auto, Some(LawKind::Auto)));
 }

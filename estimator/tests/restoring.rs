@@ -6,6 +6,7 @@ mod common;
 
 use common::run;
 use rigloop_estimator::law::restoring::{central_differences, RestoringFit};
+use rigloop_estimator::spectrum::FftPlanner;
 use rigloop_estimator::{road_force, Status};
 use rigloop_plant::{Model, Simulator};
 use rigloop_scenario::builtin::load_builtin;
@@ -96,21 +97,21 @@ fn law_state_round_trips_to_the_same_steps() {
             break campaign.frf().unwrap().clone();
         }
     };
-    let mut a = planner.plan(&frf, s.cycle);
+    let mut a = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
     a.prepare(&setup.target.values);
     let n = setup.n;
     let target = &setup.target.values;
     let drive: Vec<f64> = setup.target.force.as_ref().unwrap().iter().map(|f| 0.9 * f).collect();
     let y1: Vec<f64> = target.iter().map(|t| 0.8 * t).collect();
-    a.step(&PlayedCycle { iteration: 1, target, drive: &drive, response: Some(&y1) }, &mut vec![0.0; n]);
+    a.step(&PlayedCycle { target, drive: &drive, response: Some(&y1) }, &mut vec![0.0; n]);
     let saved = a.save_state();
-    let mut b = planner.plan(&frf, s.cycle);
+    let mut b = planner.plan(&frf, s.cycle, &mut FftPlanner::new());
     b.prepare(target);
     b.restore_state(&saved).expect("the saved state restores");
     let y2: Vec<f64> = target.iter().map(|t| 1.1 * t).collect();
     let (mut sa, mut sb) = (vec![0.0; n], vec![0.0; n]);
-    a.step(&PlayedCycle { iteration: 2, target, drive: &drive, response: Some(&y2) }, &mut sa);
-    b.step(&PlayedCycle { iteration: 2, target, drive: &drive, response: Some(&y2) }, &mut sb);
+    a.step(&PlayedCycle { target, drive: &drive, response: Some(&y2) }, &mut sa);
+    b.step(&PlayedCycle { target, drive: &drive, response: Some(&y2) }, &mut sb);
     assert_eq!(sa, sb, "restored law steps differently");
     assert!(b.restore_state(&saved[..saved.len() - 3]).is_err(), "truncated state is refused");
 }

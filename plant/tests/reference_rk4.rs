@@ -2,8 +2,8 @@
 //! the same scheme as the generic simulator on the `half-car` preset: their trajectories agree to
 //! rounding over a few hundred steps, linear and cubic, so the bench compares like with like.
 
-use rigloop_plant_testdata::{thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use rigloop_plant::{presets, Simulator};
+use rigloop_plant_testdata::{thesis_cubic_half_car, HalfCarParams, HalfCarRk4};
 use std::collections::BTreeMap;
 
 /// Max over channels of (max |difference| / max |value|) between the two trajectories.

@@ -288,7 +288,7 @@ impl<'s> Campaign<'s> {
         if r.at != body.len() {
             return Err(CheckpointError(format!("{} unexpected bytes at the end", body.len() - r.at)));
         }
-        let mut law = c.planner.plan(&frf, c.setup.scenario.cycle);
+        let mut law = c.planner.plan(&frf, c.setup.scenario.cycle, &mut c.fft_planner);
         law.prepare(&c.setup.target.values);
         law.restore_state(law_state).map_err(|e| CheckpointError(e.to_string()))?;
         c.law = Some(law);

@@ -18,7 +18,7 @@ use super::noise::NoiseModel;
 use super::{CorrectionLaw, FixedFrfLaw, LawStateError, PlayedCycle, StateReader, StateWriter};
 use crate::dense::solve_in_place;
 use crate::frf::FrfMatrix;
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use num_complex::Complex64;
 use rigloop_scenario::scenario::{CycleKind, LawKind};
 
@@ -59,6 +59,7 @@ pub struct AutoLaw {
 }
 
 /// The drive/response change pairs of the last played cycles (at most [`MEMORY`]).
+#[derive(Clone)]
 struct Secants {
     /// The last played drive and its response (valid when `have_prev`).
     prev_drive: Vec<f64>,
@@ -136,13 +137,20 @@ impl AutoLaw {
     /// The law `kind` (`padded` or `auto`) around the identified `frf`, for cycles of the
     /// declared kind `cycle`, with relative regularisation `r`; `tolerance_pct` decides whether
     /// the estimated noise floor matters (auto only).
-    pub fn new(kind: LawKind, frf: &FrfMatrix, cycle: CycleKind, r: f64, tolerance_pct: f64) -> AutoLaw {
+    pub fn new(
+        kind: LawKind,
+        frf: &FrfMatrix,
+        cycle: CycleKind,
+        r: f64,
+        tolerance_pct: f64,
+        planner: &mut FftPlanner,
+    ) -> AutoLaw {
         let corrector = match cycle {
-            CycleKind::Transient => Corrector::Linear(LinearConvolution::new(frf, r)),
-            CycleKind::Periodic => Corrector::Circular(FixedFrfLaw::new(frf, r)),
+            CycleKind::Transient => Corrector::Linear(LinearConvolution::new(frf, r, planner)),
+            CycleKind::Periodic => Corrector::Circular(FixedFrfLaw::new(frf, r, planner)),
         };
         let (n, n_in, n_out) = (frf.n, frf.n_in, frf.n_out);
-        let noise = (kind == LawKind::Auto).then(|| NoiseModel::new(frf, r));
+        let noise = (kind == LawKind::Auto).then(|| NoiseModel::new(frf, r, planner));
         let lines = n / 2 + 1;
         AutoLaw {
             kind,
@@ -164,7 +172,7 @@ impl AutoLaw {
                     BAND_EDGES.iter().position(|e| f < *e).unwrap_or(BANDS - 1)
                 })
                 .collect(),
-            fft: CycleFft::new(n),
+            fft: CycleFft::planned(n, planner),
             n_in,
             e_spec: vec![ZERO; lines * n_out],
             dy_spec: vec![ZERO; MEMORY * lines * n_out],
@@ -239,7 +247,9 @@ impl AutoLaw {
                 row[i] += SECANT_REGULARISATION * diag_max;
             }
             let mut g = rhs[b];
-            if solve_in_place(&mut a, &mut g, m, 0.0) && g[..m].iter().all(|x| x.is_finite() && x.abs() <= MAX_COEFFICIENT) {
+            if solve_in_place(&mut a, &mut g, m, 0.0)
+                && g[..m].iter().all(|x| x.is_finite() && x.abs() <= MAX_COEFFICIENT)
+            {
                 gamma[b] = g;
             }
         }
@@ -275,7 +285,7 @@ impl AutoLaw {
             Corrector::Linear(l) => l.solve(&self.error, &mut self.dir),
             Corrector::Circular(c) => {
                 // The fixed-FRF step of `error` (a target with a zero response).
-                let cycle = PlayedCycle { iteration: 0, target: &self.error, drive, response: None };
+                let cycle = PlayedCycle { target: &self.error, drive, response: None };
                 c.step(&cycle, &mut self.dir);
             }
         }
@@ -381,11 +391,6 @@ impl CorrectionLaw for AutoLaw {
         noise.matters(self.tolerance_pct).then(|| noise.floor_pct())
     }
 
-    fn reference(&self) -> Option<&[f64]> {
-        let noise = self.noise.as_ref()?;
-        noise.matters(self.tolerance_pct).then_some(self.reference.as_slice())
-    }
-
     fn save_state(&self) -> Vec<u8> {
         let mut w = StateWriter::default();
         w.f64(self.best_err);
@@ -404,13 +409,17 @@ impl CorrectionLaw for AutoLaw {
         w.into_bytes()
     }
 
+    /// All or nothing: the state is read into temporaries and taken over only when every part
+    /// of it was read, so a rejected state leaves the law as it was.
     fn restore_state(&mut self, bytes: &[u8]) -> Result<(), LawStateError> {
         let bad = |reason: &str| LawStateError { len: bytes.len(), reason: reason.to_string() };
         let mut r = StateReader::new(bytes);
         let (Some(best_err), Some(alpha)) = (r.f64(), r.f64()) else {
             return Err(bad("too short for the auto law's best error and step fraction"));
         };
-        if !(r.slice(&mut self.best_drive) && r.slice(&mut self.best_dir)) {
+        let mut best_drive = vec![0.0; self.best_drive.len()];
+        let mut best_dir = vec![0.0; self.best_dir.len()];
+        if !(r.slice(&mut best_drive) && r.slice(&mut best_dir)) {
             return Err(bad("the best drive or direction does not match this cycle's length"));
         }
         let (Some(have_prev), Some(len)) = (r.f64(), r.f64()) else {
@@ -420,7 +429,7 @@ impl CorrectionLaw for AutoLaw {
             return Err(bad("the multisecant memory length is out of range"));
         }
         let len = len as usize;
-        let sec = &mut self.secants;
+        let mut sec = self.secants.clone();
         if !(r.slice(&mut sec.prev_drive) && r.slice(&mut sec.prev_response)) {
             return Err(bad("the last played cycle does not match this cycle's length"));
         }
@@ -431,6 +440,9 @@ impl CorrectionLaw for AutoLaw {
         }
         sec.have_prev = have_prev != 0.0;
         sec.len = len;
+        self.secants = sec;
+        self.best_drive = best_drive;
+        self.best_dir = best_dir;
         self.best_err = best_err;
         self.alpha = alpha;
         Ok(())

@@ -14,7 +14,7 @@ use super::{CorrectionLaw, PlayedCycle};
 use crate::frf::FrfMatrix;
 use crate::inverse::InverseFrf;
 use crate::packed_inverse::PackedInverse;
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use num_complex::Complex64;
 use rigloop_scenario::scenario::LawKind;
 
@@ -33,20 +33,20 @@ pub struct FixedFrfLaw {
 }
 
 impl FixedFrfLaw {
-    /// The law around the pseudo-inverse of `frf` with relative regularisation `r`; buffers are
-    /// allocated here, once.
-    pub fn new(frf: &FrfMatrix, r: f64) -> FixedFrfLaw {
-        FixedFrfLaw::with_inverse(InverseFrf::new(frf, r), frf.n)
+    /// The law around the pseudo-inverse of `frf` with relative regularisation `r`, its FFTs
+    /// from `fft`; buffers are allocated here, once.
+    pub fn new(frf: &FrfMatrix, r: f64, fft: &mut FftPlanner) -> FixedFrfLaw {
+        FixedFrfLaw::with_inverse(InverseFrf::new(frf, r), frf.n, fft)
     }
 
     /// The law around an already computed inverse, for cycles of `n` samples.
-    pub fn with_inverse(inverse: InverseFrf, n: usize) -> FixedFrfLaw {
-        FixedFrfLaw::with_packed(PackedInverse::new(inverse), n)
+    pub fn with_inverse(inverse: InverseFrf, n: usize, fft: &mut FftPlanner) -> FixedFrfLaw {
+        FixedFrfLaw::with_packed(PackedInverse::new(inverse), n, fft)
     }
 
     /// The law around an already packed inverse, for cycles of `n` samples.
-    pub fn with_packed(inverse: PackedInverse, n: usize) -> FixedFrfLaw {
-        let fft = CycleFft::new(n);
+    pub fn with_packed(inverse: PackedInverse, n: usize, planner: &mut FftPlanner) -> FixedFrfLaw {
+        let fft = CycleFft::planned(n, planner);
         let lines = fft.lines();
         let (n_in, n_out) = (inverse.n_in, inverse.n_out);
         let channels = n_in.max(n_out);
@@ -233,8 +233,12 @@ mod tests {
                 let response: Vec<f64> = (0..n * n_out).map(|_| rng.random_range(-1e4..1e4)).collect();
                 let drive = vec![0.0; n * n_in];
                 for (avx2, response) in [(true, Some(&response[..])), (true, None), (false, Some(&response[..]))] {
-                    let mut law = FixedFrfLaw::with_packed(PackedInverse::with_kernel(inv.clone(), avx2), n);
-                    let cycle = PlayedCycle { iteration: 1, target: &target, drive: &drive, response };
+                    let mut law = FixedFrfLaw::with_packed(
+                        PackedInverse::with_kernel(inv.clone(), avx2),
+                        n,
+                        &mut FftPlanner::new(),
+                    );
+                    let cycle = PlayedCycle { target: &target, drive: &drive, response };
                     let mut want = vec![f64::NAN; n * n_in];
                     let mut got = vec![f64::NAN; n * n_in];
                     reference_step(&inv, n, &cycle, &mut want);
@@ -257,11 +261,11 @@ mod tests {
     fn an_all_zero_inverse_gives_a_zero_step() {
         let mut rng = Rng(0x2545_f491_4f6c_dd1d);
         let inv = random_inverse(&mut rng, 32, 2, 4, &[0..9, 9..17]);
-        let mut law = FixedFrfLaw::with_inverse(inv, 32);
+        let mut law = FixedFrfLaw::with_inverse(inv, 32, &mut FftPlanner::new());
         assert_eq!(law.inverse().stored_lines(), 0);
         let target: Vec<f64> = (0..32 * 4).map(|i| i as f64).collect();
         let mut step = vec![f64::NAN; 32 * 2];
-        law.step(&PlayedCycle { iteration: 0, target: &target, drive: &[0.0; 64], response: None }, &mut step);
+        law.step(&PlayedCycle { target: &target, drive: &[0.0; 64], response: None }, &mut step);
         assert!(step.iter().all(|x| *x == 0.0), "{step:?}");
     }
 }

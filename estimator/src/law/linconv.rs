@@ -26,7 +26,7 @@
 
 use crate::cmat;
 use crate::frf::FrfMatrix;
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use crate::MAX_CHANNELS;
 use num_complex::Complex64;
 
@@ -75,11 +75,11 @@ pub struct LinearConvolution {
 impl LinearConvolution {
     /// The solver for the identified `frf` (its lines give `h` by inverse FFT) with relative
     /// regularisation `r`. Allocates all buffers once.
-    pub fn new(frf: &FrfMatrix, r: f64) -> LinearConvolution {
+    pub fn new(frf: &FrfMatrix, r: f64, planner: &mut FftPlanner) -> LinearConvolution {
         let (n, n_in, n_out) = (frf.n, frf.n_in, frf.n_out);
         let big_n = 2 * n;
-        let mut small = CycleFft::new(n);
-        let mut fft = CycleFft::new(big_n);
+        let mut small = CycleFft::planned(n, planner);
+        let mut fft = CycleFft::planned(big_n, planner);
         let lines_big = fft.lines();
         let mut h = vec![ZERO; lines_big * n_out * n_in];
         // Impulse response of every pair; its last eighth is read as negative time (the

@@ -18,14 +18,13 @@ pub use fixed_frf::FixedFrfLaw;
 pub use restoring::RestoringForceLaw;
 
 use crate::frf::FrfMatrix;
+use crate::spectrum::FftPlanner;
 use rigloop_scenario::scenario::{CycleKind, IterationSpec, LawKind, Structure};
 
 /// What a law sees of a cycle: the target, and the drive just played with its measured
 /// response (`None` before the first drive, when the drive is zero).
 #[derive(Debug, Clone, Copy)]
 pub struct PlayedCycle<'a> {
-    /// The cycle just played (0 before the first drive).
-    pub iteration: u32,
     /// The target, outputs interleaved.
     pub target: &'a [f64],
     /// The drive just played, inputs interleaved (zero before the first drive).
@@ -36,7 +35,8 @@ pub struct PlayedCycle<'a> {
 
 /// One control law of the drive iteration.
 pub trait CorrectionLaw {
-    /// Which law this is (reported in the summary).
+    /// Which law this is: the one that runs, which for `auto` with a declared structure is
+    /// `restoring-force` (the campaign result reports it beside the one asked for).
     fn kind(&self) -> LawKind;
 
     /// Writes the direction of the next drive change into `step` (inputs interleaved, one cycle).
@@ -60,12 +60,6 @@ pub trait CorrectionLaw {
     /// The estimated noise floor per output channel, percent, when the law acts on it (known
     /// after the first step).
     fn noise_floor_pct(&self) -> Option<&[f64]> {
-        None
-    }
-
-    /// The target the law aims at when it is not the given one (a denoised target); the
-    /// campaign then also stops when the error against it meets the tolerance.
-    fn reference(&self) -> Option<&[f64]> {
         None
     }
 
@@ -199,17 +193,18 @@ impl LawPlanner {
     }
 
     /// A law for cycles of `frf.n` samples of the declared kind `cycle` around the identified
-    /// `frf`.
-    pub fn plan(&self, frf: &FrfMatrix, cycle: CycleKind) -> Box<dyn CorrectionLaw> {
+    /// `frf`, its FFTs planned by the campaign's `fft` planner (one planner per campaign, as
+    /// RustFFT's planners compose: every transform of a length is planned once).
+    pub fn plan(&self, frf: &FrfMatrix, cycle: CycleKind, fft: &mut FftPlanner) -> Box<dyn CorrectionLaw> {
         let r = self.regularisation;
         match self.kind {
-            LawKind::FixedFrf => Box::new(FixedFrfLaw::new(frf, r)),
-            LawKind::Padded => Box::new(AutoLaw::new(self.kind, frf, cycle, r, self.tolerance_pct)),
+            LawKind::FixedFrf => Box::new(FixedFrfLaw::new(frf, r, fft)),
+            LawKind::Padded => Box::new(AutoLaw::new(self.kind, frf, cycle, r, self.tolerance_pct, fft)),
             // A declared structure is the strongest knowledge of the rig there is: auto fits it.
             LawKind::Auto | LawKind::RestoringForce => match self.structure {
-                Some(s) if frf.n_in == 1 && frf.n_out == 1 => Box::new(RestoringForceLaw::new(frf, s, cycle, r)),
+                Some(s) if frf.n_in == 1 && frf.n_out == 1 => Box::new(RestoringForceLaw::new(frf, s, cycle, r, fft)),
                 // No structure declared (or a rig setup refuses for one): the usual auto law.
-                _ => Box::new(AutoLaw::new(LawKind::Auto, frf, cycle, r, self.tolerance_pct)),
+                _ => Box::new(AutoLaw::new(LawKind::Auto, frf, cycle, r, self.tolerance_pct, fft)),
             },
         }
     }

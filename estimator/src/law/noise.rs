@@ -19,7 +19,7 @@
 
 use crate::frf::FrfMatrix;
 use crate::inverse::InverseFrf;
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use num_complex::Complex64;
 
 const ZERO: Complex64 = Complex64::new(0.0, 0.0);
@@ -37,17 +37,19 @@ pub struct NoiseModel {
     denoised: Vec<f64>,
     floor_pct: Vec<f64>,
     nu: Vec<f64>,
+    fft: CycleFft,
 }
 
 impl NoiseModel {
     /// The model around the identified `frf`, its pseudo-inverse regularised by `r`.
-    pub fn new(frf: &FrfMatrix, r: f64) -> NoiseModel {
+    pub fn new(frf: &FrfMatrix, r: f64, planner: &mut FftPlanner) -> NoiseModel {
         NoiseModel {
             frf: frf.clone(),
             inverse: InverseFrf::new(frf, r),
             denoised: Vec::new(),
             floor_pct: vec![0.0; frf.n_out],
             nu: vec![0.0; frf.n_out],
+            fft: CycleFft::planned(frf.n, planner),
         }
     }
 
@@ -55,7 +57,7 @@ impl NoiseModel {
     #[allow(clippy::needless_range_loop)]
     pub fn estimate(&mut self, target: &[f64]) {
         let (n, n_in, n_out) = (self.frf.n, self.frf.n_in, self.frf.n_out);
-        let mut fft = CycleFft::new(n);
+        let fft = &mut self.fft;
         let lines = fft.lines();
         let mut t = vec![vec![ZERO; lines]; n_out];
         for (c, spec) in t.iter_mut().enumerate() {

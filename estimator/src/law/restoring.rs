@@ -33,7 +33,7 @@
 use super::{AutoLaw, CorrectionLaw, LawStateError, PlayedCycle, StateReader, StateWriter};
 use crate::dense::solve_in_place;
 use crate::frf::FrfMatrix;
-use crate::spectrum::CycleFft;
+use crate::spectrum::{CycleFft, FftPlanner};
 use num_complex::Complex64;
 use rigloop_scenario::scenario::{CycleKind, LawKind, Structure, Term};
 
@@ -66,8 +66,8 @@ struct Differentiator {
 }
 
 impl Differentiator {
-    fn new(n: usize, dt: f64, periodic: bool) -> Differentiator {
-        let fft = CycleFft::new(n);
+    fn new(n: usize, dt: f64, periodic: bool, planner: &mut FftPlanner) -> Differentiator {
+        let fft = CycleFft::planned(n, planner);
         let lines = fft.lines();
         Differentiator { periodic, dt, fft, spec: vec![Complex64::new(0.0, 0.0); lines], c_prime: vec![0.0; n] }
     }
@@ -138,6 +138,21 @@ fn hat(x: &[f64], t: usize) -> f64 {
     (x[t - 1] + 4.0 * x[t] + x[t + 1]) / 6.0
 }
 
+/// The value of the restoring-force term `term` at response `y`, velocity `v`, acceleration `a`:
+/// one column of the fit's regression, one basis function of the model's drive.
+fn basis(term: Term, y: f64, v: f64, a: f64) -> f64 {
+    match term {
+        Term::Acceleration => a,
+        Term::Velocity => v,
+        Term::Displacement => y,
+        Term::CubicDisplacement => y * y * y,
+        Term::QuadraticDisplacement => y * y.abs(),
+        Term::CubicVelocity => v * v * v,
+        Term::QuadraticVelocity => v * v.abs(),
+        Term::Constant => 1.0,
+    }
+}
+
 /// The fitted model: accumulated normal equations and the parameters solved from them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RestoringFit {
@@ -177,7 +192,7 @@ impl RestoringFit {
         let p = self.terms.len();
         let n = f.len();
         let mut phi = [0.0; MAX_TERMS];
-        let eval = |term: Term, t: usize| term.eval(y[t], v[t], a[t]);
+        let eval = |term: Term, t: usize| basis(term, y[t], v[t], a[t]);
         for t in 1..n.saturating_sub(1) {
             for (ph, term) in phi.iter_mut().zip(&self.terms) {
                 *ph = match term {
@@ -283,15 +298,21 @@ pub struct RestoringForceLaw {
 impl RestoringForceLaw {
     /// The law for a one-input, one-output rig of the declared `structure` (the only thing it
     /// knows of the rig beyond the identified `frf`), for cycles of the declared kind `cycle`,
-    /// with relative regularisation `r` for its FRF-based first step.
-    pub fn new(frf: &FrfMatrix, structure: Structure, cycle: CycleKind, r: f64) -> RestoringForceLaw {
+    /// with relative regularisation `r` for its FRF-based first step, its FFTs from `fft`.
+    pub fn new(
+        frf: &FrfMatrix,
+        structure: Structure,
+        cycle: CycleKind,
+        r: f64,
+        fft: &mut FftPlanner,
+    ) -> RestoringForceLaw {
         let n = frf.n;
         let fit = RestoringFit::new(structure);
         let p = fit.terms().len();
         RestoringForceLaw {
             fit,
-            frf_step: AutoLaw::new(LawKind::Padded, frf, cycle, r, f64::INFINITY),
-            diff: Differentiator::new(n, frf.dt, cycle == CycleKind::Periodic),
+            frf_step: AutoLaw::new(LawKind::Padded, frf, cycle, r, f64::INFINITY, fft),
+            diff: Differentiator::new(n, frf.dt, cycle == CycleKind::Periodic, fft),
             theta: [0.0; MAX_TERMS],
             target_phi: vec![0.0; n * p],
             v: vec![0.0; n],
@@ -322,7 +343,7 @@ impl CorrectionLaw for RestoringForceLaw {
         let p = self.fit.terms().len();
         for t in 0..target.len() {
             for (j, term) in self.fit.terms().iter().enumerate() {
-                self.target_phi[t * p + j] = term.eval(target[t], self.v[t], self.a[t]);
+                self.target_phi[t * p + j] = basis(*term, target[t], self.v[t], self.a[t]);
             }
         }
     }
@@ -382,9 +403,14 @@ impl CorrectionLaw for RestoringForceLaw {
         let own = 8 + (8 + 8 * p * p) + (8 + 8 * p);
         let bad = |reason: &str| LawStateError { len: bytes.len(), reason: reason.to_string() };
         let (head, inner) = bytes.split_at_checked(own).ok_or_else(|| bad("too short for the restoring-force fit"))?;
-        if !self.fit.restore(&mut StateReader::new(head)) {
+        // All or nothing: the fit is taken over only when the FRF step's state was read too
+        // (which is all or nothing itself).
+        let mut fit = self.fit.clone();
+        if !fit.restore(&mut StateReader::new(head)) {
             return Err(bad("the restoring-force fit does not match the declared structure"));
         }
-        self.frf_step.restore_state(inner)
+        self.frf_step.restore_state(inner)?;
+        self.fit = fit;
+        Ok(())
     }
 }
