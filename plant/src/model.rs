@@ -130,24 +130,21 @@ impl Model {
                 ));
             }
         }
-        if self.inputs.is_empty() || self.inputs.len() > MAX_CHANNELS {
-            return Err(ModelError::new(
-                "model.input",
-                format!("must define between 1 and {MAX_CHANNELS} inputs, not {}", self.inputs.len()),
-            ));
-        }
-        for (i, inp) in self.inputs.iter().enumerate() {
-            finite_vec(format!("model.input[{i}].vector"), &inp.vector)?;
-        }
-        if self.outputs.is_empty() || self.outputs.len() > MAX_CHANNELS {
-            return Err(ModelError::new(
-                "model.output",
-                format!("must define between 1 and {MAX_CHANNELS} outputs, not {}", self.outputs.len()),
-            ));
-        }
-        for (i, o) in self.outputs.iter().enumerate() {
-            finite_vec(format!("model.output[{i}].vector"), &o.vector)?;
-        }
+        // Between 1 and MAX_CHANNELS input or output vectors, every one finite.
+        let channels = |what: &str, vectors: Vec<&[f64]>| -> Result<(), ModelError> {
+            if vectors.is_empty() || vectors.len() > MAX_CHANNELS {
+                return Err(ModelError::new(
+                    format!("model.{what}"),
+                    format!("must define between 1 and {MAX_CHANNELS} {what}s, not {}", vectors.len()),
+                ));
+            }
+            for (i, v) in vectors.iter().enumerate() {
+                finite_vec(format!("model.{what}[{i}].vector"), v)?;
+            }
+            Ok(())
+        };
+        channels("input", self.inputs.iter().map(|i| i.vector.as_slice()).collect())?;
+        channels("output", self.outputs.iter().map(|o| o.vector.as_slice()).collect())?;
         let mut names: Vec<&str> = self.outputs.iter().map(|o| o.name.as_str()).collect();
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
