@@ -3,6 +3,7 @@
 //! and the supervisor of the process pipeline).
 
 pub mod bench;
+pub mod binaries;
 pub mod channels;
 pub mod clean;
 pub mod compare;

@@ -4,6 +4,7 @@
 //! lives in the `rigloop-bridge` crate and its `rigloop-bridge` binary (docs/remote.md).
 
 use crate::error::CliError;
+use rigloop_launch::Role;
 use rigloop_rundir::{RunDir, Summary};
 use std::path::{Path, PathBuf};
 
@@ -70,6 +71,16 @@ impl PlantSide {
         }
     }
 
+    /// The name under which the binary of `role` leaves its one-sentence failure
+    /// (`pipeline/<name>.error`, docs/run-directory.md): `bridge` for the bridge in the plant's
+    /// place, else the role's name.
+    pub fn error_name(&self, role: Role) -> &'static str {
+        match self {
+            PlantSide::Remote { .. } if role == Role::Plant => "bridge",
+            _ => role.as_str(),
+        }
+    }
+
     /// Adds the bridge's report (clock offset, `network_latency`) to the summary.
     pub fn merge(&self, dir: &RunDir, summary: &mut Summary) -> Result<(), CliError> {
         if *self == PlantSide::Local {
@@ -85,13 +96,7 @@ impl PlantSide {
 /// `rigloop rig-host`: replaces this process with `rigloop-bridge host` (which links Zenoh).
 pub fn rig_host(listen: &str, auth: Option<&Path>) -> Result<u8, CliError> {
     use std::os::unix::process::CommandExt as _;
-    let bin = crate::supervisor::binary_dir()?.join(BRIDGE);
-    if !bin.is_file() {
-        return Err(CliError::runtime(format!(
-            "{} is missing: build the pipeline binaries with `cargo build --release --workspace --bins`",
-            bin.display()
-        )));
-    }
+    let bin = crate::binaries::binary(BRIDGE)?;
     let mut c = std::process::Command::new(&bin);
     c.args(["host", "--listen", listen]);
     if let Some(a) = auth {

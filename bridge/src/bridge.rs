@@ -14,7 +14,7 @@ use crate::session::{keys, open, Side, LOSS_DEADLINE};
 use crate::wire::{decode_block, encode_block, encode_bundle, Stamps};
 use crate::{wait_matching, zerr, RemoteError};
 use hdrhistogram::Histogram;
-use rigloop_launch::{Mode, ProcessArgs, WaitMode};
+use rigloop_launch::{ProcessArgs, WaitMode};
 use rigloop_protocol::{BlockKind, Channel, ServiceSpec};
 use rigloop_rundir::{RemoteReport, RemoteSummary, RunDir, TimingStats};
 use rigloop_runtime::process::{check_peers, handshake, wait_until_unsubscribed};
@@ -202,9 +202,9 @@ fn ask(
 fn start_campaign(session: &zenoh::Session, rig: &str, dir: &RunDir, args: &ProcessArgs) -> Result<(), RemoteError> {
     let settings = CampaignSettings {
         run_id: args.run_id,
-        mode: if args.mode == Mode::Paced { "paced" } else { "free" }.into(),
+        mode: args.mode,
         pace: args.pace,
-        wait: if args.wait == WaitMode::Event { "event" } else { "spin" }.into(),
+        wait: args.wait,
         rt_priority: args.rt_priority,
     };
     let read =

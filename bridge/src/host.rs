@@ -41,11 +41,11 @@ pub struct CampaignSettings {
     /// The workstation's run id: it names the campaign's key expressions.
     pub run_id: u64,
     /// free or paced.
-    pub mode: String,
+    pub mode: Mode,
     /// Paced mode: multiple of real time.
     pub pace: f64,
     /// spin or event (the plant's wait).
-    pub wait: String,
+    pub wait: WaitMode,
     /// SCHED_FIFO priority for the plant, if real-time hardening is asked for.
     pub rt_priority: Option<i32>,
 }
@@ -308,9 +308,9 @@ fn campaign(
     let args = ProcessArgs {
         run_id: local_run,
         run_dir: dir.clone(),
-        mode: if s.mode == "paced" { Mode::Paced } else { Mode::Free },
+        mode: s.mode,
         pace: s.pace,
-        wait: if s.wait == "event" { WaitMode::Event } else { WaitMode::Spin },
+        wait: s.wait,
         quiet: true,
         skip_sequence: None,
         rt_priority: s.rt_priority,
@@ -575,7 +575,7 @@ mod tests {
     #[test]
     fn requests_are_checked() {
         let settings =
-            CampaignSettings { run_id: 5, mode: "free".into(), pace: 1.0, wait: "spin".into(), rt_priority: None };
+            CampaignSettings { run_id: 5, mode: Mode::Free, pace: 1.0, wait: WaitMode::Spin, rt_priority: None };
         let s = serde_json::to_vec(&settings).unwrap();
         let ok = encode_bundle(&[
             ("settings.json".into(), s.clone()),

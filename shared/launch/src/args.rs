@@ -5,8 +5,11 @@
 
 use std::path::PathBuf;
 
-/// Scheduling mode of the pipeline (`docs/protocol.md`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Scheduling mode of the pipeline (`docs/protocol.md`). Spelled `free` and `paced` on every
+/// command line and in the rig host's campaign settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// Lock-step, one block in flight, as fast as blocks come.
     Free,
@@ -15,6 +18,9 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// Every mode, in the order the command line lists them.
+    pub const ALL: [Mode; 2] = [Mode::Free, Mode::Paced];
+
     /// The command-line spelling.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -22,10 +28,17 @@ impl Mode {
             Mode::Paced => "paced",
         }
     }
+
+    /// The pace that sets the block schedule: `pace` in paced mode, none in free mode.
+    pub fn pace(self, pace: f64) -> Option<f64> {
+        (self == Mode::Paced).then_some(pace)
+    }
 }
 
-/// How a receiver waits for the next block.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How a receiver waits for the next block. Spelled `spin` and `event`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
 pub enum WaitMode {
     /// Busy poll, yielding after a few µs and blocking on the service's event after 200 µs
     /// without a block: lowest latency while blocks flow. Only the plant and the estimator spin.
@@ -35,6 +48,9 @@ pub enum WaitMode {
 }
 
 impl WaitMode {
+    /// Every wait, in the order the command line lists them.
+    pub const ALL: [WaitMode; 2] = [WaitMode::Spin, WaitMode::Event];
+
     /// The command-line spelling.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -42,6 +58,23 @@ impl WaitMode {
             WaitMode::Event => "event",
         }
     }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::fmt::Display for WaitMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The value of `all` spelled `text`, if any.
+fn spelled<T: Copy>(all: &[T], text: &str, spelling: impl Fn(T) -> &'static str) -> Option<T> {
+    all.iter().copied().find(|v| spelling(*v) == text)
 }
 
 /// Why a pipeline process's command line was refused.
@@ -136,11 +169,8 @@ impl ProcessArgs {
                 }
                 "--run-dir" => run_dir = Some(PathBuf::from(v)),
                 "--mode" => {
-                    mode = match v.as_str() {
-                        "free" => Mode::Free,
-                        "paced" => Mode::Paced,
-                        _ => return Err(bad(format!("--mode {v} is not free or paced"))),
-                    }
+                    mode = spelled(&Mode::ALL, v, Mode::as_str)
+                        .ok_or_else(|| bad(format!("--mode {v} is not free or paced")))?
                 }
                 "--pace" => {
                     pace = v
@@ -150,11 +180,8 @@ impl ProcessArgs {
                         .ok_or_else(|| bad(format!("--pace {v} is not a positive number")))?
                 }
                 "--wait" => {
-                    wait = match v.as_str() {
-                        "spin" => WaitMode::Spin,
-                        "event" => WaitMode::Event,
-                        _ => return Err(bad(format!("--wait {v} is not spin or event"))),
-                    }
+                    wait = spelled(&WaitMode::ALL, v, WaitMode::as_str)
+                        .ok_or_else(|| bad(format!("--wait {v} is not spin or event")))?
                 }
                 "--skip-sequence" => {
                     skip_sequence =
@@ -206,5 +233,23 @@ mod tests {
         assert_eq!(ProcessArgs::parse(&a.to_args()).unwrap(), a);
         assert!(ProcessArgs::parse(&["--run-id".into(), "xyz".into()]).is_err());
         assert!(ProcessArgs::parse(&["--run-dir".into(), "/x".into()]).is_err());
+        let with = |opt: &str, v: &str| {
+            let mut args = a.to_args();
+            let i = args.iter().position(|x| x == opt).unwrap();
+            args[i + 1] = v.into();
+            ProcessArgs::parse(&args)
+        };
+        assert_eq!(with("--mode", "free").unwrap().mode, Mode::Free);
+        assert_eq!(with("--wait", "spin").unwrap().wait, WaitMode::Spin);
+        assert!(with("--mode", "fast").unwrap_err().to_string().contains("not free or paced"));
+        assert!(with("--wait", "poll").unwrap_err().to_string().contains("not spin or event"));
+    }
+
+    #[test]
+    fn modes_keep_their_spellings_in_settings() {
+        assert_eq!(serde_json::to_string(&Mode::Paced).unwrap(), "\"paced\"");
+        assert_eq!(serde_json::from_str::<WaitMode>("\"event\"").unwrap(), WaitMode::Event);
+        assert_eq!(Mode::Paced.pace(2.0), Some(2.0));
+        assert_eq!(Mode::Free.pace(2.0), None);
     }
 }
