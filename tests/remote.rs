@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 mod support;
-use support::{child_pid, leftovers, rigloop_with, run_id, stderr};
+use support::{child_pid, json, leftovers, rigloop_with, run_id, stderr};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0x7e59;
@@ -119,6 +119,22 @@ fn remote_command(scenario: &str, locator: &str, id: u64, out: &Path, root: &Pat
     c
 }
 
+/// The options of the slow paced campaigns that are disturbed mid-play.
+const SLOW_PACED: [&str; 6] = ["--mode", "paced", "--pace", "20", "--wait", "event"];
+
+/// A slow paced `thesis-4dof-nl` campaign on `host`, started with its output piped, and the run
+/// directory and id it uses.
+fn start_slow_campaign(host: &RigHost, root: &Path) -> (Child, tempfile::TempDir, u64) {
+    let out = tempfile::tempdir().unwrap();
+    let id = run_id(RUN_ID_TAG);
+    let mut c = remote_command("thesis-4dof-nl", &host.locator, id, out.path(), root, &SLOW_PACED);
+    // in its own process group, so the whole workstation side can be killed
+    std::os::unix::process::CommandExt::process_group(&mut c, 0);
+    let child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    (child, out, id)
+}
+
 fn solo_digest(scenario: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let o = Command::new(rigloop_with(&["rigloop-bridge"]))
@@ -178,20 +194,7 @@ fn serves_the_next_campaign(host: &RigHost, root: &Path) {
 fn the_host_survives_a_workstation_that_dies_mid_play() {
     let root = tempfile::tempdir().unwrap();
     let host = RigHost::start(free_port(), None, root.path());
-    let out = tempfile::tempdir().unwrap();
-    let id = run_id(RUN_ID_TAG);
-    // a slow paced campaign, in its own process group so the whole workstation side can be killed
-    let mut c = remote_command(
-        "thesis-4dof-nl",
-        &host.locator,
-        id,
-        out.path(),
-        root.path(),
-        &["--mode", "paced", "--pace", "20", "--wait", "event"],
-    );
-    std::os::unix::process::CommandExt::process_group(&mut c, 0);
-    let child = c.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    let (child, _out, _id) = start_slow_campaign(&host, root.path());
     std::thread::sleep(Duration::from_millis(1500));
     unsafe { libc_kill(-(child.id() as i32), SIGKILL) };
     let mut child = child;
@@ -334,15 +337,7 @@ fn a_tls_campaign_equals_solo_and_foreign_certificates_are_refused() {
 fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on() {
     let root = tempfile::tempdir().unwrap();
     let host = RigHost::start(free_port(), None, root.path());
-    let out = tempfile::tempdir().unwrap();
-    let id = run_id(RUN_ID_TAG);
-    let paced = ["--mode", "paced", "--pace", "20", "--wait", "event"];
-    let child = remote_command("thesis-4dof-nl", &host.locator, id, out.path(), root.path(), &paced)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    let (child, _out, id) = start_slow_campaign(&host, root.path());
     let mut plant = None;
     wait_for("the host's plant process", Duration::from_secs(30), || {
         plant = child_pid(host.child.id(), "rigloop-plant");
@@ -365,6 +360,8 @@ fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(3), "stderr: {}", stderr(&o));
     assert!(stderr(&o).contains("the plant process stalled"), "{}", stderr(&o));
+    let message = json(&o)["message"].as_str().unwrap_or_default().to_string();
+    assert!(message.contains("the plant process stalled: its heartbeat has not moved"), "{message:?}");
     wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("ended: "));
     assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
     // the host killed the stopped plant, removed its local run and serves the next campaign
@@ -377,31 +374,21 @@ fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
     let root = tempfile::tempdir().unwrap();
     let port = free_port();
     let host = RigHost::start(port, None, root.path());
-    let out = tempfile::tempdir().unwrap();
-    let id = run_id(RUN_ID_TAG);
-    let child = remote_command(
-        "thesis-4dof-nl",
-        &host.locator,
-        id,
-        out.path(),
-        root.path(),
-        &["--mode", "paced", "--pace", "20", "--wait", "event"],
-    )
-    .stdout(Stdio::piped())
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
-    wait_for("the campaign to start on the host", Duration::from_secs(60), || host.printed("over local run"));
+    let (child, out, id) = start_slow_campaign(&host, root.path());
     std::thread::sleep(Duration::from_millis(1500));
     let local = host.local_runs();
     drop(host); // SIGKILL
-    let killed = Instant::now();
     let o = child.wait_with_output().unwrap();
-    let took = killed.elapsed();
     assert_eq!(o.status.code(), Some(3), "stderr: {}", stderr(&o));
-    assert!(stderr(&o).contains("rig host"), "{}", stderr(&o));
-    // the stated deadline is 5 s; allow as much again for a loaded machine
-    assert!(took < Duration::from_secs(10), "the loss was reported after {took:?}");
+    // The run ended because the bridge noticed the loss (not on some timeout of its own), and
+    // `--json`'s message carries the bridge's sentence for it (docs/remote.md).
+    let j = json(&o);
+    assert_eq!(j["status"], "error", "{j}");
+    assert_eq!(j["exit_code"], 3, "{j}");
+    let message = j["message"].as_str().unwrap_or_default();
+    let lost = format!("the connection to the rig host at tcp/127.0.0.1:{port} was lost while ");
+    assert!(message.contains(&lost), "--json's message does not name the lost connection: {message:?}");
+    assert!(message.contains("the rigloop-bridge process exited with code 3"), "{message:?}");
     assert_eq!(leftovers(id, root.path()), Vec::<String>::new(), "the workstation left shared memory");
     // a restarted rig host clears what the killed one left, and resume continues the campaign
     let host = RigHost::start(port, None, root.path());

@@ -7,7 +7,6 @@ use crate::remote::PlantSide;
 use rigloop_launch::Role;
 use rigloop_runtime::heartbeat::{BeatWatch, Heartbeat};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
 
 /// The pipeline binaries, in start order (the recorder first: the others wait for it).
@@ -19,16 +18,10 @@ const ROLES: [Role; 3] = [Role::Recorder, Role::Plant, Role::Estimator];
 /// How long the processes may take to wind down after SIGINT/SIGTERM before they are killed.
 const STOP_GRACE: Duration = Duration::from_secs(20);
 
-static SIGNAL: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    SIGNAL.store(sig, Ordering::SeqCst);
-}
-
 /// Installs SIGINT/SIGTERM handlers that note the signal, for one that arrives before the
 /// supervisor blocks them (see `supervise`).
 pub fn install_signal_handlers() {
-    rigloop_runtime::stop::on_stop_signals(on_signal);
+    rigloop_runtime::stop::note_stop_signals();
 }
 
 /// A started pipeline process.
@@ -215,8 +208,7 @@ fn supervise(children: &mut [Child], watch: &mut StallWatch<'_>) -> (Option<Fail
     };
     while children.iter().any(|c| c.status.is_none()) {
         // A signal caught by the handler before the mask took effect.
-        let early = SIGNAL.swap(0, Ordering::SeqCst);
-        if early != 0 {
+        if let Some(early) = rigloop_runtime::stop::take_noted() {
             forward(children, early, &mut interrupted, &mut stop_deadline);
         }
         // Reap whatever has exited. Of the children that failed in one pass, one killed by a

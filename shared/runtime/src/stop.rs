@@ -38,6 +38,29 @@ pub fn on_stop_signals(handler: extern "C" fn(libc::c_int)) {
     }
 }
 
+static NOTED: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_noted(sig: libc::c_int) {
+    NOTED.store(sig, Ordering::SeqCst);
+}
+
+/// Notes SIGINT and SIGTERM in a flag of their own ([`noted`], [`take_noted`]), without
+/// `SA_RESTART` (see [`on_stop_signals`]): for the supervisor and the rig host, which watch
+/// the signals themselves rather than stop politely between blocks.
+pub fn note_stop_signals() {
+    on_stop_signals(on_noted);
+}
+
+/// The last signal [`note_stop_signals`] noted, if any.
+pub fn noted() -> Option<i32> {
+    Some(NOTED.load(Ordering::SeqCst)).filter(|&s| s != 0)
+}
+
+/// The last signal [`note_stop_signals`] noted, if any, clearing the note.
+pub fn take_noted() -> Option<i32> {
+    Some(NOTED.swap(0, Ordering::SeqCst)).filter(|&s| s != 0)
+}
+
 /// Notes SIGINT and SIGTERM in the stop flag instead of dying of them.
 pub fn install() {
     for sig in [libc::SIGINT, libc::SIGTERM] {
