@@ -11,6 +11,10 @@ fn plot_err(e: plots::PlotError) -> CliError {
     CliError::runtime(e)
 }
 
+/// A figure of two signals of one channel (`plots::plot_overlay`, `plots::plot_drive_vs_force`):
+/// path, title, channel, unit, dt, the first signal and the second.
+type PairPlot = fn(&Path, &str, &str, &str, f64, &[f64], &[f64]) -> Result<(), plots::PlotError>;
+
 /// File-name-safe form of a channel name.
 fn safe(name: &str) -> String {
     name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
@@ -64,41 +68,17 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
             Ok(None)
         }
     };
-    if let (Some(t), Some(r)) = (load("target.rsp")?, load("response.rsp")?) {
-        for (c, ch) in t.channels.iter().enumerate() {
-            if c >= r.data.len() {
-                break;
-            }
-            let p = plots_dir.join(format!("overlay_{}.svg", safe(&ch.name)));
-            plots::plot_overlay(
-                &p,
-                &format!("Target and final response — {name}"),
-                &ch.name,
-                &ch.unit,
-                t.dt,
-                &t.data[c],
-                &r.data[c],
-            )
-            .map_err(plot_err)?;
-            written.push(p);
-        }
-    }
-    if let (Some(d), Some(f)) = (load("drive.drv")?, load("force.drv")?) {
-        for (c, ch) in d.channels.iter().enumerate() {
-            if c >= f.data.len() {
-                break;
-            }
-            let p = plots_dir.join(format!("drive_vs_force_{}.svg", safe(&ch.name)));
-            plots::plot_drive_vs_force(
-                &p,
-                &format!("Final drive and true force — {name}"),
-                &ch.name,
-                &ch.unit,
-                d.dt,
-                &d.data[c],
-                &f.data[c],
-            )
-            .map_err(plot_err)?;
+    let pairs: [(&str, &str, &str, &str, PairPlot); 2] = [
+        ("target.rsp", "response.rsp", "overlay", "Target and final response", plots::plot_overlay),
+        ("drive.drv", "force.drv", "drive_vs_force", "Final drive and true force", plots::plot_drive_vs_force),
+    ];
+    for (first, second, file, title, draw) in pairs {
+        let (Some(a), Some(b)) = (load(first)?, load(second)?) else { continue };
+        // channel by channel, as far as the second file has channels
+        for (c, ch) in a.channels.iter().enumerate().take(b.data.len()) {
+            let p = plots_dir.join(format!("{file}_{}.svg", safe(&ch.name)));
+            draw(&p, &format!("{title} — {name}"), &ch.name, &ch.unit, a.dt, &a.data[c], &b.data[c])
+                .map_err(plot_err)?;
             written.push(p);
         }
     }

@@ -11,14 +11,14 @@ use crate::auth::AuthFile;
 use crate::clock::{estimate, one_way_ns, ClockOffset, ClockSample};
 use crate::host::{CampaignReply, CampaignSettings, HANDOVER_FILES};
 use crate::session::{keys, open, Side, LOSS_DEADLINE};
-use crate::wire::{decode_block, encode_block, encode_bundle, Stamps};
+use crate::wire::{decode_next, encode_block, encode_bundle, Stamps};
 use crate::{wait_matching, zerr, RemoteError};
 use hdrhistogram::Histogram;
 use rigloop_launch::{ProcessArgs, WaitMode};
 use rigloop_protocol::{BlockKind, Channel, ServiceSpec};
 use rigloop_rundir::{RemoteReport, RemoteSummary, RunDir, TimingStats};
 use rigloop_runtime::process::{check_peers, handshake, wait_until_unsubscribed};
-use rigloop_runtime::{monotonic_ns, IpcError, RunIpc};
+use rigloop_runtime::{monotonic_ns, RunIpc};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::sync::Arc;
@@ -291,7 +291,6 @@ fn relay_up(
     let mut stats_done = false;
     let mut grant_done = rt_grant.is_none();
     let mut grant_wait: Option<Instant> = None;
-    let gap = |key: String, expected: u64, got: u64| IpcError::SequenceGap { service: key, expected, got };
     loop {
         if stats_done && grant_done {
             return Ok(Some((hist, blocks)));
@@ -330,12 +329,7 @@ fn relay_up(
             }
             Up::Response(p) => {
                 let bytes = p.to_bytes();
-                let key = keys::response(run_id);
-                let m = decode_block(&bytes).map_err(|source| RemoteError::Wire { key: key.clone(), source })?;
-                if m.header.sequence != next_response {
-                    return Err(gap(key, next_response, m.header.sequence).into());
-                }
-                next_response += 1;
+                let m = decode_next(&bytes, &keys::response(run_id), &mut next_response)?;
                 blocks += 1;
                 let drive_leg = one_way_ns(m.stamps.echo_sent_ns as i128, offset.to_local(m.stamps.echo_recv_ns));
                 let response_leg = one_way_ns(offset.to_local(m.stamps.sent_ns), recv_ns as i128);
@@ -348,12 +342,7 @@ fn relay_up(
             }
             Up::Stats(p) => {
                 let bytes = p.to_bytes();
-                let key = keys::plant_stats(run_id);
-                let m = decode_block(&bytes).map_err(|source| RemoteError::Wire { key: key.clone(), source })?;
-                if m.header.sequence != next_stats {
-                    return Err(gap(key, next_stats, m.header.sequence).into());
-                }
-                next_stats += 1;
+                let m = decode_next(&bytes, &keys::plant_stats(run_id), &mut next_stats)?;
                 stats.publish_with(|h, out| {
                     *h = m.header;
                     m.copy_to(out);

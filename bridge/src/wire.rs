@@ -205,6 +205,23 @@ pub fn encode_bundle(files: &[(String, Vec<u8>)]) -> Vec<u8> {
     out
 }
 
+/// Decodes the block that must come next on `key`, the one with sequence number `*next` (then
+/// counted): a message that does not decode is a wire error, a gap the transport's
+/// sequence-gap error, as on a local service.
+pub fn decode_next<'a>(bytes: &'a [u8], key: &str, next: &mut u64) -> Result<BlockMessage<'a>, crate::RemoteError> {
+    let m = decode_block(bytes).map_err(|source| crate::RemoteError::Wire { key: key.to_string(), source })?;
+    if m.header.sequence != *next {
+        let gap = rigloop_runtime::IpcError::SequenceGap {
+            service: key.to_string(),
+            expected: *next,
+            got: m.header.sequence,
+        };
+        return Err(gap.into());
+    }
+    *next += 1;
+    Ok(m)
+}
+
 /// Decodes a bundle made by [`encode_bundle`].
 pub fn decode_bundle(b: &[u8]) -> Result<Vec<(String, Vec<u8>)>, WireError> {
     const WHAT: &str = "campaign bundle";

@@ -2,7 +2,7 @@
 //! the plant's response blocks and statistics back to Zenoh, each block stamped with the times
 //! the workstation needs for the network latency.
 
-use crate::wire::{decode_block, encode_block, Stamps};
+use crate::wire::{decode_next, encode_block, Stamps};
 use crate::{zerr, RemoteError};
 use rigloop_protocol::{BlockKind, Channel, ServiceSpec};
 use rigloop_runtime::process::HANDSHAKE_TIMEOUT;
@@ -59,11 +59,7 @@ pub fn relay_drive(
         };
         let recv_ns = monotonic_ns();
         let bytes = sample.payload().to_bytes();
-        let m = decode_block(&bytes).map_err(|source| RemoteError::Wire { key: key.clone(), source })?;
-        if m.header.sequence != expected {
-            return Err(IpcError::SequenceGap { service: key, expected, got: m.header.sequence }.into());
-        }
-        expected += 1;
+        let m = decode_next(&bytes, &key, &mut expected)?;
         let eos = m.header.kind().ok() == Some(BlockKind::EndOfStream);
         if !eos {
             stamped.lock().map(|mut q| q.push_back((m.stamps.sent_ns, recv_ns))).ok();

@@ -7,11 +7,11 @@ mod ipc_rig;
 
 use ipc_rig::IpcRig;
 use rigloop_estimator::{Campaign, CampaignSetup, CheckpointError, Event, LawPlanner, SetupError};
-use rigloop_launch::{Mode, ProcessArgs, WaitMode};
+use rigloop_launch::{Mode, ProcessArgs};
 use rigloop_protocol::{Channel, ServiceSpec, PACED_AHEAD};
 use rigloop_rig::{Phase, Rig, RigError};
 use rigloop_rundir::{Convergence, RunDir, RunDirError, Summary};
-use rigloop_runtime::process::{handshake, pin_for_spin, process_main, SpinRole};
+use rigloop_runtime::process::{handshake, pin_if_spinning, process_main, SpinRole};
 use rigloop_runtime::runtime::PlayStreamer;
 use rigloop_runtime::stats::StatsWriter;
 use rigloop_runtime::{IpcError, RunIpc};
@@ -54,9 +54,7 @@ impl EstimatorError {
 }
 
 fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
-    if args.wait == WaitMode::Spin {
-        pin_for_spin(SpinRole::Estimator);
-    }
+    pin_if_spinning(args, SpinRole::Estimator);
     let dir = RunDir::new(&args.run_dir);
     let scenario = dir.read_scenario()?;
     let handover = dir.read_handover()?;

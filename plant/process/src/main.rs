@@ -4,11 +4,11 @@
 
 mod task;
 
-use rigloop_launch::{ProcessArgs, WaitMode};
+use rigloop_launch::ProcessArgs;
 use rigloop_plant::{Model, ModelError, SensorNoise, SimulatedRig, Simulator};
 use rigloop_protocol::{Channel, ServiceSpec};
 use rigloop_rundir::{RunDir, RunDirError};
-use rigloop_runtime::process::{handshake, pin_for_spin, process_main, wait_until_unsubscribed, SpinRole};
+use rigloop_runtime::process::{handshake, pin_if_spinning, process_main, wait_until_unsubscribed, SpinRole};
 use rigloop_runtime::runtime::{serve, Schedule, ServeError};
 use rigloop_runtime::stats::StatsWriter;
 use rigloop_runtime::{IpcError, RunIpc};
@@ -38,9 +38,7 @@ impl PlantError {
 }
 
 fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
-    if args.wait == WaitMode::Spin {
-        pin_for_spin(SpinRole::Plant);
-    }
+    pin_if_spinning(args, SpinRole::Plant);
     let dir = RunDir::new(&args.run_dir);
     let scenario = dir.read_scenario()?;
     let handover = dir.read_handover()?;

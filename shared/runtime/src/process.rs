@@ -111,6 +111,13 @@ pub fn pin_for_spin(role: SpinRole) -> Option<usize> {
     }
 }
 
+/// The first step of the plant's and the estimator's work: in spin mode (`--wait spin`), the
+/// process is pinned to a CPU of its own ([`pin_for_spin`]); with `--wait event` it is left to
+/// the scheduler. Returns the CPU chosen, if any.
+pub fn pin_if_spinning(args: &ProcessArgs, role: SpinRole) -> Option<usize> {
+    (args.wait == rigloop_launch::WaitMode::Spin).then(|| pin_for_spin(role)).flatten()
+}
+
 /// The `main` of a pipeline process: parses its arguments (exit 2 on bad ones), ties its life to
 /// the supervisor, runs `body`, and on failure prints one sentence, lets `report` leave it where
 /// the supervisor reads it, and exits with `exit_code(&error)`.
