@@ -233,28 +233,21 @@ pub fn decode_bundle(b: &[u8]) -> Result<Vec<(String, Vec<u8>)>, WireError> {
         return Err(WireError::Magic { what: WHAT, expected: "RLF1" });
     }
     let mut o = 4;
+    // the next `n` bytes, or the truncation at their offset
+    let take = |o: &mut usize, n: usize| -> Result<&[u8], WireError> {
+        if b.len() - *o < n {
+            return Err(trunc(*o));
+        }
+        *o += n;
+        Ok(&b[*o - n..*o])
+    };
     let mut files = Vec::new();
     while o < b.len() {
-        if b.len() - o < 4 {
-            return Err(trunc(o));
-        }
-        let n = u32_at(b, o) as usize;
-        o += 4;
-        if b.len() - o < n {
-            return Err(trunc(o));
-        }
-        let name = std::str::from_utf8(&b[o..o + n]).map_err(|_| WireError::Name { offset: o })?.to_string();
-        o += n;
-        if b.len() - o < 8 {
-            return Err(trunc(o));
-        }
-        let len = u64_at(b, o) as usize;
-        o += 8;
-        if b.len() - o < len {
-            return Err(trunc(o));
-        }
-        files.push((name, b[o..o + len].to_vec()));
-        o += len;
+        let n = u32::from_le_bytes(take(&mut o, 4)?.try_into().expect("4 bytes")) as usize;
+        let name_at = o;
+        let name = std::str::from_utf8(take(&mut o, n)?).map_err(|_| WireError::Name { offset: name_at })?.to_string();
+        let len = u64::from_le_bytes(take(&mut o, 8)?.try_into().expect("8 bytes")) as usize;
+        files.push((name, take(&mut o, len)?.to_vec()));
     }
     Ok(files)
 }
