@@ -205,6 +205,23 @@ pub fn encode_bundle(files: &[(String, Vec<u8>)]) -> Vec<u8> {
     out
 }
 
+/// Decodes the block that must come next on `key`, the one with sequence number `*next` (then
+/// counted): a message that does not decode is a wire error, a gap the transport's
+/// sequence-gap error, as on a local service.
+pub fn decode_next<'a>(bytes: &'a [u8], key: &str, next: &mut u64) -> Result<BlockMessage<'a>, crate::RemoteError> {
+    let m = decode_block(bytes).map_err(|source| crate::RemoteError::Wire { key: key.to_string(), source })?;
+    if m.header.sequence != *next {
+        let gap = rigloop_runtime::IpcError::SequenceGap {
+            service: key.to_string(),
+            expected: *next,
+            got: m.header.sequence,
+        };
+        return Err(gap.into());
+    }
+    *next += 1;
+    Ok(m)
+}
+
 /// Decodes a bundle made by [`encode_bundle`].
 pub fn decode_bundle(b: &[u8]) -> Result<Vec<(String, Vec<u8>)>, WireError> {
     const WHAT: &str = "campaign bundle";
@@ -216,28 +233,21 @@ pub fn decode_bundle(b: &[u8]) -> Result<Vec<(String, Vec<u8>)>, WireError> {
         return Err(WireError::Magic { what: WHAT, expected: "RLF1" });
     }
     let mut o = 4;
+    // the next `n` bytes, or the truncation at their offset
+    let take = |o: &mut usize, n: usize| -> Result<&[u8], WireError> {
+        if b.len() - *o < n {
+            return Err(trunc(*o));
+        }
+        *o += n;
+        Ok(&b[*o - n..*o])
+    };
     let mut files = Vec::new();
     while o < b.len() {
-        if b.len() - o < 4 {
-            return Err(trunc(o));
-        }
-        let n = u32_at(b, o) as usize;
-        o += 4;
-        if b.len() - o < n {
-            return Err(trunc(o));
-        }
-        let name = std::str::from_utf8(&b[o..o + n]).map_err(|_| WireError::Name { offset: o })?.to_string();
-        o += n;
-        if b.len() - o < 8 {
-            return Err(trunc(o));
-        }
-        let len = u64_at(b, o) as usize;
-        o += 8;
-        if b.len() - o < len {
-            return Err(trunc(o));
-        }
-        files.push((name, b[o..o + len].to_vec()));
-        o += len;
+        let n = u32::from_le_bytes(take(&mut o, 4)?.try_into().expect("4 bytes")) as usize;
+        let name_at = o;
+        let name = std::str::from_utf8(take(&mut o, n)?).map_err(|_| WireError::Name { offset: name_at })?.to_string();
+        let len = u64::from_le_bytes(take(&mut o, 8)?.try_into().expect("8 bytes")) as usize;
+        files.push((name, take(&mut o, len)?.to_vec()));
     }
     Ok(files)
 }
