@@ -11,36 +11,27 @@ use std::process::Command;
 /// Runs the benchmark and prints a table or the JSON object of `docs/cli.md`.
 ///
 /// `transports` is the `--transport` list (`iceoryx2,uds`): the transports run alternately in
-/// rounds within one invocation, one result row each per size.
+/// rounds within one invocation, one result row each per size; `zenoh` rows come after them.
 pub fn latency(sizes: &str, iterations: u64, touch: &str, transports: &str, json: bool) -> Result<(), CliError> {
-    // zenoh runs in rigloop-bridge (the only binary linking Zenoh); the others here
-    let names: Vec<&str> = transports.split(',').map(str::trim).collect();
-    let zenoh = names.contains(&"zenoh");
-    let local: Vec<&str> = names.iter().copied().filter(|n| *n != "zenoh").collect();
     let sizes = bench::parse_sizes(sizes).map_err(CliError::input)?;
     if iterations == 0 {
         return Err(CliError::input("--iterations: must be at least 1"));
     }
     let touch: bench::Touch = touch.parse().map_err(CliError::input)?;
+    // zenoh runs in rigloop-bridge (the only binary linking Zenoh); the others here
+    let names: Vec<&str> = transports.split(',').map(str::trim).collect();
+    let zenoh = names.contains(&"zenoh");
+    let local: Vec<&str> = names.iter().copied().filter(|n| *n != "zenoh").collect();
     let mut rows: Vec<serde_json::Value> = Vec::new();
     if !local.is_empty() || !zenoh {
-        let mut opts = BenchOptions {
+        let opts = BenchOptions {
             sizes: sizes.clone(),
             transports: bench::parse_transports(&local.join(",")).map_err(CliError::input)?,
+            iterations: iterations as usize,
+            touch,
             ..BenchOptions::default()
         };
-        opts.iterations = iterations as _;
-        opts.touch = touch;
-        let exe =
-            std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
-        install_stop_handlers();
-        let results = bench::latency(&opts, &|| {
-            let mut c = Command::new(&exe);
-            c.arg("bench-pong");
-            c
-        })
-        .map_err(CliError::runtime)?;
-        rows.extend(results.iter().map(|r| serde_json::to_value(r).unwrap_or_default()));
+        rows.extend(local_rows(&opts)?);
     }
     if zenoh {
         rows.extend(zenoh_rows(&sizes, iterations, touch)?);
@@ -48,22 +39,42 @@ pub fn latency(sizes: &str, iterations: u64, touch: &str, transports: &str, json
     if json {
         println!("{}", serde_json::json!({ "results": rows }));
     } else {
-        println!("transport touch     size_bytes     p50_ns     p99_ns    p999_ns     max_ns    count");
-        for r in rows {
-            println!(
-                "{:<9} {:<5} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
-                r["transport"].as_str().unwrap_or(""),
-                r["touch"].as_str().unwrap_or(""),
-                r["size_bytes"].as_u64().unwrap_or(0),
-                r["p50_ns"].as_u64().unwrap_or(0),
-                r["p99_ns"].as_u64().unwrap_or(0),
-                r["p999_ns"].as_u64().unwrap_or(0),
-                r["max_ns"].as_u64().unwrap_or(0),
-                r["count"].as_u64().unwrap_or(0)
-            );
-        }
+        print!("{}", table(&rows));
     }
     Ok(())
+}
+
+/// The iceoryx2 and socket rows: ping here, pong in this executable re-run as `bench-pong`.
+fn local_rows(opts: &BenchOptions) -> Result<Vec<serde_json::Value>, CliError> {
+    let exe = std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
+    install_stop_handlers();
+    let results = bench::latency(opts, &|| {
+        let mut c = Command::new(&exe);
+        c.arg("bench-pong");
+        c
+    })
+    .map_err(CliError::runtime)?;
+    results.iter().map(|r| serde_json::to_value(r).map_err(CliError::runtime)).collect()
+}
+
+/// The plain-text table of the result rows.
+fn table(rows: &[serde_json::Value]) -> String {
+    let mut out = "transport touch     size_bytes     p50_ns     p99_ns    p999_ns     max_ns    count\n".to_string();
+    for r in rows {
+        let n = |k: &str| r[k].as_u64().unwrap_or(0);
+        out += &format!(
+            "{:<9} {:<5} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}\n",
+            r["transport"].as_str().unwrap_or(""),
+            r["touch"].as_str().unwrap_or(""),
+            n("size_bytes"),
+            n("p50_ns"),
+            n("p99_ns"),
+            n("p999_ns"),
+            n("max_ns"),
+            n("count")
+        );
+    }
+    out
 }
 
 /// The zenoh rows: `rigloop-bridge bench-latency` (ping here, pong in a second process, over

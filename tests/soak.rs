@@ -26,13 +26,14 @@ fn soak_cmd(ipc: &Path, args: &[&str]) -> Command {
 }
 
 /// The fields every soak.json has (docs/cli.md).
-const FIELDS: [&str; 27] = [
+const FIELDS: [&str; 28] = [
     "status",
     "exit_code",
     "message",
     "soak_dir",
     "started_utc",
     "duration_s",
+    "campaign_limit",
     "elapsed_s",
     "scenarios",
     "parallel",
@@ -55,6 +56,26 @@ const FIELDS: [&str; 27] = [
     "peak_rss_kib",
     "failures",
 ];
+
+/// A soak that ran to its end, in temporary directories kept while it is in scope.
+struct Finished {
+    /// Its soak directory.
+    dir: PathBuf,
+    /// Its exit status, stdout and stderr.
+    output: std::process::Output,
+    _ipc: tempfile::TempDir,
+    _out: tempfile::TempDir,
+}
+
+/// Runs `rigloop soak ARGS --out DIR` to its end, with its own iceoryx2 base directory and a
+/// fresh soak directory.
+fn run_soak(args: &[&str]) -> Finished {
+    let ipc = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("soak");
+    let output = soak_cmd(ipc.path(), args).arg("--out").arg(&dir).output().unwrap();
+    Finished { dir, output, _ipc: ipc, _out: out }
+}
 
 /// Reads `soak.json` of `dir` and checks it has every field and agrees with campaigns.csv.
 fn read_report(dir: &Path) -> Value {
@@ -89,23 +110,22 @@ fn assert_no_shm_of(dir: &Path) {
 
 #[test]
 fn short_soak_passes_and_reports_every_field() {
-    let ipc = tempfile::tempdir().unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let dir = out.path().join("soak");
-    let o = soak_cmd(ipc.path(), &["--duration", "8s", "--json", "--out", dir.to_str().unwrap()]).output().unwrap();
+    // two campaigns, however long the reference or the campaigns take
+    let Finished { dir, output: o, .. } = run_soak(&["--duration", "1h", "--campaigns", "2", "--json"]);
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     let printed: Value = serde_json::from_slice(&o.stdout).expect("--json prints one object");
     let r = read_report(&dir);
     assert_eq!(printed, r, "stdout and soak.json agree");
     assert_eq!(r["status"], "passed");
-    assert!(r["campaigns"].as_u64().unwrap() >= 1, "{r}");
+    assert_eq!(r["campaigns"].as_u64(), Some(2), "--campaigns 2: {r}");
+    assert_eq!(r["campaign_limit"].as_u64(), Some(2), "{r}");
     for k in ["campaigns_failed", "digest_mismatches", "leaked_files", "lost_blocks", "faults_injected"] {
         assert_eq!(r[k].as_u64(), Some(0), "{k}: {r}");
     }
     assert_eq!(r["scenarios"], serde_json::json!(["thesis-2dof-nl"]));
     assert_eq!(r["reference_digests"]["thesis-2dof-nl"].as_str().map(str::len), Some(64));
     assert!(r["drive_latency"]["count"].as_u64().unwrap() > 0, "{r}");
-    // the soak and, with 100 ms samples over 8 s, at least one campaign's processes were sampled
+    // the soak and, with 100 ms samples over two campaigns, at least one campaign's processes were sampled
     assert!(r["peak_rss_kib"]["soak"].as_u64().unwrap() > 0, "{r}");
     assert!(r["peak_rss_kib"].as_object().unwrap().keys().any(|k| k.starts_with("rigloop-")), "{r}");
     let samples = std::fs::read_to_string(dir.join("soak.csv")).unwrap();
@@ -120,33 +140,25 @@ fn short_soak_passes_and_reports_every_field() {
 
 #[test]
 fn parallel_soak_keeps_runs_when_asked() {
-    let ipc = tempfile::tempdir().unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let dir = out.path().join("soak");
-    let o = soak_cmd(
-        ipc.path(),
-        &[
-            "--duration",
-            "3s",
-            "--parallel",
-            "2",
-            "--wait",
-            "event",
-            "--keep-runs",
-            "--quiet",
-            "--out",
-            dir.to_str().unwrap(),
-        ],
-    )
-    .output()
-    .unwrap();
+    let Finished { dir, output: o, .. } = run_soak(&[
+        "--duration",
+        "1h",
+        "--campaigns",
+        "2",
+        "--parallel",
+        "2",
+        "--wait",
+        "event",
+        "--keep-runs",
+        "--quiet",
+    ]);
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     assert!(stderr(&o).is_empty(), "--quiet: {}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.starts_with("soak passed: "), "{text}");
     let r = read_report(&dir);
     let n = r["campaigns"].as_u64().unwrap();
-    assert!(n >= 2, "two started at once: {r}");
+    assert_eq!(n, 2, "--campaigns 2: {r}");
     assert_eq!(r["parallel"], 2);
     let kept = std::fs::read_dir(dir.join("campaigns"))
         .unwrap()
@@ -171,6 +183,7 @@ fn bad_options_exit_2_with_one_sentence() {
         (vec!["--duration", "1.5h"], "--duration '1.5h'"),
         (vec!["--duration", "10s", "--scenario", "no-such-case"], "no-such-case"),
         (vec!["--duration", "10s", "--parallel", "0"], "--parallel"),
+        (vec!["--duration", "10s", "--campaigns", "0"], "--campaigns 0"),
         (vec!["--duration", "10s", "--out", used.to_str().unwrap()], "not empty"),
     ];
     for (args, needle) in cases {
@@ -233,13 +246,7 @@ fn sigint_ends_the_soak_with_130_and_a_report() {
 /// process), every one recovered with the fault-free digest, nothing leaked.
 #[test]
 fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
-    let ipc = tempfile::tempdir().unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let dir = out.path().join("soak");
-    let o =
-        soak_cmd(ipc.path(), &["--duration", "2m", "--inject-random", "1", "--json", "--out", dir.to_str().unwrap()])
-            .output()
-            .unwrap();
+    let Finished { dir, output: o, .. } = run_soak(&["--duration", "2m", "--inject-random", "1", "--json"]);
     let r = read_report(&dir);
     assert_eq!(o.status.code(), Some(0), "{r}\nstderr: {}", stderr(&o));
     assert_eq!(r["inject_random"], 1);
@@ -258,28 +265,13 @@ fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
 fn failed_campaigns_make_the_soak_exit_1_and_are_kept() {
     // every campaign's plant skips response block 5: the estimator reports a sequence gap and
     // the run fails (exit 3), which the soak must count, keep and report
-    let ipc = tempfile::tempdir().unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let dir = out.path().join("soak");
-    let o = soak_cmd(
-        ipc.path(),
-        &[
-            "--duration",
-            "2s",
-            "--json",
-            "--out",
-            dir.to_str().unwrap(),
-            "--run-arg=--test-skip-sequence",
-            "--run-arg=5",
-        ],
-    )
-    .output()
-    .unwrap();
+    let Finished { dir, output: o, .. } =
+        run_soak(&["--duration", "1h", "--campaigns", "2", "--json", "--run-arg=--test-skip-sequence", "--run-arg=5"]);
     assert_eq!(o.status.code(), Some(1), "stderr: {}", stderr(&o));
     let r = read_report(&dir);
     assert_eq!(r["status"], "failed");
     let n = r["campaigns"].as_u64().unwrap();
-    assert!(n >= 1);
+    assert_eq!(n, 2, "--campaigns 2: {r}");
     assert_eq!(r["campaigns_failed"].as_u64(), Some(n), "{r}");
     assert_eq!(r["lost_blocks"].as_u64(), Some(n), "one block lost per campaign: {r}");
     assert_eq!(r["leaked_files"].as_u64(), Some(0), "{r}");

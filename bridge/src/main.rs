@@ -46,20 +46,21 @@ fn host(mut args: Vec<String>) -> Result<(), RemoteError> {
 }
 
 fn bench(mut args: Vec<String>) -> Result<(), RemoteError> {
-    let num = |v: Option<String>, name: &str, default: usize| -> Result<usize, RemoteError> {
+    let usage = |e: rigloop_latency::BenchError| RemoteError::Usage(e.to_string());
+    let count = |v: Option<String>, name: &str, default: usize| -> Result<usize, RemoteError> {
         v.map(|s| s.parse().map_err(|_| RemoteError::Usage(format!("{name} {s} is not a count"))))
             .transpose()
             .map(|v| v.unwrap_or(default))
     };
-    let sizes: Vec<usize> = take(&mut args, "--sizes")?
-        .unwrap_or_else(|| "1024".into())
-        .split(',')
-        .map(|s| s.trim().parse().map_err(|_| RemoteError::Usage(format!("--sizes: {s} is not a byte count"))))
-        .collect::<Result<_, _>>()?;
-    let iterations = num(take(&mut args, "--iterations")?, "--iterations", 10_000)?;
-    let warmup = num(take(&mut args, "--warmup")?, "--warmup", 200)?;
-    let touch = take(&mut args, "--touch")?.unwrap_or_else(|| "full".into());
-    let results = rigloop_bridge::bench::ping(&sizes, iterations, warmup, touch == "full")?;
+    let opts = rigloop_latency::BenchOptions {
+        sizes: rigloop_latency::parse_sizes(&take(&mut args, "--sizes")?.unwrap_or_else(|| "1024".into()))
+            .map_err(usage)?,
+        iterations: count(take(&mut args, "--iterations")?, "--iterations", 10_000)?,
+        warmup: count(take(&mut args, "--warmup")?, "--warmup", 200)?,
+        touch: take(&mut args, "--touch")?.unwrap_or_else(|| "full".into()).parse().map_err(usage)?,
+        ..rigloop_latency::BenchOptions::default()
+    };
+    let results = rigloop_bridge::bench::ping(&opts)?;
     println!("{}", serde_json::json!({ "results": results }));
     Ok(())
 }

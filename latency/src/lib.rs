@@ -7,6 +7,13 @@
 //! binary with a hidden subcommand; that subcommand parses [`PongArgs::from_args`] and calls
 //! [`run_pong`]. [`latency_in_threads`] runs the pong side on a thread instead (for tests).
 //! Both sides busy-poll ([`WaitMode::Spin`]).
+//!
+//! With the cargo feature `zenoh` (only `rigloop-bridge` enables it, so the `rigloop`
+//! orchestrator does not link Zenoh) the [`zenoh`] module adds the same ping-pong over a Zenoh
+//! session.
+
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
 use std::hint::black_box;
 use std::io::{Read, Write};
@@ -16,6 +23,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
+use rigloop_rundir::TimingStats;
 use serde::Serialize;
 
 use rigloop_runtime::{cleanup, root_dir_for, BlockHeader, Channel, IpcError, RunIpc, ServiceSpec, WaitMode};
@@ -44,7 +52,7 @@ pub fn request_stop() {
     STOP.store(true, std::sync::atomic::Ordering::SeqCst);
 }
 
-fn check_stop() -> Result<()> {
+pub(crate) fn check_stop() -> Result<()> {
     if STOP.load(std::sync::atomic::Ordering::Relaxed) {
         Err(BenchError::Interrupted)
     } else {
@@ -59,7 +67,7 @@ pub type Result<T, E = BenchError> = std::result::Result<T, E>;
 const PEER_TIMEOUT: Duration = Duration::from_secs(10);
 const PING: Channel = Channel::Other("bench-ping");
 const PONG: Channel = Channel::Other("bench-pong");
-const HEADER_BYTES: usize = std::mem::size_of::<BlockHeader>();
+pub(crate) const HEADER_BYTES: usize = std::mem::size_of::<BlockHeader>();
 
 /// Whether the benchmark touches the payload (`--touch`, `docs/cli.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -111,25 +119,20 @@ impl Transport {
     }
 }
 
-/// One row of `bench latency --json`: one-way latency percentiles in ns.
+/// One row of `bench latency --json`: `transport`, `touch`, `size_bytes` and the one-way
+/// latency percentiles in ns (`p50_ns`, `p99_ns`, `p999_ns`, `max_ns`, and `count`, the measured
+/// round trips).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct LatencyResult {
-    /// `iceoryx2` or `uds`.
+    /// `iceoryx2`, `uds` or `zenoh`.
     pub transport: &'static str,
     /// Payload touch mode.
     pub touch: Touch,
     /// Payload size in bytes (the `f64` samples; the 72-byte header comes on top).
     pub size_bytes: usize,
-    /// Median one-way latency.
-    pub p50_ns: u64,
-    /// 99th percentile.
-    pub p99_ns: u64,
-    /// 99.9th percentile.
-    pub p999_ns: u64,
-    /// Largest observed.
-    pub max_ns: u64,
-    /// Number of measured round trips.
-    pub count: u64,
+    /// One-way latency over the measured round trips.
+    #[serde(flatten)]
+    pub latency: TimingStats,
 }
 
 /// Options of `bench latency`.
@@ -273,7 +276,7 @@ impl PongArgs {
 /// A plain store per value with no dependency between values, so its cost is the memory traffic
 /// (it vectorises); identical for both transports.
 #[inline]
-fn write_all_values(s: &mut [f64], i: usize) {
+pub(crate) fn write_all_values(s: &mut [f64], i: usize) {
     let base = (i as u64) << 32;
     for (j, v) in s.iter_mut().enumerate() {
         *v = f64::from_bits(base | j as u64);
@@ -290,7 +293,7 @@ const TOUCH_LANES: usize = 8;
 /// so the touched figure shows the transport rather than this loop. The same code reads both
 /// transports' payloads.
 #[inline]
-fn read_all_values(s: &[f64]) -> u64 {
+pub(crate) fn read_all_values(s: &[f64]) -> u64 {
     let mut acc = [0u64; TOUCH_LANES];
     let chunks = s.chunks_exact(TOUCH_LANES);
     let tail = chunks.remainder();
@@ -306,12 +309,12 @@ fn read_all_values(s: &[f64]) -> u64 {
     out
 }
 
-fn f64s_for(size_bytes: usize) -> usize {
+pub(crate) fn f64s_for(size_bytes: usize) -> usize {
     (size_bytes / 8).max(1)
 }
 
 /// Views f64s as bytes (for the socket copy).
-fn as_bytes(v: &[f64]) -> &[u8] {
+pub(crate) fn as_bytes(v: &[f64]) -> &[u8] {
     // SAFETY: u8 has alignment 1 and the length covers exactly the f64 storage.
     unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) }
 }
@@ -415,6 +418,21 @@ impl Pong {
         }
     }
 
+    /// The ping side's histogram once the pong side finished too; on a ping failure the pong
+    /// side is killed and the failure returned.
+    fn settle(self, measured: Result<Histogram<u64>>) -> Result<Histogram<u64>> {
+        match measured {
+            Ok(hist) => {
+                self.finish()?;
+                Ok(hist)
+            }
+            Err(e) => {
+                self.kill();
+                Err(e)
+            }
+        }
+    }
+
     fn kill(self) {
         match self {
             Pong::Process(mut child) => {
@@ -426,36 +444,50 @@ impl Pong {
     }
 }
 
-fn new_histogram() -> Result<Histogram<u64>> {
+pub(crate) fn new_histogram() -> Result<Histogram<u64>> {
     Histogram::new_with_bounds(1, 3_600_000_000_000, 3).map_err(|e| BenchError::Failed(format!("histogram: {e}")))
 }
 
-fn result_of(transport: Transport, touch: Touch, size_bytes: usize, h: &Histogram<u64>) -> LatencyResult {
-    LatencyResult {
-        transport: transport.as_str(),
-        touch,
-        size_bytes,
-        p50_ns: h.value_at_quantile(0.5),
-        p99_ns: h.value_at_quantile(0.99),
-        p999_ns: h.value_at_quantile(0.999),
-        max_ns: h.max(),
-        count: h.len(),
-    }
+pub(crate) fn result_of(transport: &'static str, touch: Touch, size_bytes: usize, h: &Histogram<u64>) -> LatencyResult {
+    LatencyResult { transport, touch, size_bytes, latency: TimingStats::of(h) }
 }
 
-fn record(h: &mut Histogram<u64>, round_trip: Duration) {
+/// Records one round trip as its one-way half.
+pub(crate) fn record(h: &mut Histogram<u64>, round_trip: Duration) {
     let one_way = (round_trip.as_nanos() / 2).max(1) as u64;
     h.saturating_record(one_way);
 }
 
-fn ping_iceoryx2(
+/// Starts the pong side of a leg (called with the leg's [`PongArgs`]).
+type StartPong<'a> = dyn FnMut(PongArgs) -> Result<Pong> + 'a;
+
+/// One leg of a round: `iterations` measured round trips (after the warm-up) of `transport` at
+/// payload `size`, in a run id of its own whose shared memory and socket directory are removed
+/// afterwards however the leg ends.
+fn leg(
+    transport: Transport,
     opts: &BenchOptions,
     size: usize,
     iterations: usize,
-    start: &mut dyn FnMut(PongArgs) -> Result<Pong>,
+    start: &mut StartPong<'_>,
 ) -> Result<Histogram<u64>> {
     let run_id = RunIpc::fresh_run_id();
-    let result = (|| {
+    let result = match transport {
+        Transport::Iceoryx2 => ping_iceoryx2(run_id, opts, size, iterations, start),
+        Transport::Uds => ping_uds(run_id, opts, size, iterations, start),
+    };
+    cleanup(run_id)?;
+    result
+}
+
+fn ping_iceoryx2(
+    run_id: u64,
+    opts: &BenchOptions,
+    size: usize,
+    iterations: usize,
+    start: &mut StartPong<'_>,
+) -> Result<Histogram<u64>> {
+    {
         let run = RunIpc::new(run_id, "bench-ping")?;
         let spec = spec_for(size);
         let mut publisher = run.publisher(PING, spec)?;
@@ -505,30 +537,19 @@ fn ping_iceoryx2(
         })();
         drop(sub);
         drop(publisher);
-        match measured {
-            Ok(hist) => {
-                pong.finish()?;
-                Ok(hist)
-            }
-            Err(e) => {
-                pong.kill();
-                Err(e)
-            }
-        }
-    })();
-    cleanup(run_id)?;
-    result
+        pong.settle(measured)
+    }
 }
 
 fn ping_uds(
+    run_id: u64,
     opts: &BenchOptions,
     size: usize,
     iterations: usize,
-    start: &mut dyn FnMut(PongArgs) -> Result<Pong>,
+    start: &mut StartPong<'_>,
 ) -> Result<Histogram<u64>> {
-    let run_id = RunIpc::fresh_run_id();
     let dir = root_dir_for(run_id);
-    let result = (|| {
+    {
         std::fs::create_dir_all(&dir).map_err(io("creating the socket directory"))?;
         let socket = dir.join("bench.sock");
         let listener = UnixListener::bind(&socket).map_err(io("binding the socket"))?;
@@ -583,22 +604,11 @@ fn ping_uds(
             black_box(sink);
             Ok(hist)
         })();
-        match measured {
-            Ok(hist) => {
-                pong.finish()?;
-                Ok(hist)
-            }
-            Err(e) => {
-                pong.kill();
-                Err(e)
-            }
-        }
-    })();
-    cleanup(run_id)?;
-    result
+        pong.settle(measured)
+    }
 }
 
-fn run_all(opts: &BenchOptions, start: &mut dyn FnMut(PongArgs) -> Result<Pong>) -> Result<Vec<LatencyResult>> {
+fn run_all(opts: &BenchOptions, start: &mut StartPong<'_>) -> Result<Vec<LatencyResult>> {
     if opts.iterations == 0 {
         return Err(BenchError::Failed("--iterations must be at least 1".into()));
     }
@@ -621,15 +631,12 @@ fn run_all(opts: &BenchOptions, start: &mut dyn FnMut(PongArgs) -> Result<Pong>)
             for k in 0..n {
                 check_stop()?;
                 let t = if round % 2 == 0 { k } else { n - 1 - k };
-                let h = match opts.transports[t] {
-                    Transport::Iceoryx2 => ping_iceoryx2(opts, size, iterations, start)?,
-                    Transport::Uds => ping_uds(opts, size, iterations, start)?,
-                };
+                let h = leg(opts.transports[t], opts, size, iterations, start)?;
                 hists[t].add(&h).map_err(|e| BenchError::Failed(format!("histogram: {e}")))?;
             }
         }
         for (t, h) in opts.transports.iter().zip(&hists) {
-            out.push(result_of(*t, opts.touch, size, h));
+            out.push(result_of(t.as_str(), opts.touch, size, h));
         }
     }
     Ok(out)
@@ -689,8 +696,9 @@ mod tests {
         assert_eq!(results[0].transport, "iceoryx2");
         assert_eq!(results[1].transport, "uds");
         for r in &results {
-            assert_eq!(r.count, 50);
-            assert!(r.p50_ns <= r.p99_ns && r.p99_ns <= r.p999_ns && r.p999_ns <= r.max_ns);
+            let l = r.latency;
+            assert_eq!(l.count, 50);
+            assert!(l.p50_ns <= l.p99_ns && l.p99_ns <= l.p999_ns && l.p999_ns <= l.max_ns);
         }
     }
 
@@ -706,10 +714,28 @@ mod tests {
         };
         let r = latency_in_threads(&opts).expect("bench");
         assert_eq!(r.len(), 1);
-        assert_eq!((r[0].transport, r[0].count), ("uds", 7));
+        assert_eq!((r[0].transport, r[0].latency.count), ("uds", 7));
         let opts = BenchOptions { transports: parse_transports("uds,iceoryx2").unwrap(), ..opts };
         let r = latency_in_threads(&opts).expect("bench");
-        assert_eq!(r.iter().map(|r| (r.transport, r.count)).collect::<Vec<_>>(), [("uds", 7), ("iceoryx2", 7)]);
+        assert_eq!(r.iter().map(|r| (r.transport, r.latency.count)).collect::<Vec<_>>(), [("uds", 7), ("iceoryx2", 7)]);
+    }
+
+    #[test]
+    fn rows_keep_their_json_field_names() {
+        let opts = BenchOptions { sizes: vec![64], iterations: 3, warmup: 0, rounds: 1, ..Default::default() };
+        let h = {
+            let mut h = new_histogram().unwrap();
+            h.record(100).unwrap();
+            h
+        };
+        let row = serde_json::to_value(result_of("uds", opts.touch, 64, &h)).unwrap();
+        let mut keys: Vec<&str> = row.as_object().unwrap().keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        assert_eq!(keys, ["count", "max_ns", "p50_ns", "p999_ns", "p99_ns", "size_bytes", "touch", "transport"]);
+        assert_eq!(
+            (row["transport"].as_str(), row["touch"].as_str(), row["count"].as_u64()),
+            (Some("uds"), Some("full"), Some(1))
+        );
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! the seeded random fault schedule of each campaign. Pure functions, so a schedule can be
 //! reproduced from its seed and checked in tests.
 
+use rigloop_launch::{FaultAction, FaultSpec, Role};
 use rigloop_scenario::rng::SplitMix64;
 use std::time::Duration;
 
@@ -47,51 +48,28 @@ pub fn parse_duration(text: &str) -> Result<Duration, String> {
     Ok(Duration::from_secs(total))
 }
 
-/// A pipeline process a fault can hit.
-pub const FAULT_PROCESSES: [&str; 3] = ["plant", "estimator", "recorder"];
-/// What a fault does to it: SIGKILL (a crash) or SIGSTOP (a frozen process).
-pub const FAULT_KINDS: [&str; 2] = ["kill", "stall"];
-
-/// One fault to inject into a campaign: `<kind>-<process>@cycle=N,block=M`, the argument of
-/// `rigloop run --inject`. Cycle 0 is the identification.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Fault {
-    /// `kill` or `stall`.
-    pub kind: &'static str,
-    /// `plant`, `estimator` or `recorder`.
-    pub process: &'static str,
-    /// Drive cycle (0 = during identification).
-    pub cycle: u32,
-    /// Block within the cycle.
-    pub block: u32,
-}
-
-impl Fault {
-    /// The `--inject` argument for this fault.
-    pub fn spec(&self) -> String {
-        format!("{}-{}@cycle={},block={}", self.kind, self.process, self.cycle, self.block)
-    }
-}
+/// What a random fault does: SIGKILL (a crash) or SIGSTOP (a frozen process), drawn in this order.
+const FAULT_ACTIONS: [FaultAction; 2] = [FaultAction::Kill, FaultAction::Stall];
 
 /// The faults of campaign `index` of a soak seeded with `seed`: 0, 1 or 2 faults (equally
 /// likely), each a random kind and process at a random point inside the campaign, cycles
 /// `0..=cycles` (0 = identification; `cycles` the number of drive cycles the fault-free campaign
 /// plays) and blocks `0..blocks_per_cycle`. No two faults of a campaign hit the same process at
 /// the same point. Depends only on its arguments.
-pub fn fault_schedule(seed: u64, index: u64, cycles: u32, blocks_per_cycle: u32) -> Vec<Fault> {
+pub fn fault_schedule(seed: u64, index: u64, cycles: u32, blocks_per_cycle: u32) -> Vec<FaultSpec> {
     let mut rng = SplitMix64(seed ^ index.wrapping_mul(0xd6e8_feb8_6659_fd93));
     // discard one output so that seed 0, index 0 does not start from the all-zero state
     rng.next_u64();
     let n = rng.below(3) as usize;
-    let mut faults: Vec<Fault> = Vec::with_capacity(n);
+    let mut faults: Vec<FaultSpec> = Vec::with_capacity(n);
     while faults.len() < n {
-        let f = Fault {
-            kind: FAULT_KINDS[rng.below(FAULT_KINDS.len() as u64) as usize],
-            process: FAULT_PROCESSES[rng.below(FAULT_PROCESSES.len() as u64) as usize],
+        let f = FaultSpec {
+            action: FAULT_ACTIONS[rng.below(FAULT_ACTIONS.len() as u64) as usize],
+            target: Role::ALL[rng.below(Role::ALL.len() as u64) as usize],
             cycle: rng.below(u64::from(cycles) + 1) as u32,
-            block: rng.below(u64::from(blocks_per_cycle.max(1))) as u32,
+            block: Some(rng.below(u64::from(blocks_per_cycle.max(1))) as u32),
         };
-        if !faults.iter().any(|g| g.process == f.process && g.cycle == f.cycle && g.block == f.block) {
+        if !faults.iter().any(|g| g.target == f.target && g.cycle == f.cycle && g.block == f.block) {
             faults.push(f);
         }
     }
@@ -124,8 +102,9 @@ mod tests {
             assert!(a.len() <= 2);
             counts[a.len()] += 1;
             for f in &a {
-                assert!(f.cycle <= 5 && f.block < 4, "{f:?}");
-                assert!(f.spec().starts_with(&format!("{}-{}@cycle=", f.kind, f.process)));
+                assert!(f.cycle <= 5 && f.block_index() < 4 && f.block.is_some(), "{f:?}");
+                // the `--inject` argument it becomes parses back to the same fault
+                assert_eq!(f.to_string().parse::<FaultSpec>().as_ref(), Ok(f));
             }
         }
         // every count of faults occurs, and another seed gives another schedule

@@ -1,11 +1,11 @@
 //! The soak's figures, kept in constant memory however long it runs: least-squares slopes
 //! accumulated point by point (resident memory and open files against time), and the drive
-//! latency of every campaign merged into one HdrHistogram from the campaigns' interval logs.
+//! latency of every campaign merged into one HdrHistogram from the campaigns' interval logs (its
+//! percentiles are [`rigloop_rundir::TimingStats`], the one percentile type).
 
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::Histogram;
-use serde::Serialize;
 use std::path::Path;
 
 /// An ordinary least-squares line `y = a + b x` fitted to points added one at a time (sums
@@ -47,35 +47,6 @@ impl Regression {
     }
 }
 
-/// Percentiles of a latency distribution, nanoseconds (the shape of the summary's `timing`
-/// entries).
-#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
-pub struct Latency {
-    /// Recorded values.
-    pub count: u64,
-    /// Median.
-    pub p50_ns: u64,
-    /// 99th percentile.
-    pub p99_ns: u64,
-    /// 99.9th percentile.
-    pub p999_ns: u64,
-    /// Largest value.
-    pub max_ns: u64,
-}
-
-impl Latency {
-    /// The percentiles of `h` (`None` when it is empty).
-    pub fn of(h: &Histogram<u64>) -> Option<Latency> {
-        (!h.is_empty()).then(|| Latency {
-            count: h.len(),
-            p50_ns: h.value_at_quantile(0.50),
-            p99_ns: h.value_at_quantile(0.99),
-            p999_ns: h.value_at_quantile(0.999),
-            max_ns: h.max(),
-        })
-    }
-}
-
 /// A histogram with the recorder's range (1 ns to one hour, 3 significant digits), so the
 /// campaigns' histograms add into it without resizing.
 pub fn latency_histogram() -> Histogram<u64> {
@@ -111,6 +82,7 @@ pub fn add_hlog(path: &Path, tag: &str, into: &mut Histogram<u64>) -> Result<u64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rigloop_rundir::TimingStats;
 
     #[test]
     fn slope_of_a_line_and_of_noise() {
@@ -137,11 +109,11 @@ mod tests {
     #[test]
     fn percentiles() {
         let mut h = latency_histogram();
-        assert_eq!(Latency::of(&h), None);
+        assert_eq!(TimingStats::of_recorded(&h), None);
         for v in 1..=1000u64 {
             h.record(v * 1000).unwrap();
         }
-        let l = Latency::of(&h).unwrap();
+        let l = TimingStats::of_recorded(&h).unwrap();
         assert_eq!(l.count, 1000);
         assert!((499_000..=501_000).contains(&l.p50_ns), "{l:?}");
         assert!(l.p999_ns <= l.max_ns && l.max_ns >= 999_000);

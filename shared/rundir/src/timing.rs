@@ -1,11 +1,16 @@
 //! The timing figures of a pipeline run: percentiles per histogram (the summary's `timing`
 //! entries) and the recorder's report to the supervisor (`pipeline/timing.json`).
+//!
+//! [`TimingStats`] is rigloop's one percentile type: the summary's `timing` entries, the soak's
+//! `drive_latency` and the rows of `bench latency` (flattened beside transport, touch and size)
+//! are all this struct, so their field names (`count`, `p50_ns`, `p99_ns`, `p999_ns`, `max_ns`)
+//! are one contract.
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Percentiles of one timing histogram, nanoseconds.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 pub struct TimingStats {
     /// Recorded values.
     pub count: u64,
@@ -29,6 +34,12 @@ impl TimingStats {
             p999_ns: h.value_at_quantile(0.999),
             max_ns: h.max(),
         }
+    }
+
+    /// The percentiles of a histogram that recorded anything; `None` for an empty one (whose
+    /// percentiles would read as zeros).
+    pub fn of_recorded(h: &hdrhistogram::Histogram<u64>) -> Option<TimingStats> {
+        (!h.is_empty()).then(|| TimingStats::of(h))
     }
 }
 
