@@ -1,41 +1,12 @@
 //! The command line end to end: scenarios, validate, solo's JSON and run directory, bad input
 //! (exit 2, one sentence naming the key), determinism, measured targets, convert and report.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn rigloop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigloop")).args(args).output().expect("rigloop runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigloop-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("stdout is not one JSON object ({e}): {}", String::from_utf8_lossy(&out.stdout)))
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn solo(args: &[&str], dir: &Path) -> (Output, serde_json::Value) {
-    let mut a = vec!["solo", "--json", "--quiet", "--out", dir.to_str().unwrap()];
-    a.extend_from_slice(args);
-    let out = rigloop(&a);
-    assert!(out.status.code().is_some_and(|c| c == 0 || c == 1), "exit {:?}: {}", out.status.code(), stderr(&out));
-    let j = json(&out);
-    (out, j)
-}
+mod support;
+use support::{json, output, solo_output as solo, stderr, swap_channel_columns, tmp};
 
 #[test]
 fn scenarios_lists_every_thesis_case_and_show_round_trips() {
-    let out = rigloop(&["scenarios"]);
+    let out = output(&["scenarios"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     let names: Vec<&str> = text.lines().filter_map(|l| l.split_whitespace().next()).collect();
@@ -45,11 +16,11 @@ fn scenarios_lists_every_thesis_case_and_show_round_trips() {
     assert_eq!(names.iter().filter(|n| n.starts_with("thesis-")).count(), 14);
     let d = tmp("show");
     for n in names {
-        let out = rigloop(&["scenarios", "--show", n]);
+        let out = output(&["scenarios", "--show", n]);
         assert!(out.status.success());
         let f = d.join(format!("{n}.toml"));
         std::fs::write(&f, &out.stdout).unwrap();
-        let v = rigloop(&["validate", f.to_str().unwrap()]);
+        let v = output(&["validate", f.to_str().unwrap()]);
         assert!(v.status.success(), "{n}: {}", stderr(&v));
     }
 }
@@ -100,13 +71,9 @@ fn same_scenario_same_digest_and_overrides_change_it() {
     assert_ne!(a["drive_digest"], c["drive_digest"]);
 }
 
+/// `rigloop ARGS` must be refused: exit 2 and one sentence naming `names`.
 fn expect_bad(args: &[&str], names: &str) {
-    let out = rigloop(args);
-    let err = stderr(&out);
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{args:?}: {err}");
-    assert!(err.contains(names), "{args:?}: stderr does not name {names:?}: {err}");
-    assert_eq!(err.trim().lines().count(), 1, "{args:?}: more than one line: {err}");
+    support::expect_bad(&output(args), &[names]);
 }
 
 #[test]
@@ -182,36 +149,42 @@ fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
     let first = tmp("measured-src");
     let (_, a) = solo(&["--scenario", "thesis-2dof-nl"], &first);
     assert_eq!(a["status"], "converged");
+    assert!(a["target_channels"].is_null(), "a simulated target has no channel mapping: {a}");
     let target = first.join("target.rsp");
     let second = tmp("measured");
     let (out, b) = solo(&["--scenario", "thesis-2dof-nl", "--target", target.to_str().unwrap()], &second);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(b["status"], "converged");
     assert!(b["clean_error_pct"].is_null() && b["force_error_pct"].is_null());
+    // The RPC-III file names its channels after the outputs: matched by name, in output order.
+    let by_name = serde_json::json!({ "mapped_by": "name", "columns": ["z", "zu"], "unused": [] });
+    assert_eq!(b["target_channels"], by_name, "{b}");
     // drive.drv reads back through convert, with the expected sample count.
     let csv = second.join("drive.csv");
-    let conv = rigloop(&["convert", second.join("drive.drv").to_str().unwrap(), csv.to_str().unwrap()]);
+    let conv = output(&["convert", second.join("drive.drv").to_str().unwrap(), csv.to_str().unwrap()]);
     assert!(conv.status.success(), "{}", stderr(&conv));
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 1001);
     assert!(text.lines().next().unwrap().contains('f'));
-    // A CSV target with named columns in another order is matched by name.
+    // The target as CSV, its columns in the file's order (time, z, zu) and swapped (time, zu, z).
     let tcsv = second.join("target.csv");
-    assert!(rigloop(&["convert", target.to_str().unwrap(), tcsv.to_str().unwrap()]).status.success());
-    let t = std::fs::read_to_string(&tcsv).unwrap();
-    let swapped: String = t
-        .lines()
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            format!("{},{},{}\n", c[0], c[2], c[1])
-        })
-        .collect();
+    assert!(output(&["convert", target.to_str().unwrap(), tcsv.to_str().unwrap()]).status.success());
+    let in_order = std::fs::read_to_string(&tcsv).unwrap();
+    assert!(in_order.starts_with("time,z,zu\n"), "{}", in_order.lines().next().unwrap_or(""));
     let sw = second.join("swapped.csv");
-    std::fs::write(&sw, swapped).unwrap();
-    let third = tmp("measured-csv");
-    let (out, c) = solo(&["--scenario", "thesis-2dof-nl", "--target", sw.to_str().unwrap()], &third);
+    std::fs::write(&sw, swap_channel_columns(&in_order)).unwrap();
+    let (out, c) = solo(&["--scenario", "thesis-2dof-nl", "--target", tcsv.to_str().unwrap()], &tmp("measured-csv"));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    assert_eq!(c["status"], "converged");
+    assert_eq!(c["target_channels"], by_name, "{c}");
+    // Swapped columns with the right names are matched by name: `z` still takes the file's
+    // third column (by order it would take `zu`'s), so the mapping and the drive are those of
+    // the file in order.
+    let (out, d) = solo(&["--scenario", "thesis-2dof-nl", "--target", sw.to_str().unwrap()], &tmp("measured-swapped"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(d["status"], "converged");
+    assert_eq!(d["target_channels"], by_name, "the swapped file is not matched by name: {d}");
+    assert_eq!(d["drive_digest"], c["drive_digest"], "the swapped file drives differently from the file in order");
+    assert_eq!(d["iterations"], c["iterations"]);
 }
 
 #[test]
@@ -219,7 +192,7 @@ fn report_regenerates_plots() {
     let d = tmp("report");
     solo(&["--scenario", "thesis-4dof-lin"], &d);
     std::fs::remove_dir_all(d.join("plots")).unwrap();
-    let out = rigloop(&["report", d.to_str().unwrap()]);
+    let out = output(&["report", d.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     for f in [
         "convergence.svg",
@@ -232,7 +205,7 @@ fn report_regenerates_plots() {
         let text = std::fs::read_to_string(d.join("plots").join(f)).unwrap_or_else(|_| panic!("{f} missing"));
         assert!(text.trim_start().starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{f} is not SVG");
     }
-    let bad = rigloop(&["report", d.join("nope").to_str().unwrap()]);
+    let bad = output(&["report", d.join("nope").to_str().unwrap()]);
     assert_eq!(bad.status.code(), Some(2));
 }
 
@@ -243,7 +216,7 @@ fn convert_needs_a_sample_interval_for_csv_without_time() {
     std::fs::write(&csv, "front,rear\n1.0,2.0\n3.0,4.0\n").unwrap();
     let rsp = d.join("a.rsp");
     expect_bad(&["convert", csv.to_str().unwrap(), rsp.to_str().unwrap()], "a.csv");
-    let out = rigloop(&["convert", csv.to_str().unwrap(), rsp.to_str().unwrap(), "--dt", "0.01"]);
+    let out = output(&["convert", csv.to_str().unwrap(), rsp.to_str().unwrap(), "--dt", "0.01"]);
     assert!(out.status.success(), "{}", stderr(&out));
     expect_bad(&["convert", csv.to_str().unwrap(), d.join("a.xyz").to_str().unwrap(), "--dt", "0.01"], "xyz");
 }
@@ -254,7 +227,7 @@ fn scenario_file_target_is_relative_to_the_scenario_and_checks_dt() {
     solo(&["--scenario", "thesis-2dof-lin"], &src);
     let d = tmp("file-target");
     std::fs::copy(src.join("target.rsp"), d.join("road.rsp")).unwrap();
-    let show = rigloop(&["scenarios", "--show", "thesis-2dof-lin"]);
+    let show = output(&["scenarios", "--show", "thesis-2dof-lin"]);
     let base = String::from_utf8_lossy(&show.stdout)
         .replace("source = \"simulated\"", "source = \"file\"\nfile = \"road.rsp\"");
     let good = d.join("good.toml");
@@ -270,13 +243,13 @@ fn scenario_file_target_is_relative_to_the_scenario_and_checks_dt() {
 #[test]
 fn the_law_is_a_scenario_key_shown_reported_and_checked() {
     for name in ["thesis-2dof-lin", "thesis-4dof-nl", "full-car-nl"] {
-        let out = rigloop(&["scenarios", "--show", name]);
+        let out = output(&["scenarios", "--show", name]);
         assert!(String::from_utf8_lossy(&out.stdout).contains("law = \"fixed-frf\""), "{name} does not show its law");
     }
     let d = tmp("law");
     let (_, j) = solo(&["--scenario", "thesis-2dof-lin", "--set", "iteration.law=\"fixed-frf\""], &d);
     assert_eq!(j["law"], "fixed-frf");
-    let out = rigloop(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.law=\"newton\"", "--quiet"]);
+    let out = output(&["solo", "--scenario", "thesis-2dof-lin", "--set", "iteration.law=\"newton\"", "--quiet"]);
     assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
     assert!(err.contains("iteration.law") && err.contains("newton") && err.contains("fixed-frf"), "{err}");
@@ -287,7 +260,7 @@ fn the_law_is_a_scenario_key_shown_reported_and_checked() {
 fn compare_runs_every_law_side_by_side_and_auto_is_the_default_law() {
     let dir = tmp("compare");
     let d = dir.to_str().unwrap();
-    let out = rigloop(&[
+    let out = output(&[
         "compare",
         "--scenario",
         "thesis-2dof-lin",
@@ -311,7 +284,7 @@ fn compare_runs_every_law_side_by_side_and_auto_is_the_default_law() {
     // A scenario that sets no law runs the product default (its own, fresh run directory:
     // a non-empty --out is refused).
     let solo_dir = dir.join("solo");
-    let out = rigloop(&[
+    let out = output(&[
         "solo",
         "--scenario",
         "thesis-2dof-lin",
@@ -339,7 +312,7 @@ fn restoring_force_structure_is_checked_naming_the_key() {
         for s in &sets {
             args.extend(["--set", s]);
         }
-        let out = rigloop(&args);
+        let out = output(&args);
         assert_eq!(out.status.code(), Some(2), "{sets:?}");
         let err = stderr(&out);
         assert!(err.contains("iteration.structure") && err.contains(says), "{sets:?}: {err}");
@@ -347,7 +320,7 @@ fn restoring_force_structure_is_checked_naming_the_key() {
     }
     // a lumped one-input, one-output structure on the two-output quarter car
     let out =
-        rigloop(&["solo", "--scenario", "thesis-2dof-nl", "--quiet", "--set", "iteration.structure=\"sdof-cubic\""]);
+        output(&["solo", "--scenario", "thesis-2dof-nl", "--quiet", "--set", "iteration.structure=\"sdof-cubic\""]);
     assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
     assert!(err.contains("iteration.structure") && err.contains("2 outputs"), "{err}");

@@ -8,12 +8,11 @@
 //! The scenario is thesis-2dof-lin with blocks of 50 samples (0.5 s at dt = 0.01), so the stall
 //! deadline is its 5 s floor; event waits keep the parallel tests from spinning on 2 cores.
 
-use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 mod support;
-use support::{rigloop, run_id, shm_of, stderr};
+use support::{convergence_rows, rigloop, run_id, shm_of, stderr};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0xfa17;
@@ -67,12 +66,6 @@ fn run_with_options(specs: &[&str], options: &[&str]) -> Faulted {
     let left: Vec<_> = std::fs::read_dir(base.path()).unwrap().flatten().map(|e| e.file_name()).collect();
     assert!(left.is_empty(), "the iceoryx2 base directory holds {left:?}");
     Faulted { output, out }
-}
-
-fn convergence_rows(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("convergence.csv"))
-        .map(|t| t.lines().skip(1).filter(|l| !l.is_empty()).count())
-        .unwrap_or(0)
 }
 
 /// Runs with `specs`, expects the fault-free digest and one recovered, injected fault per spec

@@ -7,12 +7,10 @@ use base64::Engine as _;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use hdrhistogram::serialization::Deserializer;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::process::Command;
 
-fn rigloop() -> PathBuf {
-    PathBuf::from(env!("CARGO_BIN_EXE_rigloop"))
-}
+mod support;
+use support::{assert_finished, json, rigloop};
 
 /// Per tag: (number of intervals, summed count); plus the interval start times in log order.
 fn read_log(bytes: &[u8]) -> (BTreeMap<String, (usize, u64)>, Vec<f64>) {
@@ -53,13 +51,8 @@ fn check_run(mode: &[&str]) {
         .env("RIGLOOP_HLOG_INTERVAL_MS", "20")
         .output()
         .unwrap();
-    assert!(
-        o.status.code() == Some(0) || o.status.code() == Some(1),
-        "run failed ({:?}): {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("summary JSON");
+    assert_finished(&o, "run");
+    let summary = json(&o);
     let bytes = std::fs::read(out.join("histograms/timing.hlog")).expect("timing.hlog");
     let (per_tag, starts) = read_log(&bytes);
     assert!(!starts.is_empty(), "the log holds no interval");

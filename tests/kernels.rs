@@ -8,7 +8,7 @@
 use std::process::Command;
 
 mod support;
-use support::{json, rigloop, stderr};
+use support::{assert_finished, json, rigloop};
 
 const PORTABLE_ENV: &str = "RIGLOOP_PORTABLE_KERNELS";
 
@@ -22,7 +22,7 @@ fn digest(scenario: &str, portable: bool) -> serde_json::Value {
         c.env_remove(PORTABLE_ENV);
     }
     let o = c.output().unwrap();
-    assert!(matches!(o.status.code(), Some(0 | 1)), "{scenario}: {}", stderr(&o));
+    assert_finished(&o, scenario);
     let j = json(&o);
     assert_eq!(j["law"], "fixed-frf", "{scenario} no longer runs the packed fixed-FRF law");
     let d = j["drive_digest"].clone();

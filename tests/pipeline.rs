@@ -4,10 +4,13 @@
 
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod support;
-use support::{child_pid, default_ipc_root, json, leftovers, rigloop, run_id};
+use support::{
+    absent_run_id, assert_finished, child_pid, default_ipc_root, ipc_dir_of, json, leftovers, rigloop, run_id, shm_of,
+    signal, stderr, survivors, wait_for, wait_for_some,
+};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0x7e57;
@@ -26,26 +29,23 @@ fn command(id: u64, args: &[&str], out: &Path) -> Command {
 fn solo_digest(scenario: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let o = command(0, &["solo", "--scenario", scenario], dir.path()).output().unwrap();
-    assert!(
-        o.status.code() == Some(0) || o.status.code() == Some(1),
-        "solo failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_finished(&o, "solo");
     json(&o)["drive_digest"].as_str().unwrap().to_string()
 }
 
 fn run_ok(scenario: &str, extra: &[&str]) -> serde_json::Value {
-    let dir = tempfile::tempdir().unwrap();
-    let id = run_id(RUN_ID_TAG);
     let mut args = vec!["run", "--scenario", scenario];
     args.extend_from_slice(extra);
-    let o = command(id, &args, dir.path()).output().unwrap();
-    assert!(
-        o.status.code() == Some(0) || o.status.code() == Some(1),
-        "run {extra:?} failed ({:?}): {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
+    run_args_ok(&args)
+}
+
+/// `rigloop ARGS` (a `run`) that must finish with three processes, a complete run directory
+/// and nothing of it left in shared memory.
+fn run_args_ok(args: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let id = run_id(RUN_ID_TAG);
+    let o = command(id, args, dir.path()).output().unwrap();
+    assert_finished(&o, &format!("{args:?}"));
     assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the run");
     let j = json(&o);
     assert_eq!(j["processes"], 3);
@@ -66,26 +66,26 @@ fn check_timing(j: &serde_json::Value, paced: bool) {
     }
 }
 
-#[test]
-fn quarter_car_run_equals_solo_in_every_mode() {
-    let solo = solo_digest("thesis-2dof-nl");
-    let free = run_ok("thesis-2dof-nl", &["--mode", "free", "--wait", "spin"]);
+/// `scenario` run free with spin waits and paced at `pace` times real time with event waits:
+/// both give solo's drive and a full timing summary.
+fn run_equals_solo_in_every_mode(scenario: &str, pace: &str) {
+    let solo = solo_digest(scenario);
+    let free = run_ok(scenario, &["--mode", "free", "--wait", "spin"]);
     assert_eq!(free["drive_digest"].as_str().unwrap(), solo, "free/spin digest differs from solo");
     check_timing(&free, false);
-    let paced = run_ok("thesis-2dof-nl", &["--mode", "paced", "--pace", "1000", "--wait", "event"]);
+    let paced = run_ok(scenario, &["--mode", "paced", "--pace", pace, "--wait", "event"]);
     assert_eq!(paced["drive_digest"].as_str().unwrap(), solo, "paced/event digest differs from solo");
     check_timing(&paced, true);
 }
 
 #[test]
+fn quarter_car_run_equals_solo_in_every_mode() {
+    run_equals_solo_in_every_mode("thesis-2dof-nl", "1000");
+}
+
+#[test]
 fn half_car_run_equals_solo_in_every_mode() {
-    let solo = solo_digest("thesis-4dof-nl");
-    let free = run_ok("thesis-4dof-nl", &["--mode", "free", "--wait", "spin"]);
-    assert_eq!(free["drive_digest"].as_str().unwrap(), solo, "free/spin digest differs from solo");
-    check_timing(&free, false);
-    let paced = run_ok("thesis-4dof-nl", &["--mode", "paced", "--pace", "2000", "--wait", "event"]);
-    assert_eq!(paced["drive_digest"].as_str().unwrap(), solo, "paced/event digest differs from solo");
-    check_timing(&paced, true);
+    run_equals_solo_in_every_mode("thesis-4dof-nl", "2000");
 }
 
 #[test]
@@ -105,11 +105,7 @@ fn two_concurrent_runs_both_succeed() {
     let c2 = command(i2, &args, d2.path()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let (o1, o2) = (c1.wait_with_output().unwrap(), c2.wait_with_output().unwrap());
     for o in [&o1, &o2] {
-        assert!(
-            o.status.code() == Some(0) || o.status.code() == Some(1),
-            "a concurrent run failed: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert_finished(o, "a concurrent run");
     }
     assert_eq!(json(&o1)["drive_digest"], json(&o2)["drive_digest"]);
     assert_eq!(leftovers(i1, &default_ipc_root()), Vec::<String>::new());
@@ -123,7 +119,7 @@ fn sequence_gap_is_reported() {
     let o = command(id, &["run", "--scenario", "thesis-2dof-lin", "--test-skip-sequence", "3"], dir.path())
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = stderr(&o);
     assert_eq!(o.status.code(), Some(3), "want exit 3, stderr: {err}");
     assert!(
         err.contains("sequence gap") && err.contains("expected block 3, got 4"),
@@ -135,7 +131,7 @@ fn sequence_gap_is_reported() {
 }
 
 /// Starts thesis-4dof-nl paced at `pace` times real time (20: long enough to be interrupted
-/// mid-run) and returns once its plant has been running for a moment, with the plant's pid.
+/// mid-run) and returns once its plant runs and its shared memory exists, with the plant's pid.
 fn start_slow_run(id: u64, out: &Path, pace: &str) -> (std::process::Child, u32) {
     let c = command(
         id,
@@ -146,21 +142,14 @@ fn start_slow_run(id: u64, out: &Path, pace: &str) -> (std::process::Child, u32)
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    let start = Instant::now();
-    let plant = loop {
-        if let Some(p) = child_pid(c.id(), "rigloop-plant") {
-            break p;
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "the plant process never appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    std::thread::sleep(Duration::from_millis(300));
-    // The run's shared memory exists now, so the clean-up checks after it cannot pass vacuously
-    // (say, because the prefix they look for is not the run's).
-    assert!(
-        !leftovers(id, &default_ipc_root()).is_empty(),
-        "no shared memory of run {id:016x} mid-run: the leftover check is blind"
-    );
+    let plant = wait_for_some("the plant process", Duration::from_secs(30), || child_pid(c.id(), "rigloop-plant"));
+    // The leftover checks after the run are not blind: while it is alive, the same helpers see
+    // its shared memory under its prefix and its iceoryx2 directory (a wrong or unreadable
+    // prefix would time out here), and nothing of a run id no run has.
+    wait_for(&format!("shared memory of the live run {id:016x}"), Duration::from_secs(60), || !shm_of(id).is_empty());
+    assert!(ipc_dir_of(id, &default_ipc_root()).is_dir(), "no iceoryx2 directory of the live run {id:016x}");
+    let absent = absent_run_id(id);
+    assert_eq!(leftovers(absent, &default_ipc_root()), Vec::<String>::new(), "the leftover check matches any run");
     (c, plant)
 }
 
@@ -170,12 +159,9 @@ fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     let id = run_id(RUN_ID_TAG);
     // the campaign is played to its end after the restart: faster than the interrupted runs
     let (c, plant) = start_slow_run(id, dir.path(), "100");
-    // SAFETY: plain kill(2) of the plant child found above.
-    unsafe {
-        libc_kill(plant as i32, 9);
-    }
+    signal(plant, libc::SIGKILL);
     let o = c.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = stderr(&o);
     assert_eq!(o.status.code(), Some(0), "want the campaign recovered, stderr: {err}");
     let j = json(&o);
     // a real (not injected) crash: noticed, the processes restarted from the checkpoint
@@ -191,37 +177,22 @@ fn a_plant_killed_from_outside_is_restarted_and_leaves_no_shared_memory() {
     );
 }
 
-extern "C" {
-    #[link_name = "kill"]
-    fn libc_kill(pid: i32, sig: i32) -> i32;
-}
-
 #[test]
 fn sigint_stops_the_run_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let id = run_id(RUN_ID_TAG);
     let (c, _) = start_slow_run(id, dir.path(), "20");
-    let supervisor = c.id();
-    // SAFETY: plain kill(2) of the supervisor we started, with SIGINT (2) as Ctrl-C would send.
-    unsafe {
-        libc_kill(supervisor as i32, 2);
-    }
+    // SIGINT, as Ctrl-C sends it
+    signal(c.id(), libc::SIGINT);
     let o = c.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "want exit 130, stderr: {err}");
     assert!(err.contains("SIGINT"), "the message does not say it was interrupted: {err}");
     assert_eq!(json(&o)["status"], "interrupted", "the interrupted run's summary is printed");
     assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after Ctrl-C");
     // No process of this run is left: none has the run directory on its command line.
-    let out = dir.path().to_string_lossy().into_owned();
-    let survivors: Vec<String> = std::fs::read_dir("/proc")
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
-        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
-        .filter(|c| c.contains(&out))
-        .collect();
-    assert!(survivors.is_empty(), "processes outlived the interrupted run: {survivors:?}");
+    let left = survivors(&dir.path().to_string_lossy());
+    assert!(left.is_empty(), "processes outlived the interrupted run: {left:?}");
 }
 
 #[test]
@@ -229,7 +200,7 @@ fn measured_target_run_equals_solo() {
     // A simulated campaign's target.rsp is the measured target of both a solo and a run.
     let src = tempfile::tempdir().unwrap();
     let o = command(0, &["solo", "--scenario", "thesis-2dof-nl"], src.path()).output().unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let target = src.path().join("target.rsp");
     let target = target.to_str().unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -259,7 +230,7 @@ fn diverging_campaign_reports_the_same_in_three_processes() {
     // best drive kept, and the summary (with null errors for the blown-up cycle) still reads.
     let dir = tempfile::tempdir().unwrap();
     let o = command(0, &["solo", "--scenario", "thesis-1dof-nl-chirp"], dir.path()).output().unwrap();
-    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let solo = json(&o);
     let run = run_ok("thesis-1dof-nl-chirp", &[]);
     assert_eq!(run["status"], "diverged");
@@ -313,18 +284,8 @@ fn auto_multisecant_run_equals_solo() {
     let solo = json(&command(0, &args, dir.path()).output().unwrap());
     assert_eq!(solo["law"], "auto");
     assert!(solo["history"].as_array().unwrap().len() >= 3, "too few cycles to use the multisecant: {solo}");
-    let id = run_id(RUN_ID_TAG);
-    let out = tempfile::tempdir().unwrap();
     args[0] = "run";
-    let o = command(id, &args, out.path()).output().unwrap();
-    assert!(
-        o.status.code() == Some(0) || o.status.code() == Some(1),
-        "run failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the run");
-    let run = json(&o);
-    assert_eq!(run["processes"], 3);
+    let run = run_args_ok(&args);
     assert_eq!(run["drive_digest"], solo["drive_digest"]);
     assert_eq!(run["history"], solo["history"]);
 }
@@ -336,7 +297,7 @@ fn restoring_force_law_run_equals_solo() {
     let mut args = vec!["solo", "--scenario", "thesis-1dof-nl-cosine"];
     args.extend_from_slice(&sets);
     let o = command(0, &args, dir.path()).output().unwrap();
-    assert_eq!(o.status.code(), Some(0), "solo failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(0), "solo failed: {}", stderr(&o));
     let solo = json(&o);
     assert_eq!(solo["law"], "restoring-force");
     let run = run_ok("thesis-1dof-nl-cosine", &sets);

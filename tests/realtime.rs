@@ -6,19 +6,17 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+mod support;
+use support::json;
+
+/// `rigloop ARGS --json --quiet --out OUT` (a `run` needs the pipeline binaries beside it).
 fn rigloop(args: &[&str], out: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigloop"))
+    Command::new(support::rigloop())
         .args(args)
         .args(["--json", "--quiet", "--out"])
         .arg(out)
         .output()
         .expect("rigloop runs")
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!("stdout is not one JSON object ({e}); stderr: {}", String::from_utf8_lossy(&o.stderr))
-    })
 }
 
 /// Whether this process may take SCHED_FIFO at `priority` (probed on a scratch thread, then

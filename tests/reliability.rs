@@ -4,61 +4,52 @@
 //! user. They start the real binaries (`cargo build --release --workspace --bins` first). No
 //! assertion depends on wall-clock time; waits have generous "it did not hang" bounds.
 
+use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod support;
-use support::{rigloop, run_id, shm_of, stderr};
+use support::{
+    assert_finished, convergence_rows, json, rigloop, run_id, shm_of, signal, signal_group, stderr, survivors, wait_for,
+};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0x7e58;
 
-extern "C" {
-    #[link_name = "kill"]
-    fn libc_kill(pid: i32, sig: i32) -> i32;
-    #[link_name = "getuid"]
-    fn libc_getuid() -> u32;
-}
+const SIGINT: i32 = libc::SIGINT;
+const SIGTERM: i32 = libc::SIGTERM;
 
-const SIGKILL: i32 = 9;
-const SIGINT: i32 = 2;
-const SIGTERM: i32 = 15;
-
-fn kill(pid: u32, sig: i32) {
-    // SAFETY: plain kill(2) of a process this test started.
-    unsafe {
-        libc_kill(pid as i32, sig);
-    }
-}
-
-/// Rows of `convergence.csv` (header excluded); 0 while it does not exist.
-fn convergence_rows(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("convergence.csv"))
-        .map(|t| t.lines().skip(1).filter(|l| !l.is_empty()).count())
-        .unwrap_or(0)
-}
-
-/// A paced run of thesis-4dof-nl (4 outputs) slow enough to be stopped mid-campaign.
-fn slow_run(id: u64, out: &Path, root: Option<&Path>) -> Child {
+/// A paced run of thesis-4dof-nl (4 outputs) slow enough to be stopped mid-campaign, its
+/// iceoryx2 base directory `root` if given; stdout and stderr not yet redirected.
+fn slow_run_command(id: u64, out: &Path, root: Option<&Path>) -> Command {
     let mut c = Command::new(rigloop());
     c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
         .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
-        .arg(out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+        .arg(out);
     if let Some(r) = root {
         c.env("RIGLOOP_IPC_ROOT", r);
     }
-    c.spawn().unwrap()
+    c
 }
 
-fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
-    let start = Instant::now();
-    while !ok() {
-        assert!(start.elapsed() < limit, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+/// [`slow_run_command`] started with its stdout and stderr piped to this test.
+fn slow_run(id: u64, out: &Path, root: Option<&Path>) -> Child {
+    slow_run_command(id, out, root).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+/// [`slow_run_command`] started silent in its own process group; returns once `cycles` cycles
+/// of the run are recorded, then SIGKILLs the whole tree (supervisor, plant, estimator,
+/// recorder) and waits until none of it is left.
+fn kill_the_tree_after(id: u64, out: &Path, root: Option<&Path>, cycles: usize) {
+    let mut c = slow_run_command(id, out, root);
+    c.stdout(Stdio::null()).stderr(Stdio::null()).process_group(0);
+    let mut child = c.spawn().unwrap();
+    wait_for(&format!("{cycles} recorded cycles"), Duration::from_secs(240), || convergence_rows(out) >= 4 * cycles);
+    signal_group(child.id(), libc::SIGKILL);
+    child.wait().unwrap();
+    let needle = out.to_string_lossy().into_owned();
+    wait_for("the children to die", Duration::from_secs(30), || survivors(&needle).is_empty());
 }
 
 fn interrupted_run_keeps_its_cycles(sig: i32, code: i32) {
@@ -67,10 +58,10 @@ fn interrupted_run_keeps_its_cycles(sig: i32, code: i32) {
     let c = slow_run(id, dir.path(), None);
     // two finished cycles of 4 channels on disk
     wait_for("two recorded cycles", Duration::from_secs(240), || convergence_rows(dir.path()) >= 8);
-    kill(c.id(), sig);
+    signal(c.id(), sig);
     let o = c.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(code), "stderr: {}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the summary is printed");
+    let j = json(&o);
     assert_eq!(j["status"], "interrupted");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
@@ -112,10 +103,10 @@ fn sigint_ends_solo_with_130_and_a_readable_run_directory() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    kill(c.id(), SIGINT);
+    signal(c.id(), SIGINT);
     let o = c.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "stderr: {}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the summary is printed");
+    let j = json(&o);
     assert_eq!(j["status"], "interrupted");
     assert!(j["iterations"].as_u64().unwrap() < 100000);
     assert!(dir.path().join("summary.json").is_file());
@@ -123,22 +114,40 @@ fn sigint_ends_solo_with_130_and_a_readable_run_directory() {
     assert!(r.status.success(), "report fails on the interrupted solo: {}", stderr(&r));
 }
 
+/// A pipe whose reading end is already closed: whatever writes to the other end gets EPIPE
+/// (and SIGPIPE) at its first write, however early.
+fn pipe_without_reader() -> std::os::fd::OwnedFd {
+    use std::os::fd::FromRawFd;
+    let mut fds = [0; 2];
+    // SAFETY: pipe2 writes two new descriptors into the array it is given.
+    assert_eq!(unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) }, 0, "pipe2");
+    // SAFETY: both descriptors were just created and are owned here alone.
+    let (read, write) =
+        unsafe { (std::os::fd::OwnedFd::from_raw_fd(fds[0]), std::os::fd::OwnedFd::from_raw_fd(fds[1])) };
+    drop(read); // the reader went away (`| head -c 0`)
+    write
+}
+
 #[test]
 fn a_closed_stdout_ends_quietly() {
     let dir = tempfile::tempdir().unwrap();
-    for cmd in [&["scenarios"][..], &["solo", "--scenario", "thesis-2dof-lin", "--json", "--quiet", "--out"][..]] {
-        let mut c = Command::new(rigloop());
-        c.args(cmd);
-        if cmd[0] == "solo" {
-            c.arg(dir.path());
-        }
-        let mut child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
-        drop(child.stdout.take()); // the reader went away (`| head -c 0`)
-        let o = child.wait_with_output().unwrap();
+    let out = dir.path().join("solo");
+    let solo = ["solo", "--scenario", "thesis-2dof-lin", "--json", "--quiet", "--out", out.to_str().unwrap()];
+    for cmd in [&["scenarios"][..], &solo[..]] {
+        let o =
+            Command::new(rigloop()).args(cmd).stdout(pipe_without_reader()).stderr(Stdio::piped()).output().unwrap();
         let err = stderr(&o);
-        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{cmd:?}: {err}");
-        assert_ne!(o.status.code(), Some(101), "{cmd:?} panicked");
+        // Ended by SIGPIPE's default action, as `cat` or `seq` are: no exit code (not 0, not
+        // the 101 of a panic, not an error exit), and nothing on stderr (no panic message, no
+        // backtrace, no "Broken pipe" sentence).
+        assert_eq!(o.status.signal(), Some(libc::SIGPIPE), "{cmd:?}: want death by SIGPIPE, got {:?}: {err}", o.status);
+        assert_eq!(err, "", "{cmd:?}: a closed stdout is not quiet");
     }
+    // Results are printed last: the run directory was complete when the write failed.
+    assert!(
+        out.join("summary.json").is_file() && out.join("drive.drv").is_file(),
+        "the solo's run directory is incomplete"
+    );
 }
 
 #[test]
@@ -176,7 +185,7 @@ fn clean_removes_only_dead_runs_of_this_user() {
     let base = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
     // SAFETY: getuid has no preconditions.
-    let me = unsafe { libc_getuid() };
+    let me = unsafe { libc::getuid() };
     let (live, dead, other) = (run_id(RUN_ID_TAG), run_id(RUN_ID_TAG), run_id(RUN_ID_TAG));
     let c = slow_run(live, out.path(), Some(base.path()));
     wait_for("the live run's owner file", Duration::from_secs(60), || {
@@ -206,7 +215,7 @@ fn clean_removes_only_dead_runs_of_this_user() {
     assert!(!shm_of(live).is_empty(), "the live run's shared memory was removed");
     // the live run still finishes on its own
     let o = c.wait_with_output().unwrap();
-    assert!(matches!(o.status.code(), Some(0) | Some(1)), "the live run failed: {}", stderr(&o));
+    assert_finished(&o, "the live run");
     for f in &other_files {
         let _ = std::fs::remove_file(f);
         let _ = std::fs::remove_dir_all(f);
@@ -218,21 +227,7 @@ fn clean_removes_a_run_whose_whole_tree_was_killed() {
     let base = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
     let id = run_id(RUN_ID_TAG);
-    let mut c = Command::new(rigloop());
-    c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
-        .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
-        .arg(out.path())
-        .env("RIGLOOP_IPC_ROOT", base.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
-    std::os::unix::process::CommandExt::process_group(&mut c, 0);
-    let mut child = c.spawn().unwrap();
-    wait_for("a recorded cycle", Duration::from_secs(240), || convergence_rows(out.path()) >= 4);
-    // SIGKILL the whole process group: supervisor, plant, estimator, recorder
-    kill_group(child.id());
-    child.wait().unwrap();
-    let needle = out.path().to_string_lossy().into_owned();
-    wait_for("the children to die", Duration::from_secs(30), || survivors(&needle).is_empty());
+    kill_the_tree_after(id, out.path(), Some(base.path()), 1);
     assert!(!shm_of(id).is_empty(), "the killed run should have left shared memory to clean");
     let o = Command::new(rigloop()).arg("clean").env("RIGLOOP_IPC_ROOT", base.path()).output().unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
@@ -240,24 +235,6 @@ fn clean_removes_a_run_whose_whole_tree_was_killed() {
     assert_eq!(shm_of(id), Vec::<String>::new(), "shared memory of the dead run left");
     assert!(!base.path().join(format!("rl{id:016x}")).exists());
     assert!(!base.path().join(format!("rl{id:016x}.owner")).exists());
-}
-
-fn kill_group(pgid: u32) {
-    // SAFETY: kill(2) with a negative pid signals the process group this test created.
-    unsafe {
-        libc_kill(-(pgid as i32), SIGKILL);
-    }
-}
-
-/// Processes whose command line contains `needle` (the run directory).
-fn survivors(needle: &str) -> Vec<String> {
-    std::fs::read_dir("/proc")
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
-        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
-        .filter(|c| c.contains(needle))
-        .collect()
 }
 
 #[test]
@@ -269,21 +246,9 @@ fn resume_finishes_a_campaign_whose_whole_tree_was_killed() {
         .arg(solo_dir.path())
         .output()
         .unwrap();
-    let solo: serde_json::Value = serde_json::from_slice(&solo.stdout).unwrap();
+    let solo = json(&solo);
     let id = run_id(RUN_ID_TAG);
-    let mut c = Command::new(rigloop());
-    c.args(["run", "--scenario", "thesis-4dof-nl", "--mode", "paced", "--pace", "20", "--wait", "event"])
-        .args(["--json", "--quiet", "--run-id", &format!("{id:016x}"), "--out"])
-        .arg(out.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
-    std::os::unix::process::CommandExt::process_group(&mut c, 0);
-    let mut child = c.spawn().unwrap();
-    wait_for("two recorded cycles", Duration::from_secs(240), || convergence_rows(out.path()) >= 8);
-    kill_group(child.id());
-    child.wait().unwrap();
-    let needle = out.path().to_string_lossy().into_owned();
-    wait_for("the children to die", Duration::from_secs(30), || survivors(&needle).is_empty());
+    kill_the_tree_after(id, out.path(), None, 2);
     assert!(out.path().join("pipeline/estimator.ckpt").is_file(), "no checkpoint after two cycles");
     let resumed_id = run_id(RUN_ID_TAG);
     let o = Command::new(rigloop())
@@ -292,7 +257,7 @@ fn resume_finishes_a_campaign_whose_whole_tree_was_killed() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = json(&o);
     assert_eq!(j["status"], "converged");
     assert_eq!(j["drive_digest"], solo["drive_digest"], "the resumed campaign's drive differs");
     assert_eq!(j["history"], solo["history"]);

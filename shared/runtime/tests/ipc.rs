@@ -70,13 +70,7 @@ fn check_block(run_id: u64, n: u32, i: u32, h: &BlockHeader, samples: &[f64], va
 
 /// Asserts that nothing of run `run_id` is left in /dev/shm or its root path.
 fn assert_clean(run_id: u64) {
-    let prefix = prefix_for(run_id);
-    let left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .expect("read /dev/shm")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
+    let left = rigloop_testkit::shm_entries(&prefix_for(run_id));
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
     assert!(!root_dir_for(run_id).exists(), "root dir left behind");
 }
