@@ -152,7 +152,8 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
         }
     }
     let mut row_coherence = vec![0.0; n_out];
-    for r in 0..lines {
+    for &k in &idx {
+        let freq_hz = k as f64 / (n as f64 * dt);
         if !v1 {
             for r in row_coherence.iter_mut() {
                 *r = c.f32("coherence")? as f64;
@@ -161,7 +162,7 @@ pub fn parse_frf_bin(bytes: &[u8], path: &Path) -> Result<FrfTable, RunDirError>
         for (p, s) in series.iter_mut().enumerate() {
             let (re, im) = (c.f32("H")? as f64, c.f32("H")? as f64);
             let coh = if v1 { c.f32("coherence")? as f64 } else { row_coherence[p / n_in] };
-            s.push(idx[r] as f64 / (n as f64 * dt), re.hypot(im), im.atan2(re).to_degrees(), coh);
+            s.push(freq_hz, re.hypot(im), im.atan2(re).to_degrees(), coh);
         }
     }
     if c.pos != bytes.len() {
