@@ -471,22 +471,26 @@ fn leg(
     iterations: usize,
     start: &mut StartPong<'_>,
 ) -> Result<Histogram<u64>> {
-    let run_id = RunIpc::fresh_run_id();
+    let leg = Leg { run_id: RunIpc::fresh_run_id(), opts, size, iterations };
     let result = match transport {
-        Transport::Iceoryx2 => ping_iceoryx2(run_id, opts, size, iterations, start),
-        Transport::Uds => ping_uds(run_id, opts, size, iterations, start),
+        Transport::Iceoryx2 => ping_iceoryx2(leg, start),
+        Transport::Uds => ping_uds(leg, start),
     };
-    cleanup(run_id)?;
+    cleanup(leg.run_id)?;
     result
 }
 
-fn ping_iceoryx2(
+/// What one leg measures (see [`leg`]).
+#[derive(Clone, Copy)]
+struct Leg<'o> {
     run_id: u64,
-    opts: &BenchOptions,
+    opts: &'o BenchOptions,
     size: usize,
     iterations: usize,
-    start: &mut StartPong<'_>,
-) -> Result<Histogram<u64>> {
+}
+
+fn ping_iceoryx2(leg: Leg<'_>, start: &mut StartPong<'_>) -> Result<Histogram<u64>> {
+    let Leg { run_id, opts, size, iterations } = leg;
     {
         let run = RunIpc::new(run_id, "bench-ping")?;
         let spec = spec_for(size);
@@ -541,13 +545,8 @@ fn ping_iceoryx2(
     }
 }
 
-fn ping_uds(
-    run_id: u64,
-    opts: &BenchOptions,
-    size: usize,
-    iterations: usize,
-    start: &mut StartPong<'_>,
-) -> Result<Histogram<u64>> {
+fn ping_uds(leg: Leg<'_>, start: &mut StartPong<'_>) -> Result<Histogram<u64>> {
+    let Leg { run_id, opts, size, iterations } = leg;
     let dir = root_dir_for(run_id);
     {
         std::fs::create_dir_all(&dir).map_err(io("creating the socket directory"))?;
