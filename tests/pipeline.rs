@@ -148,6 +148,8 @@ fn start_slow_run(id: u64, out: &Path, pace: &str) -> (std::process::Child, u32)
     // prefix would time out here), and nothing of a run id no run has.
     wait_for(&format!("shared memory of the live run {id:016x}"), Duration::from_secs(60), || !shm_of(id).is_empty());
     assert!(ipc_dir_of(id, &default_ipc_root()).is_dir(), "no iceoryx2 directory of the live run {id:016x}");
+    // a moment for the campaign to get under way (a signal during the start-up is another case)
+    std::thread::sleep(Duration::from_millis(300));
     let absent = absent_run_id(id);
     assert_eq!(leftovers(absent, &default_ipc_root()), Vec::<String>::new(), "the leftover check matches any run");
     (c, plant)

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+#[allow(unused_imports)] // each test file uses some
 pub use rigloop_testkit::{
     child_pid, children, cmdline, shm_entries, signal, signal_group, survivors, wait_for, wait_for_some,
 };
