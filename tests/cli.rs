@@ -156,7 +156,8 @@ fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(b["status"], "converged");
     assert!(b["clean_error_pct"].is_null() && b["force_error_pct"].is_null());
-    // The RPC-III file names its channels after the outputs: matched by name, in output order.
+    // The RPC-III file names its channels after the outputs: matched by name, in output order
+    // (the columns named without their units). By order, a swapped file would read [zu, z].
     let by_name = serde_json::json!({ "mapped_by": "name", "columns": ["z", "zu"], "unused": [] });
     assert_eq!(b["target_channels"], by_name, "{b}");
     // drive.drv reads back through convert, with the expected sample count.
@@ -172,19 +173,18 @@ fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
     let in_order = std::fs::read_to_string(&tcsv).unwrap();
     let header: Vec<&str> = in_order.lines().next().unwrap().split(',').collect();
     assert!(header.len() == 3 && header[1].starts_with("z ") && header[2].starts_with("zu "), "{header:?}");
-    let csv_by_name = serde_json::json!({ "mapped_by": "name", "columns": [header[1], header[2]], "unused": [] });
     let sw = second.join("swapped.csv");
     std::fs::write(&sw, swap_channel_columns(&in_order)).unwrap();
     let (out, c) = solo(&["--scenario", "thesis-2dof-nl", "--target", tcsv.to_str().unwrap()], &tmp("measured-csv"));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    assert_eq!(c["target_channels"], csv_by_name, "{c}");
+    assert_eq!(c["target_channels"], by_name, "{c}");
     // Swapped columns with the right names are matched by name: `z` still takes the file's
     // third column (by order it would take `zu`'s), so the mapping and the drive are those of
     // the file in order.
     let (out, d) = solo(&["--scenario", "thesis-2dof-nl", "--target", sw.to_str().unwrap()], &tmp("measured-swapped"));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(d["status"], "converged");
-    assert_eq!(d["target_channels"], csv_by_name, "the swapped file is not matched by name: {d}");
+    assert_eq!(d["target_channels"], by_name, "the swapped file is not matched by name: {d}");
     assert_eq!(d["drive_digest"], c["drive_digest"], "the swapped file drives differently from the file in order");
     assert_eq!(d["iterations"], c["iterations"]);
 }

@@ -33,6 +33,16 @@ fn solo_digest(scenario: &str) -> String {
     json(&o)["drive_digest"].as_str().unwrap().to_string()
 }
 
+/// The JSON summary of `rigloop solo --scenario SCENARIO EXTRA`, which must finish.
+fn solo_json(scenario: &str, extra: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec!["solo", "--scenario", scenario];
+    args.extend_from_slice(extra);
+    let o = command(0, &args, dir.path()).output().unwrap();
+    assert_finished(&o, &format!("{args:?}"));
+    json(&o)
+}
+
 fn run_ok(scenario: &str, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["run", "--scenario", scenario];
     args.extend_from_slice(extra);
@@ -205,9 +215,7 @@ fn measured_target_run_equals_solo() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let target = src.path().join("target.rsp");
     let target = target.to_str().unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let o = command(0, &["solo", "--scenario", "thesis-2dof-nl", "--target", target], dir.path()).output().unwrap();
-    let solo = json(&o);
+    let solo = solo_json("thesis-2dof-nl", &["--target", target]);
     let run = run_ok("thesis-2dof-nl", &["--target", target]);
     assert_eq!(run["status"], "converged");
     assert!(run["force_error_pct"].is_null());
@@ -217,10 +225,7 @@ fn measured_target_run_equals_solo() {
 #[test]
 fn sensor_noise_on_every_response_is_the_same_in_three_processes() {
     let extra = ["--set", "target.noise.on=\"all\"", "--set", "iteration.max_iterations=4"];
-    let dir = tempfile::tempdir().unwrap();
-    let mut args = vec!["solo", "--scenario", "thesis-2dof-nl-snr30"];
-    args.extend_from_slice(&extra);
-    let solo = json(&command(0, &args, dir.path()).output().unwrap());
+    let solo = solo_json("thesis-2dof-nl-snr30", &extra);
     let run = run_ok("thesis-2dof-nl-snr30", &extra);
     assert_eq!(run["iterations"], 4);
     assert_eq!(run["drive_digest"], solo["drive_digest"]);
@@ -261,10 +266,7 @@ fn auto_law_run_equals_solo() {
     // The product default law (linear-convolution step, noise awareness, line search) on the
     // noisy quarter car: bit-identical drives in one and three processes.
     let extra = ["--unset", "iteration.law", "--unset", "iteration.gain"];
-    let dir = tempfile::tempdir().unwrap();
-    let mut args = vec!["solo", "--scenario", "thesis-2dof-nl-snr12"];
-    args.extend_from_slice(&extra);
-    let solo = json(&command(0, &args, dir.path()).output().unwrap());
+    let solo = solo_json("thesis-2dof-nl-snr12", &extra);
     assert_eq!(solo["law"], "auto");
     let run = run_ok("thesis-2dof-nl-snr12", &extra);
     assert_eq!(run["law"], "auto");
@@ -295,12 +297,8 @@ fn auto_multisecant_run_equals_solo() {
 #[test]
 fn restoring_force_law_run_equals_solo() {
     let sets = ["--set", "iteration.law=\"restoring-force\"", "--set", "iteration.structure=\"sdof-cubic\""];
-    let dir = tempfile::tempdir().unwrap();
-    let mut args = vec!["solo", "--scenario", "thesis-1dof-nl-cosine"];
-    args.extend_from_slice(&sets);
-    let o = command(0, &args, dir.path()).output().unwrap();
-    assert_eq!(o.status.code(), Some(0), "solo failed: {}", stderr(&o));
-    let solo = json(&o);
+    let solo = solo_json("thesis-1dof-nl-cosine", &sets);
+    assert_eq!(solo["status"], "converged");
     assert_eq!(solo["law"], "restoring-force");
     let run = run_ok("thesis-1dof-nl-cosine", &sets);
     assert_eq!(run["drive_digest"], solo["drive_digest"], "three processes drive differently from one");
