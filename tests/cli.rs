@@ -156,7 +156,8 @@ fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(b["status"], "converged");
     assert!(b["clean_error_pct"].is_null() && b["force_error_pct"].is_null());
-    // The RPC-III file names its channels after the outputs: matched by name, in output order.
+    // The RPC-III file names its channels after the outputs: matched by name, in output order
+    // (the columns named without their units). By order, a swapped file would read [zu, z].
     let by_name = serde_json::json!({ "mapped_by": "name", "columns": ["z", "zu"], "unused": [] });
     assert_eq!(b["target_channels"], by_name, "{b}");
     // drive.drv reads back through convert, with the expected sample count.
@@ -170,7 +171,8 @@ fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
     let tcsv = second.join("target.csv");
     assert!(output(&["convert", target.to_str().unwrap(), tcsv.to_str().unwrap()]).status.success());
     let in_order = std::fs::read_to_string(&tcsv).unwrap();
-    assert!(in_order.starts_with("time,z,zu\n"), "{}", in_order.lines().next().unwrap_or(""));
+    let header: Vec<&str> = in_order.lines().next().unwrap().split(',').collect();
+    assert!(header.len() == 3 && header[1].starts_with("z ") && header[2].starts_with("zu "), "{header:?}");
     let sw = second.join("swapped.csv");
     std::fs::write(&sw, swap_channel_columns(&in_order)).unwrap();
     let (out, c) = solo(&["--scenario", "thesis-2dof-nl", "--target", tcsv.to_str().unwrap()], &tmp("measured-csv"));
