@@ -111,7 +111,7 @@ fn assert_no_shm_of(dir: &Path) {
 #[test]
 fn short_soak_passes_and_reports_every_field() {
     // two campaigns, however long the reference or the campaigns take
-    let Finished { dir, output: o, .. } = run_soak(&["--duration", "1h", "--campaigns", "2", "--json"]);
+    let Finished { dir, output: o, _ipc, _out } = run_soak(&["--duration", "1h", "--campaigns", "2", "--json"]);
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     let printed: Value = serde_json::from_slice(&o.stdout).expect("--json prints one object");
     let r = read_report(&dir);
@@ -140,7 +140,7 @@ fn short_soak_passes_and_reports_every_field() {
 
 #[test]
 fn parallel_soak_keeps_runs_when_asked() {
-    let Finished { dir, output: o, .. } = run_soak(&[
+    let Finished { dir, output: o, _ipc, _out } = run_soak(&[
         "--duration",
         "1h",
         "--campaigns",
@@ -246,7 +246,7 @@ fn sigint_ends_the_soak_with_130_and_a_report() {
 /// process), every one recovered with the fault-free digest, nothing leaked.
 #[test]
 fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
-    let Finished { dir, output: o, .. } = run_soak(&["--duration", "2m", "--inject-random", "1", "--json"]);
+    let Finished { dir, output: o, _ipc, _out } = run_soak(&["--duration", "2m", "--inject-random", "1", "--json"]);
     let r = read_report(&dir);
     assert_eq!(o.status.code(), Some(0), "{r}\nstderr: {}", stderr(&o));
     assert_eq!(r["inject_random"], 1);
@@ -265,7 +265,7 @@ fn fault_soak_recovers_every_fault_with_the_fault_free_digest() {
 fn failed_campaigns_make_the_soak_exit_1_and_are_kept() {
     // every campaign's plant skips response block 5: the estimator reports a sequence gap and
     // the run fails (exit 3), which the soak must count, keep and report
-    let Finished { dir, output: o, .. } =
+    let Finished { dir, output: o, _ipc, _out } =
         run_soak(&["--duration", "1h", "--campaigns", "2", "--json", "--run-arg=--test-skip-sequence", "--run-arg=5"]);
     assert_eq!(o.status.code(), Some(1), "stderr: {}", stderr(&o));
     let r = read_report(&dir);
