@@ -2,6 +2,7 @@
 //! (scenario loading, solo campaigns, the thesis table, run directories, reports, benchmarks,
 //! and the supervisor of the process pipeline).
 
+pub mod assess;
 pub mod bench;
 pub mod channels;
 pub mod clean;
@@ -13,6 +14,7 @@ pub mod prepare;
 pub mod progress;
 pub mod remote;
 pub mod report;
+pub mod report_html;
 pub mod resume;
 pub mod soak;
 pub mod solo;

@@ -88,7 +88,12 @@ enum Command {
         #[arg(long, value_name = "SECONDS")]
         dt: Option<f64>,
     },
-    /// Regenerate a run directory's plots (plots/*.svg).
+    /// Judge a response against its target as a durability lab does: per channel rms error,
+    /// rainflow damage ratios, PSD error, peaks, crest factors, correlation, and a PASS/FAIL
+    /// against acceptance criteria (docs/durability.md). Exit 0 all channels pass, 1 some fail,
+    /// 2 bad input.
+    Assess(rigloop::assess::AssessArgs),
+    /// Regenerate a run directory's plots (plots/*.svg) and its report.html.
     Report {
         /// The run directory.
         run_dir: PathBuf,
@@ -226,6 +231,7 @@ fn main() -> ExitCode {
         }
         (Command::Thesis { json, .. }, _) => *json,
         (Command::Soak(args), _) => args.json,
+        (Command::Assess(args), _) => args.json,
         (Command::Bench { which: BenchCommand::Latency { json, .. } }, _) => *json,
         (Command::Bench { which: BenchCommand::Pipeline { json, .. } }, _) => *json,
         _ => false,
@@ -326,6 +332,7 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             );
             Ok(0)
         }
+        Command::Assess(args) => rigloop::assess::assess(&args),
         Command::Report { run_dir } => {
             let files = rigloop::report::render(&run_dir)?;
             for f in files {

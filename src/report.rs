@@ -1,4 +1,5 @@
-//! `rigloop report RUN_DIR`: (re)draws a run directory's plots from its files alone.
+//! `rigloop report RUN_DIR`: (re)draws a run directory's plots from its files alone, and its
+//! self-contained `report.html` (`crate::report_html`).
 
 use crate::error::CliError;
 use rigloop_formats::rpc3::read_rpc3;
@@ -127,6 +128,7 @@ pub fn render(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
         plots::plot_latency(&p, &format!("Latency percentiles — {name}"), &latency).map_err(plot_err)?;
         written.push(p);
     }
+    written.push(crate::report_html::write(dir, summary.as_ref())?);
     Ok(written)
 }
 
