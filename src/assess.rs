@@ -190,9 +190,8 @@ pub fn match_pairs(
 fn check_finite(th: &TimeHistory, c: usize, file: &str) -> Result<(), CliError> {
     if let Some(i) = th.data[c].iter().position(|v| !v.is_finite()) {
         return Err(CliError::input(format!(
-            "{file}: channel '{}' sample {i} (time {} s) is not finite ({})",
+            "{file}: channel '{}' sample {i} is not finite ({})",
             th.channels[c].name.trim(),
-            i as f64 * th.dt,
             th.data[c][i]
         )));
     }
@@ -230,7 +229,7 @@ pub fn assess_histories(
     let (pairs, mapped_by) = match_pairs(target, tfile, response, rfile)?;
     let first = (target.channels[0].name.trim(), response.channels[pairs[0]].name.trim());
     let rel = (target.dt - response.dt).abs() / target.dt.abs().max(response.dt.abs());
-    if !(rel <= 1e-9) {
+    if rel.is_nan() || rel > 1e-9 {
         return Err(CliError::input(format!(
             "{rfile}: channel '{}' is sampled every {} s but target channel '{}' of {tfile} every {} s; resample one of them",
             first.1, response.dt, first.0, target.dt

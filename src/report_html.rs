@@ -155,19 +155,19 @@ impl Chart {
         let mut out = String::new();
         let _ = write!(
             out,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {W} {H}" width="{W}" height="{H}" role="img" class="chart"><title>{}</title><rect x="0" y="0" width="{W}" height="{H}" fill="#fff"/>"#,
+            r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {W} {H}" width="{W}" height="{H}" role="img" class="chart"><title>{}</title><rect x="0" y="0" width="{W}" height="{H}" fill="#fff"/>"##,
             esc(&self.title)
         );
         let _ = write!(
             out,
-            r#"<text x="{}" y="18" text-anchor="middle" font-size="13" font-weight="bold">{}</text>"#,
+            r##"<text x="{}" y="18" text-anchor="middle" font-size="13" font-weight="bold">{}</text>"##,
             W / 2.0,
             esc(&self.title)
         );
         if !(xs.0.is_finite() && ys.0.is_finite()) {
             let _ = write!(
                 out,
-                r#"<text x="{}" y="{}" text-anchor="middle" font-size="12">no data</text></svg>"#,
+                r##"<text x="{}" y="{}" text-anchor="middle" font-size="12">no data</text></svg>"##,
                 W / 2.0,
                 H / 2.0
             );
@@ -187,7 +187,7 @@ impl Chart {
                 (lo - m, hi + m)
             }
         };
-        let xs = if self.log_x { pad(xs, true) } else { xs };
+        let xs = if self.log_x || xs.1 <= xs.0 { pad(xs, self.log_x) } else { xs };
         let ys = pad(ys, self.log_y);
         let (pw, ph) = (W - ML - MR, H - MT - MB);
         let tx = |v: f64| if self.log_x { v.log10() } else { v };
@@ -240,7 +240,7 @@ impl Chart {
                         let (ya, yb) = (py(y), py(base));
                         let _ = write!(
                             out,
-                            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{}" fill-opacity="0.75"/>"#,
+                            r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{}" fill-opacity="0.75"/>"##,
                             xa.min(xb),
                             ya.min(yb),
                             (xb - xa).abs().max(0.5),
@@ -260,8 +260,9 @@ impl Chart {
                         let _ = write!(d, "{}{:.1},{:.1}", if pen_up { "M" } else { "L" }, px(x), py(y));
                         pen_up = false;
                     }
-                    let dash = if s.style == Style::Dashed { r#" stroke-dasharray="6 4""# } else { "" };
-                    let _ = write!(out, r#"<path d="{d}" fill="none" stroke="{}" stroke-width="1.3"{dash}/>"#, s.color);
+                    let dash = if s.style == Style::Dashed { r##" stroke-dasharray="6 4""## } else { "" };
+                    let _ =
+                        write!(out, r##"<path d="{d}" fill="none" stroke="{}" stroke-width="1.3"{dash}/>"##, s.color);
                 }
             }
         }
@@ -272,7 +273,7 @@ impl Chart {
             let yy = py(*y);
             let _ = write!(
                 out,
-                r#"<line x1="{ML}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{color}" stroke-dasharray="3 3"/><text x="{:.1}" y="{:.1}" text-anchor="end" font-size="10" fill="{color}">{}</text>"#,
+                r##"<line x1="{ML}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{color}" stroke-dasharray="3 3"/><text x="{:.1}" y="{:.1}" text-anchor="end" font-size="10" fill="{color}">{}</text>"##,
                 ML + pw,
                 ML + pw - 4.0,
                 yy - 3.0,
@@ -286,7 +287,7 @@ impl Chart {
             let ly = H - 12.0;
             let _ = write!(
                 out,
-                r#"<rect x="{lx:.1}" y="{:.1}" width="14" height="4" fill="{}"/><text x="{:.1}" y="{ly:.1}" font-size="11">{}</text>"#,
+                r##"<rect x="{lx:.1}" y="{:.1}" width="14" height="4" fill="{}"/><text x="{:.1}" y="{ly:.1}" font-size="11">{}</text>"##,
                 ly - 5.0,
                 s.color,
                 lx + 18.0,
@@ -337,7 +338,7 @@ const STYLE: &str = "body{font-family:sans-serif;margin:24px auto;max-width:1240
 h1{font-size:22px}h2{font-size:18px;border-bottom:1px solid #ccc;padding-bottom:4px;margin-top:32px}h3{font-size:15px}\
 table{border-collapse:collapse;margin:8px 0;background:#fff}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}\
 th{background:#eee}td.num{text-align:right;font-variant-numeric:tabular-nums}.pass{color:#176b2c;font-weight:bold}\
-.fail{color:#b00020;font-weight:bold}.figs{display:flex;flex-wrap:wrap;gap:8px}.figs svg{max-width:100%;height:auto;\
+.fail{color:#b00020;font-weight:bold}.figs{display:flex;flex-wrap:wrap;gap:8px}.figs svg{width:calc(50% - 10px);height:auto;\
 border:1px solid #ddd}.note{color:#666;font-size:13px}";
 
 /// Writes `report.html` in `dir` from its files; returns its path.
@@ -432,7 +433,7 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
     }
 
     // Durability.
-    h.push_str("<h2 id=\"durability\">Durability: target.rsp against response.rsp</h2>\n");
+    h.push_str("<h2 id=\"durability\">Durability: response.rsp against target.rsp</h2>\n");
     let target = load(dir, "target.rsp")?;
     let response = load(dir, "response.rsp")?;
     let mut assessment: Option<Assessment> = None;
@@ -467,10 +468,10 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
                 let mut c = Chart::new(
                     format!("PSD — {}", ch.name),
                     "frequency [Hz]",
-                    format!("PSD [({})²/Hz]", if ch.unit.is_empty() { "unit" } else { &ch.unit }),
+                    format!("PSD [({})²/Hz]", if ch.unit.is_empty() { "unit" } else { ch.unit.as_str() }),
                 );
                 c.log_y = true;
-                let pts = |p: &rigloop_durability::Psd| {
+                let pts = |p: &rigloop_durability::Psd| -> Vec<(f64, f64)> {
                     p.frequencies.iter().copied().zip(p.values.iter().copied()).skip(1).collect()
                 };
                 c.add("target", COLORS[0], pts(&tp), Style::Line);
@@ -481,7 +482,8 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
             let f = &ch.figures;
             let mut c = Chart::new(format!("Level crossings — {}", ch.name), "up-crossings", format!("level{unit}"));
             c.log_x = true;
-            let steps = |n: &[u64]| f.levels.iter().zip(n).map(|(l, &n)| (n as f64, *l)).collect();
+            let steps =
+                |n: &[u64]| -> Vec<(f64, f64)> { f.levels.iter().zip(n).map(|(l, &n)| (n as f64, *l)).collect() };
             c.add("target", COLORS[0], steps(&f.target_crossings), Style::Line);
             c.add("response", COLORS[1], steps(&f.response_crossings), Style::Dashed);
             h.push_str(&c.render());
@@ -497,7 +499,7 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
                         let mut c =
                             Chart::new(format!("Rainflow ranges — {}", ch.name), format!("range{unit}"), "cycles");
                         c.log_y = true;
-                        let bars = |hg: &rigloop_durability::Histogram| {
+                        let bars = |hg: &rigloop_durability::Histogram| -> Vec<(f64, f64)> {
                             hg.counts.iter().enumerate().map(|(i, n)| (edges[i] + w / 2.0, *n)).collect()
                         };
                         c.add("target", COLORS[0], bars(&th), Style::Bars(w * 0.22, -w * 0.22));
