@@ -292,13 +292,28 @@ pub fn assess_histories(
     })
 }
 
+/// A CSV cell error (`file: line L, column C: "nan" is not a finite number`) with the channel
+/// of column C named from the header row.
+fn name_csv_column(path: &Path, e: rigloop_formats::FormatError) -> String {
+    let text = e.to_string();
+    if let rigloop_formats::FormatError::Line { column: Some(c), .. } = &e {
+        let header = std::fs::read_to_string(path).ok().and_then(|t| t.lines().next().map(str::to_string));
+        if let Some(name) =
+            header.and_then(|h| h.split(',').nth(c.checked_sub(1)?).map(|n| n.trim().trim_matches('"').to_string()))
+        {
+            return format!("{text} (channel '{name}')");
+        }
+    }
+    text
+}
+
 /// Reads both files and assesses them.
 pub fn assess_files(args: &AssessArgs) -> Result<Assessment, CliError> {
     let (criteria, slopes, psd_range) = criteria_of(args)?;
     if args.segment.is_some_and(|s| s < 2) {
         return Err(CliError::input("--segment: a Welch segment needs at least 2 samples"));
     }
-    let read = |p: &Path| read_time_history(p, args.dt).map_err(CliError::input);
+    let read = |p: &Path| read_time_history(p, args.dt).map_err(|e| CliError::input(name_csv_column(p, e)));
     let target = read(&args.target)?;
     let response = read(&args.response)?;
     let (tfile, rfile) = (args.target.display().to_string(), args.response.display().to_string());

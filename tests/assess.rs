@@ -170,6 +170,17 @@ fn bad_input_exits_2_naming_the_file_and_the_channel() {
     let e = bad(&t, &r, "nan.rsp", "zu");
     assert!(e.contains("sample 7") && e.contains("NaN"), "{e}");
 
+    // In a CSV the reader finds it: line and column, and assess names the column's channel.
+    let mut csv = String::from("time,z,zu\n");
+    for i in 0..2048 {
+        let zu = if i == 9 { "NaN".to_string() } else { format!("{}", (i as f64 * 0.3).sin()) };
+        csv += &format!("{},{},{zu}\n", i as f64 * 0.01, (i as f64 * 0.1).sin());
+    }
+    let r = d.join("nan.csv");
+    std::fs::write(&r, csv).unwrap();
+    let e = bad(&t, &r, "nan.csv", "zu");
+    assert!(e.contains("line 11") && e.contains("column 3"), "{e}");
+
     let mut data = pair(2048, 0.01);
     data[0] = vec![1.5; 2048];
     let c = write(d, "constant.rsp", &history(0.01, &["z", "zu"], data));
