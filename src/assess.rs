@@ -115,8 +115,11 @@ fn parse_pair(what: &str, text: &str) -> Result<[f64; 2], CliError> {
     }
 }
 
+/// The acceptance criteria, the Basquin slopes and the PSD range of the options.
+pub type Criteria = (AcceptanceCriteria, Vec<f64>, Option<[f64; 2]>);
+
 /// The criteria and the figure settings (minus `dt` and the segment, set per file) of `args`.
-pub fn criteria_of(args: &AssessArgs) -> Result<(AcceptanceCriteria, Vec<f64>, Option<[f64; 2]>), CliError> {
+pub fn criteria_of(args: &AssessArgs) -> Result<Criteria, CliError> {
     let slopes = parse_list("--slopes", &args.slopes)?;
     if slopes.is_empty() || slopes.iter().any(|&m| m <= 0.0) {
         return Err(CliError::input(format!("--slopes: '{}' must list slopes > 0", args.slopes)));
