@@ -2,6 +2,7 @@
 //! (scenario loading, solo campaigns, the thesis table, run directories, reports, benchmarks,
 //! and the supervisor of the process pipeline).
 
+pub mod assess;
 pub mod bench;
 pub mod binaries;
 pub mod channels;
@@ -14,6 +15,7 @@ pub mod prepare;
 pub mod progress;
 pub mod remote;
 pub mod report;
+pub mod report_html;
 pub mod resume;
 pub mod soak;
 pub mod solo;
