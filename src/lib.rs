@@ -53,13 +53,17 @@ pub fn exit_code(summary: &Summary) -> u8 {
 /// A short human-readable summary (what `run`/`solo` print without `--json`).
 pub fn summary_text(s: &Summary) -> String {
     let errs: Vec<String> = s.error_pct.iter().map(|e| format!("{e:.4}")).collect();
+    let law = match &s.law_ran {
+        Some(ran) if *ran != s.law => format!("{} running {ran}", s.law),
+        _ => s.law.clone(),
+    };
     let mut out = format!(
         "{}: {} after {} (best {}, law {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
         s.scenario,
         s.status,
         plural(s.iterations as u64, "iteration"),
         s.best_iteration,
-        s.law,
+        law,
         errs.join(", "),
         s.united_error_pct,
         s.tolerance_pct,

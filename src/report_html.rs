@@ -380,7 +380,13 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
             let rows = [
                 ("scenario", s.scenario.clone()),
                 ("status", s.status.clone()),
-                ("law", s.law.clone()),
+                (
+                    "law",
+                    match &s.law_ran {
+                        Some(r) if *r != s.law => format!("{} (ran {r})", s.law),
+                        _ => s.law.clone(),
+                    },
+                ),
                 ("iterations", format!("{} (best {})", s.iterations, s.best_iteration)),
                 ("tolerance", format!("{} % ({})", s.tolerance_pct, s.criterion)),
                 ("error per channel", format!("[{}] %", errs.join(", "))),

@@ -327,3 +327,34 @@ fn restoring_force_structure_is_checked_naming_the_key() {
     let err = stderr(&out);
     assert!(err.contains("iteration.structure") && err.contains("2 outputs"), "{err}");
 }
+
+#[test]
+fn the_summary_names_the_law_that_ran_beside_the_one_asked_for() {
+    let d = tmp("law-ran");
+    // the thesis law asked for and run
+    let (_, j) = solo(&["--scenario", "thesis-2dof-nl"], &d.join("fixed"));
+    assert_eq!((j["law"].as_str(), j["law_ran"].as_str()), (Some("fixed-frf"), Some("fixed-frf")), "{j}");
+    // auto with a declared structure runs the restoring-force law, and says so in text too
+    let args = [
+        "--scenario",
+        "thesis-1dof-nl-cosine",
+        "--set",
+        "cycle=\"transient\"",
+        "--set",
+        "iteration.law=\"auto\"",
+        "--set",
+        "iteration.structure=\"sdof-cubic\"",
+        "--unset",
+        "iteration.gain",
+    ];
+    let (_, j) = solo(&args, &d.join("auto"));
+    assert_eq!((j["law"].as_str(), j["law_ran"].as_str()), (Some("auto"), Some("restoring-force")), "{j}");
+    let mut text_args = vec!["solo", "--quiet", "--out"];
+    let text_dir = d.join("text");
+    text_args.push(text_dir.to_str().unwrap());
+    text_args.extend_from_slice(&args);
+    let o = output(&text_args);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("law auto running restoring-force"), "{text}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -55,6 +55,7 @@ pub fn summary(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, proc
         schema: SCHEMA,
         status: result.status.as_str().to_string(),
         law: result.law.as_str().to_string(),
+        law_ran: result.law_ran.map(|l| l.as_str().to_string()),
         converged: result.status == Status::Converged,
         iterations: result.iterations,
         tolerance_pct: scenario.iteration.tolerance_pct,

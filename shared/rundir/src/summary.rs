@@ -36,8 +36,12 @@ pub struct Summary {
     pub schema: u32,
     /// converged | max-iterations | diverged | aborted | interrupted.
     pub status: String,
-    /// The correction law (`iteration.law`).
+    /// The correction law asked for (`iteration.law`).
     pub law: String,
+    /// The law that ran: `auto` with a declared structure runs `restoring-force`; null when no
+    /// law was built (identification diverged) or in a summary written before this field.
+    #[serde(default)]
+    pub law_ran: Option<String>,
     /// True when status is converged.
     pub converged: bool,
     /// Drive cycles played after identification.
