@@ -110,9 +110,10 @@ pub fn handover(channels: Channels, target: &Target, sensor_sigma: Option<Vec<f6
     }
 }
 
-/// The target a hand-over carries.
-pub fn target(handover: &Handover) -> Target {
-    Target { values: handover.target.clone(), clean: handover.clean_target.clone(), force: handover.force.clone() }
+/// The target a hand-over carries, moved out of it (a target is the whole cycle per channel:
+/// no second copy of it in the estimator process).
+pub fn target(handover: Handover) -> Target {
+    Target { values: handover.target, clean: handover.clean_target, force: handover.force }
 }
 
 #[cfg(test)]

@@ -59,7 +59,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let scenario = dir.read_scenario()?;
     let handover = dir.read_handover()?;
     let channels = handover.channels.clone();
-    let target = record::target(&handover);
+    let target = record::target(handover);
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)?;
     let block = scenario.block;
 
