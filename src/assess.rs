@@ -10,7 +10,8 @@
 
 use crate::error::CliError;
 use rigloop_durability::{
-    channel_figures, evaluate, AcceptanceCriteria, ChannelFigures, ChannelVerdict, DurabilityError, FigureSettings,
+    channel_figures, default_segment, evaluate, AcceptanceCriteria, ChannelFigures, ChannelVerdict, DurabilityError,
+    FigureSettings,
 };
 use rigloop_formats::convert::read_time_history;
 use rigloop_formats::TimeHistory;
@@ -43,7 +44,8 @@ pub struct AssessArgs {
     /// Also require a worst line-by-line |PSD error| of at most DB dB over --psd-range.
     #[arg(long, value_name = "DB")]
     pub max_psd_error_db: Option<f64>,
-    /// Frequency range of the PSD error, Hz (default: first line above 0 Hz to Nyquist).
+    /// Frequency range of the PSD error, Hz (default: the target's band, the lines within 30 dB
+    /// of its PSD's peak).
     #[arg(long, value_name = "F0,F1")]
     pub psd_range: Option<String>,
     /// Also require the peak ratio (max |response| / max |target|) within LO,HI.
@@ -126,6 +128,7 @@ pub fn criteria_of(args: &AssessArgs) -> Result<Criteria, CliError> {
     }
     let criteria = AcceptanceCriteria {
         damage_ratio: Some(parse_pair("--damage-band", &args.damage_band)?),
+        slope_bands: Vec::new(),
         max_rms_error_percent: args.max_rms_error,
         max_psd_error_db: args.max_psd_error_db,
         peak_ratio: args.peak_band.as_deref().map(|b| parse_pair("--peak-band", b)).transpose()?,
@@ -199,19 +202,6 @@ fn check_finite(th: &TimeHistory, c: usize, file: &str) -> Result<(), CliError> 
         )));
     }
     Ok(())
-}
-
-/// Default Welch segment: 1024, or the largest power of two not above a shorter signal.
-pub fn default_segment(samples: usize) -> usize {
-    if samples >= 1024 {
-        1024
-    } else {
-        let mut s = 2;
-        while s * 2 <= samples {
-            s *= 2;
-        }
-        s
-    }
 }
 
 /// Assesses `response` against `target` (already read); the file names appear in errors.

@@ -40,6 +40,8 @@ pub struct LawRow {
     pub noise_floor_pct: Option<f64>,
     /// Criterion error per cycle, percent.
     pub history: Vec<(u32, f64)>,
+    /// The final drive's durability figures (none when no drive was played).
+    pub durability: Option<DurabilityRow>,
     /// Wall time, seconds (machine dependent).
     pub wall_s: f64,
 }
@@ -57,11 +59,51 @@ pub fn parse_laws(list: &str) -> Result<Vec<LawKind>, CliError> {
         .collect()
 }
 
+/// The final drive's durability figures, each the worst over the output channels.
+#[derive(Debug, Clone, Serialize)]
+pub struct DurabilityRow {
+    /// Basquin slopes.
+    pub slopes: Vec<f64>,
+    /// Per slope, the damage ratio farthest from 1 (in ratio terms: max(r, 1/r)) over the channels.
+    pub damage_ratio: Vec<f64>,
+    /// Largest |PSD error| over the channels, dB.
+    pub psd_error_db: f64,
+    /// The response peak ratio farthest from 1 over the channels.
+    pub peak_ratio: f64,
+    /// Every channel passed the scenario's acceptance criteria (or the default damage band).
+    pub pass: bool,
+}
+
+/// The ratio of `v` farthest from 1 (a ratio of 0.5 is as far as one of 2).
+fn farthest_from_one(v: impl Iterator<Item = f64>) -> f64 {
+    let far = |r: f64| if r > 0.0 { r.max(1.0 / r) } else { f64::INFINITY };
+    v.fold(f64::NAN, |best, r| if best.is_nan() || far(r) > far(best) { r } else { best })
+}
+
+fn durability_row(r: &CampaignResult, slopes: &[f64]) -> Option<DurabilityRow> {
+    let a = r.acceptance.as_ref()?;
+    Some(DurabilityRow {
+        slopes: slopes.to_vec(),
+        damage_ratio: (0..slopes.len())
+            .map(|i| farthest_from_one(a.cycle.channels.iter().map(|c| c.figures.damage[i].ratio)))
+            .collect(),
+        psd_error_db: a.cycle.channels.iter().map(|c| c.figures.psd_max_abs_error_db).fold(f64::NEG_INFINITY, f64::max),
+        peak_ratio: farthest_from_one(a.cycle.channels.iter().map(|c| c.figures.peak_ratio)),
+        pass: a.pass,
+    })
+}
+
 fn max_of(v: &Option<Vec<f64>>) -> Option<f64> {
     v.as_ref().map(|v| v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
 }
 
-fn row(law: LawKind, r: &CampaignResult, criterion: rigloop_scenario::scenario::Criterion, wall_s: f64) -> LawRow {
+fn row(
+    law: LawKind,
+    r: &CampaignResult,
+    criterion: rigloop_scenario::scenario::Criterion,
+    slopes: &[f64],
+    wall_s: f64,
+) -> LawRow {
     let crit = rigloop_estimator::metrics::criterion_error(criterion, &r.error_pct, r.united_error_pct);
     LawRow {
         law: law.as_str().to_string(),
@@ -81,6 +123,7 @@ fn row(law: LawKind, r: &CampaignResult, criterion: rigloop_scenario::scenario::
                 (h.iteration, rigloop_estimator::metrics::criterion_error(criterion, &h.error_pct, h.united_error_pct))
             })
             .collect(),
+        durability: durability_row(r, slopes),
         wall_s,
     }
 }
@@ -105,10 +148,11 @@ pub fn compare(
         let t0 = Instant::now();
         let prepared = prepare(load(&a)?)?;
         let criterion = prepared.setup.scenario.iteration.criterion;
+        let slopes = prepared.setup.acceptance.settings.slopes.clone();
         name = prepared.setup.scenario.name.clone();
         tol = prepared.setup.scenario.iteration.tolerance_pct;
         let outcome = run_prepared(prepared, &mut NoObserver)?;
-        let r = row(law, &outcome.result, criterion, t0.elapsed().as_secs_f64());
+        let r = row(law, &outcome.result, criterion, &slopes, t0.elapsed().as_secs_f64());
         if !args.quiet {
             eprintln!("{name}: {} {} after {} cycles ({:.2} s)", r.law, r.status, r.iterations, r.wall_s);
         }
@@ -152,6 +196,42 @@ pub fn plot(dir: &Path, scenario: &str, tolerance_pct: f64, rows: &[LawRow]) -> 
     rigloop_plots::plot_law_comparison(&p, &format!("Laws compared — {scenario}"), &series, tolerance_pct)
         .map_err(CliError::runtime)?;
     Ok(p)
+}
+
+/// The rows' durability figures as Markdown table rows (`| case | law | status | cycles |
+/// error % | damage ratio m=.. | PSD error dB | response peak ratio | acceptance |`, each figure
+/// the worst channel's), headed when `header` is set.
+pub fn durability_markdown(case: &str, rows: &[LawRow], header: bool) -> String {
+    let mut out = String::new();
+    let slopes = rows.iter().find_map(|r| r.durability.as_ref().map(|d| d.slopes.clone())).unwrap_or_default();
+    if header {
+        let m: Vec<String> = slopes.iter().map(|m| format!("damage ratio m={m}")).collect();
+        out += &format!(
+            "| case | law | status | cycles | error % | {} | PSD error dB | response peak ratio | acceptance |\n",
+            m.join(" | ")
+        );
+        out += &format!("|{}\n", " --- |".repeat(8 + slopes.len()));
+    }
+    for r in rows {
+        let (damage, psd, peak, pass) = match &r.durability {
+            Some(d) => (
+                d.damage_ratio.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>(),
+                format!("{:.2}", d.psd_error_db),
+                format!("{:.3}", d.peak_ratio),
+                if d.pass { "pass" } else { "fail" }.to_string(),
+            ),
+            None => (vec!["-".to_string(); slopes.len()], "-".into(), "-".into(), "-".into()),
+        };
+        out += &format!(
+            "| {case} | {} | {} | {} | {:.3} | {} | {psd} | {peak} | {pass} |\n",
+            r.law,
+            r.status,
+            r.iterations,
+            r.criterion_error_pct,
+            damage.join(" | ")
+        );
+    }
+    out
 }
 
 /// The rows as Markdown table rows (`| case | law | status | cycles | error % | force % | peak x |

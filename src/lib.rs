@@ -50,6 +50,38 @@ pub fn exit_code(summary: &Summary) -> u8 {
     }
 }
 
+/// The acceptance lines of the text summary: the verdict and, per channel, the damage ratios
+/// and the criteria that failed.
+fn acceptance_text(a: &rigloop_rundir::AcceptanceSummary) -> String {
+    let passed = a.channels.iter().filter(|c| c.pass).count();
+    let which = if a.configured { "[acceptance]" } else { "default damage band [0.8, 1.25]" };
+    let mut out =
+        format!("  acceptance ({which}): {passed} of {} channel(s) pass at cycle {}\n", a.channels.len(), a.cycle);
+    for c in &a.channels {
+        let damage: Vec<String> = a.slopes.iter().zip(&c.damage_ratio).map(|(m, d)| format!("m={m} {d:.3}")).collect();
+        let failed: Vec<String> = c
+            .criteria
+            .iter()
+            .filter(|k| !k.pass)
+            .map(|k| match k.min {
+                Some(lo) => format!("{} {:.4} outside [{lo}, {}]", k.criterion, k.value, k.max),
+                None => format!("{} {:.4} over {}", k.criterion, k.value, k.max),
+            })
+            .collect();
+        out += &format!(
+            "    {}: {}; damage ratio {}; PSD error {:.2} dB at {:.2} Hz; peak ratio {:.3}{}\n",
+            c.channel,
+            if c.pass { "pass" } else { "FAIL" },
+            damage.join(", "),
+            c.psd_max_error_db,
+            c.psd_worst_hz,
+            c.peak_ratio,
+            if failed.is_empty() { String::new() } else { format!(" (fails: {})", failed.join("; ")) }
+        );
+    }
+    out
+}
+
 /// A short human-readable summary (what `run`/`solo` print without `--json`).
 pub fn summary_text(s: &Summary) -> String {
     let errs: Vec<String> = s.error_pct.iter().map(|e| format!("{e:.4}")).collect();
@@ -82,6 +114,12 @@ pub fn summary_text(s: &Summary) -> String {
     if let Some(f) = &s.force_error_pct {
         let v: Vec<String> = f.iter().map(|e| format!("{e:.4}")).collect();
         out += &format!("  drive against the true force: [{}] %\n", v.join(", "));
+    }
+    if let Some(a) = &s.acceptance {
+        out += &acceptance_text(a);
+    }
+    if let Some(r) = &s.reason {
+        out += &format!("  stopped by {r}\n");
     }
     out += &format!(
         "  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n",

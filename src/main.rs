@@ -77,6 +77,11 @@ enum Command {
         /// With --markdown: print the table header first.
         #[arg(long, requires = "markdown")]
         header: bool,
+        /// With --markdown: the durability columns instead (damage ratio per slope, PSD error,
+        /// response peak ratio and acceptance, each the worst channel's; what benches/durability.sh
+        /// builds BENCHMARKS.md's durability table from).
+        #[arg(long, requires = "markdown")]
+        durability: bool,
     },
     /// Convert between RPC-III (.rsp/.drv/.tim) and CSV (.csv), chosen by extension.
     Convert {
@@ -304,7 +309,7 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             }
             Ok(0)
         }
-        Command::Compare { scenario, laws, keep_gains, markdown, header } => {
+        Command::Compare { scenario, laws, keep_gains, markdown, header, durability } => {
             let laws = rigloop::compare::parse_laws(&laws)?;
             let (name, tol, rows) = rigloop::compare::compare(&scenario, &laws, keep_gains)?;
             if let Some(dir) = &scenario.out {
@@ -312,7 +317,11 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
                 eprintln!("convergence plot {}", p.display());
             }
             if let Some(case) = markdown {
-                print!("{}", rigloop::compare::markdown(&case, &rows, header));
+                if durability {
+                    print!("{}", rigloop::compare::durability_markdown(&case, &rows, header));
+                } else {
+                    print!("{}", rigloop::compare::markdown(&case, &rows, header));
+                }
             } else if scenario.json {
                 println!("{}", serde_json::json!({ "scenario": name, "tolerance_pct": tol, "rows": rows }));
             } else {

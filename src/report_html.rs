@@ -8,6 +8,7 @@
 use crate::assess::{assess_histories, failure_text, Assessment};
 use crate::error::CliError;
 use rigloop_durability::{rainflow, range_histogram, welch_psd, AcceptanceCriteria, Bins, DEFAULT_SLOPES};
+use rigloop_estimator::acceptance::AcceptancePlan;
 use rigloop_formats::rpc3::read_rpc3;
 use rigloop_formats::TimeHistory;
 use rigloop_rundir::{RunDir, Summary};
@@ -361,6 +362,32 @@ fn load(dir: &Path, f: &str) -> Result<Option<TimeHistory>, CliError> {
 }
 
 /// The page's HTML.
+/// The run's acceptance plan from its `scenario.toml` (the `[acceptance]` criteria, or the
+/// defaults), for the channels of `target`; `None` with a note when the scenario cannot be read.
+fn acceptance_plan(run: &RunDir, target: &TimeHistory) -> (Option<AcceptancePlan>, Option<String>) {
+    let scenario = match run.read_scenario() {
+        Ok(s) => s,
+        Err(e) => return (None, Some(format!("scenario.toml not read ({e}): the default damage band is used"))),
+    };
+    let outputs: Vec<String> = target.channels.iter().map(|c| c.name.trim().to_string()).collect();
+    match AcceptancePlan::new(scenario.acceptance.as_ref(), &outputs, target.samples(), target.dt) {
+        Ok(p) => (Some(p), None),
+        Err(e) => (None, Some(format!("scenario.toml: {e}: the default damage band is used"))),
+    }
+}
+
+/// `a` with each channel held to its own criteria of `plan` (per-channel `[acceptance]` tables).
+fn with_channel_criteria(mut a: Assessment, plan: Option<&AcceptancePlan>) -> Assessment {
+    let Some(plan) = plan else { return a };
+    for (k, ch) in a.channels.iter_mut().enumerate() {
+        if let Some(c) = plan.criteria.get(k) {
+            ch.verdict = rigloop_durability::evaluate(c, &ch.figures);
+        }
+    }
+    a.pass = a.channels.iter().all(|c| c.verdict.pass);
+    a
+}
+
 pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError> {
     let run = RunDir::new(dir);
     let name = summary.map(|s| s.scenario.clone()).unwrap_or_else(|| dir.display().to_string());
@@ -389,6 +416,13 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
                 ),
                 ("iterations", format!("{} (best {})", s.iterations, s.best_iteration)),
                 ("tolerance", format!("{} % ({})", s.tolerance_pct, s.criterion)),
+                (
+                    "stopped by",
+                    s.reason.clone().unwrap_or_else(|| match s.status.as_str() {
+                        "converged" => "the tolerance".into(),
+                        other => other.into(),
+                    }),
+                ),
                 ("error per channel", format!("[{}] %", errs.join(", "))),
                 ("united error", format!("{} %", num(s.united_error_pct, 4))),
                 ("wall time", format!("{:.3} s, {} process(es)", s.wall_s, s.processes)),
@@ -445,8 +479,22 @@ pub fn render(dir: &Path, summary: Option<&Summary>) -> Result<String, CliError>
     let mut assessment: Option<Assessment> = None;
     match (&target, &response) {
         (Some(t), Some(r)) => {
-            let criteria = AcceptanceCriteria::default();
-            match assess_histories(t, "target.rsp", r, "response.rsp", &criteria, &DEFAULT_SLOPES, None, None) {
+            let (plan, note) = acceptance_plan(&run, t);
+            if let Some(n) = note {
+                let _ = writeln!(h, "<p class=\"note\">{}</p>", esc(&n));
+            }
+            let (criteria, slopes, segment, range) = match &plan {
+                Some(p) => (
+                    p.criteria.first().cloned().unwrap_or_default(),
+                    p.settings.slopes.clone(),
+                    Some(p.settings.segment_len),
+                    p.settings.psd_range,
+                ),
+                None => (AcceptanceCriteria::default(), DEFAULT_SLOPES.to_vec(), None, None),
+            };
+            match assess_histories(t, "target.rsp", r, "response.rsp", &criteria, &slopes, segment, range)
+                .map(|a| with_channel_criteria(a, plan.as_ref()))
+            {
                 Ok(a) => {
                     h.push_str(&durability_table(&a));
                     assessment = Some(a);

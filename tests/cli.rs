@@ -358,3 +358,89 @@ fn the_summary_names_the_law_that_ran_beside_the_one_asked_for() {
     assert!(text.contains("law auto running restoring-force"), "{text}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn acceptance_figures_are_reported_every_cycle_and_can_stop_the_iteration() {
+    // Without [acceptance]: figures under the default damage band, the same campaign.
+    let d = tmp("acceptance-default");
+    let plain = support::solo(&["--scenario", "thesis-4dof-nl"], &d);
+    let a = &plain["acceptance"];
+    assert_eq!(a["configured"], false);
+    assert_eq!(a["stopped"], false);
+    assert_eq!(a["cycle"], plain["best_iteration"]);
+    assert_eq!(a["channels"].as_array().unwrap().len(), 4);
+    assert_eq!(a["channels"][0]["channel"], "z1");
+    assert_eq!(a["channels"][0]["damage_ratio"].as_array().unwrap().len(), 3);
+    assert!(plain.get("reason").is_none());
+    let table = std::fs::read_to_string(d.join("acceptance.csv")).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "iteration,channel,rms_error_pct,damage_ratio_m3,damage_ratio_m5,damage_ratio_m8,psd_max_error_db,psd_worst_hz,peak_ratio,correlation,pass,failed"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len() as u64, 4 * plain["iterations"].as_u64().unwrap(), "one row per cycle and channel");
+    // the table's RMS error is the history's error
+    let h = &plain["history"][0]["error_pct"][0];
+    assert_eq!(rows[0][2].parse::<f64>().unwrap(), h.as_f64().unwrap());
+
+    // With [acceptance] stop: ends on the first cycle where every channel passes.
+    let crit = ["--set", "acceptance.damage_ratio=[0.8, 1.25]", "--set", "acceptance.max_psd_error_db=3.0"];
+    let mut args = vec!["--scenario", "thesis-4dof-nl"];
+    args.extend_from_slice(&crit);
+    let free_dir = tmp("acceptance-free");
+    let free = support::solo(&args, &free_dir);
+    let free_rows = std::fs::read_to_string(free_dir.join("acceptance.csv")).unwrap();
+    let first_pass = (1..=free["iterations"].as_u64().unwrap())
+        .find(|k| {
+            let cycle: Vec<&str> = free_rows.lines().filter(|l| l.starts_with(&format!("{k},"))).collect();
+            cycle.len() == 4 && cycle.iter().all(|l| l.split(',').nth(10) == Some("true"))
+        })
+        .expect("some cycle passes");
+    args.extend_from_slice(&["--set", "acceptance.stop=true"]);
+    let d = tmp("acceptance-stop");
+    let stopped = support::solo(&args, &d);
+    assert_eq!(stopped["status"], "converged");
+    assert_eq!(stopped["iterations"].as_u64(), Some(first_pass));
+    assert_eq!(stopped["acceptance"]["stopped"], true);
+    assert_eq!(stopped["acceptance"]["pass"], true);
+    let held = &stopped["acceptance"]["held_last"];
+    assert_eq!(held["since_cycle"].as_u64(), Some(first_pass));
+    let reason = stopped["reason"].as_str().expect("a reason");
+    assert!(reason.contains("acceptance") && reason.contains(held["criterion"].as_str().unwrap()), "{reason}");
+    assert!(stopped["united_error_pct"].as_f64().unwrap() > stopped["tolerance_pct"].as_f64().unwrap());
+    // the text summary says so too
+    let o = output(&[
+        "solo",
+        "--quiet",
+        "--out",
+        tmp("acceptance-text").to_str().unwrap(),
+        "--scenario",
+        "thesis-4dof-nl",
+        "--set",
+        "acceptance.damage_ratio=[0.8, 1.25]",
+        "--set",
+        "acceptance.max_psd_error_db=3.0",
+        "--set",
+        "acceptance.stop=true",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("stopped by acceptance") && text.contains("4 of 4 channel(s) pass"), "{text}");
+
+    // Bad acceptance input names its key.
+    expect_bad(
+        &[
+            "solo",
+            "--scenario",
+            "thesis-4dof-nl",
+            "--set",
+            "acceptance.channel=[{name = \"zz\", peak_ratio = [0.9, 1.1]}]",
+        ],
+        "acceptance.channel[0].name",
+    );
+    expect_bad(&["solo", "--scenario", "thesis-4dof-nl", "--set", "acceptance.stop=true"], "acceptance.stop");
+    expect_bad(
+        &["solo", "--scenario", "thesis-4dof-nl", "--set", "acceptance.damage_ratio=[[0.8, 1.25]]"],
+        "acceptance.damage_ratio",
+    );
+}

@@ -69,6 +69,7 @@ fn main() {
     settings.psd_range = Some([1.0, 100.0]);
     let criteria = AcceptanceCriteria {
         damage_ratio: Some([0.8, 1.25]),
+        slope_bands: Vec::new(),
         max_rms_error_percent: Some(15.0),
         max_psd_error_db: Some(3.0),
         peak_ratio: Some([0.8, 1.25]),

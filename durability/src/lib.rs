@@ -23,13 +23,16 @@ pub mod rainflow;
 pub mod stats;
 
 pub use assess::{
-    channel_figures, evaluate, AcceptanceCriteria, ChannelFigures, ChannelVerdict, Criterion, CriterionResult,
-    FigureSettings, Levels, Limit,
+    channel_figures, evaluate, evaluate_key, AcceptanceCriteria, ChannelFigures, ChannelVerdict, Criterion,
+    CriterionResult, FigureSettings, KeyFigures, Levels, Limit, SlopeBand, SlopeRatio, TargetFigures,
 };
 pub use damage::{damage_ratios, pseudo_damage, pseudo_damages, DamageRatio, DEFAULT_SLOPES};
 pub use error::{DurabilityError, Result};
 pub use fds::{fatigue_damage_spectrum, log_spaced_frequencies, Fds, SdofFilter, DEFAULT_Q};
-pub use psd::{max_abs_psd_error_db, psd_band_errors_db, welch_psd, BandError, Psd, WelchPlan, WorstLine};
+pub use psd::{
+    default_segment, max_abs_psd_error_db, psd_band_errors_db, target_band, welch_psd, BandError, Psd, WelchPlan,
+    WorstLine, TARGET_BAND_DB,
+};
 pub use rainflow::{
     count_turning_points, rainflow, rainflow_with_gate, range_histogram, range_mean_histogram, turning_points, Bins,
     Cycle, Histogram, Histogram2d, TurningPoints,

@@ -234,6 +234,37 @@ fn check_grid(target: &Psd, response: &Psd) -> Result<()> {
     }
 }
 
+/// How far below its peak a target's PSD line may lie and still count as in the target's band
+/// (the default range of the PSD error), dB.
+pub const TARGET_BAND_DB: f64 = 30.0;
+
+/// The target's band: from the first to the last line above 0 Hz whose PSD is within
+/// [`TARGET_BAND_DB`] of the PSD's largest line. Lines far below the target's energy (a road
+/// band-limited to 20 Hz, sampled at 100 Hz) hold ratios of two tiny numbers that would
+/// otherwise dominate a worst-line PSD error.
+pub fn target_band(target: &Psd) -> [f64; 2] {
+    let v = &target.values;
+    let peak = v.iter().skip(1).copied().fold(0.0_f64, f64::max);
+    let floor = peak * 10f64.powf(-TARGET_BAND_DB / 10.0);
+    let inside: Vec<usize> = (1..v.len()).filter(|&k| v[k] >= floor && v[k] > 0.0).collect();
+    match (inside.first(), inside.last()) {
+        (Some(&a), Some(&b)) => [target.frequencies[a], target.frequencies[b]],
+        _ => [target.frequencies[1.min(v.len() - 1)], target.frequencies[v.len() - 1]],
+    }
+}
+
+/// Default Welch segment: 1024 samples, or the largest power of two not above a shorter signal.
+pub fn default_segment(samples: usize) -> usize {
+    if samples >= 1024 {
+        return 1024;
+    }
+    let mut s = 2;
+    while s * 2 <= samples {
+        s *= 2;
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

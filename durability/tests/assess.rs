@@ -15,6 +15,7 @@ fn settings() -> FigureSettings {
 fn all_criteria() -> AcceptanceCriteria {
     AcceptanceCriteria {
         damage_ratio: Some([0.8, 1.25]),
+        slope_bands: Vec::new(),
         max_rms_error_percent: Some(15.0),
         max_psd_error_db: Some(1.0),
         peak_ratio: Some([0.9, 1.1]),
@@ -153,4 +154,49 @@ fn given_levels_and_default_criteria() {
     let v = evaluate(&AcceptanceCriteria::default(), &f);
     assert_eq!(v.criteria.len(), 3);
     assert!(v.criteria.iter().all(|c| c.limit == Limit::Within { lo: 0.8, hi: 1.25 }));
+}
+
+#[test]
+fn a_slope_band_replaces_the_shared_band_for_its_slope_only() {
+    let t: Vec<f64> = (0..4096).map(|i| (i as f64 * 0.05).sin() + 0.3 * (i as f64 * 0.31).sin()).collect();
+    let r: Vec<f64> = t.iter().map(|x| 1.1 * x).collect();
+    let f = channel_figures(&t, &r, &FigureSettings::new(0.01)).unwrap();
+    // 1.1^m: 1.33 (m=3), 1.61 (m=5), 2.14 (m=8)
+    let shared = AcceptanceCriteria { damage_ratio: Some([0.5, 1.5]), ..AcceptanceCriteria::default() };
+    let v = evaluate(&shared, &f);
+    assert_eq!(v.criteria.iter().map(|c| c.pass).collect::<Vec<_>>(), vec![true, false, false]);
+    let own = AcceptanceCriteria { slope_bands: vec![SlopeBand { slope: 8.0, band: [2.0, 2.2] }], ..shared.clone() };
+    let v = evaluate(&own, &f);
+    assert_eq!(v.criteria.iter().map(|c| c.pass).collect::<Vec<_>>(), vec![true, false, true]);
+    assert_eq!(v.criteria[2].limit, Limit::Within { lo: 2.0, hi: 2.2 });
+    // the key figures give the same verdict as the full figures
+    assert_eq!(evaluate_key(&own, &f.key()), v);
+    let bad = AcceptanceCriteria { slope_bands: vec![SlopeBand { slope: 3.0, band: [1.2, 1.0] }], ..shared };
+    assert!(bad.check().is_err());
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(40))]
+    /// The per-cycle path gives exactly the key figures of the full computation.
+    #[test]
+    fn target_figures_give_the_key_figures_bit_for_bit(
+        seed in 0u64..1000,
+        gain in 0.5f64..1.5,
+        len in 300usize..3000,
+        segment in proptest::sample::select(vec![64usize, 128, 256]),
+        range in proptest::option::of((0.0f64..20.0, 30.0f64..400.0)),
+    ) {
+        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut next = || { x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407); (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5 };
+        let t: Vec<f64> = (0..len).map(|i| (i as f64 * 0.07).sin() + 0.5 * next()).collect();
+        let r: Vec<f64> = t.iter().map(|v| gain * v + 0.1 * next()).collect();
+        let mut s = FigureSettings::new(1e-3);
+        s.segment_len = segment;
+        s.psd_range = range.map(|(lo, hi)| [lo, hi]);
+        let full = channel_figures(&t, &r, &s).unwrap().key();
+        let mut plan = WelchPlan::new(segment, 1e-3).unwrap();
+        let tf = TargetFigures::new(&t, &s, &mut plan).unwrap();
+        let fast = tf.key_figures(&t, &r, &mut plan).unwrap();
+        proptest::prop_assert_eq!(format!("{full:?}"), format!("{fast:?}"));
+    }
 }

@@ -6,7 +6,8 @@ mod common;
 use std::f64::consts::PI;
 
 use rigloop_durability::{
-    fatigue_damage_spectrum, log_spaced_frequencies, rainflow, welch_psd, Psd, SdofFilter, WelchPlan, DEFAULT_Q,
+    fatigue_damage_spectrum, log_spaced_frequencies, rainflow, target_band, welch_psd, Psd, SdofFilter, WelchPlan,
+    DEFAULT_Q,
 };
 
 fn integral(p: &Psd) -> f64 {
@@ -193,4 +194,20 @@ fn fds_of_a_sine() {
     let direct: f64 = rainflow(&pv).unwrap().iter().map(|c| c.count * c.range.powf(m)).sum();
     let one = fatigue_damage_spectrum(&x, dt, &[55.0], DEFAULT_Q, m).unwrap().damage[0];
     assert!((one / direct - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_target_band_is_where_the_target_has_its_energy() {
+    // a band-limited random-phase multisine, 5-20 Hz, at 200 Hz: lines outside are empty
+    let (dt, n) = (0.005, 1 << 14);
+    let x: Vec<f64> = (0..n)
+        .map(|i| {
+            let t = i as f64 * dt;
+            (5..=20).map(|f| (2.0 * std::f64::consts::PI * f as f64 * t + f as f64 * 1.3).sin()).sum::<f64>()
+        })
+        .collect();
+    let p = welch_psd(&x, dt, 1024).unwrap();
+    let [lo, hi] = target_band(&p);
+    assert!(lo > 3.0 && lo <= 5.0, "{lo}");
+    assert!((20.0..23.0).contains(&hi), "{hi}");
 }

@@ -11,6 +11,7 @@
 mod checkpoint;
 pub use checkpoint::CheckpointError;
 
+use crate::acceptance::{held_last, CycleAcceptance, CycleJudge, HeldLast};
 use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPlan};
 use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
@@ -60,6 +61,11 @@ pub struct IterationRecord {
     pub gain_used: f64,
     /// Wall time of the correction that produced this drive, ns (diagnostics only).
     pub correction_ns: u64,
+    /// The cycle's durability acceptance per output (`None` for a blown-up cycle, or when the
+    /// figures could not be computed: [`CampaignResult::acceptance_problem`] says why).
+    pub acceptance: Option<CycleAcceptance>,
+    /// Wall time of the acceptance figures of this cycle, ns (diagnostics only).
+    pub acceptance_ns: u64,
 }
 
 /// Events for progress display and statistics.
@@ -114,6 +120,31 @@ pub struct CampaignResult {
     pub frf: FrfMatrix,
     /// What stopped an aborted campaign: the worst sample of the smallest step tried.
     pub abort: Option<DriveAbort>,
+    /// Every durability figure of the final drive's response per output, with the verdicts
+    /// (`None` when no drive was played or the figures could not be computed).
+    pub acceptance: Option<FinalAcceptance>,
+    /// Why the acceptance figures are missing for a cycle, the first time it happened.
+    pub acceptance_problem: Option<String>,
+}
+
+/// The final drive's acceptance (`acceptance` of the summary): its cycle's figures and
+/// verdicts, with the target's pseudo-damage and both signals' RMS and crest factor.
+#[derive(Debug, Clone)]
+pub struct FinalAcceptance {
+    /// The final drive's cycle acceptance per output.
+    pub cycle: CycleAcceptance,
+    /// The target's pseudo-damage per output and slope.
+    pub target_damage: Vec<Vec<f64>>,
+    /// Target and response RMS per output.
+    pub rms: Vec<[f64; 2]>,
+    /// Target and response crest factor per output (`None` for an all-zero signal).
+    pub crest_factor: Vec<[Option<f64>; 2]>,
+    /// Every output passed.
+    pub pass: bool,
+    /// Acceptance stopped the iteration (`[acceptance] stop = true` and every channel passed).
+    pub stopped: bool,
+    /// When it stopped: the criterion that came within its limit last.
+    pub held_last: Option<HeldLast>,
 }
 
 /// What happened when a play was completed.
@@ -179,6 +210,12 @@ pub struct Campaign<'s> {
     gain_used: f64,
     k: u32,
     abort: Option<DriveAbort>,
+    /// The per-cycle acceptance judge (`None` when the target's own figures cannot be
+    /// computed: `acceptance_problem` says why).
+    judge: Option<CycleJudge>,
+    acceptance_problem: Option<String>,
+    /// Acceptance stopped the iteration.
+    accepted: bool,
 }
 
 impl<'s> Campaign<'s> {
@@ -189,6 +226,10 @@ impl<'s> Campaign<'s> {
         let stage = if plan.requests.is_empty() { Stage::Done(Status::Diverged) } else { Stage::Identify(0) };
         let (n, n_in, n_out) = (setup.n, setup.n_in, setup.n_out);
         let mut fft_planner = FftPlanner::new();
+        let (judge, acceptance_problem) = match CycleJudge::new(&setup.acceptance, &setup.target.values, n_out) {
+            Ok(j) => (Some(j), None),
+            Err(e) => (None, Some(format!("the target: {e}"))),
+        };
         Campaign {
             setup,
             planner,
@@ -219,6 +260,9 @@ impl<'s> Campaign<'s> {
             gain_used: 0.0,
             k: 0,
             abort: None,
+            judge,
+            acceptance_problem,
+            accepted: false,
         }
     }
 
@@ -363,12 +407,26 @@ impl<'s> Campaign<'s> {
             (vec![f64::NAN; n_out], f64::NAN)
         };
         let crit = criterion_error(it.criterion, &errors, united);
+        let t0 = std::time::Instant::now();
+        let acceptance = match self.judge.as_mut().filter(|_| finite) {
+            None => None,
+            Some(judge) => match judge.assess(&setup.acceptance, &self.response) {
+                Ok(a) => Some(a),
+                Err(e) => {
+                    self.acceptance_problem.get_or_insert_with(|| format!("cycle {}: {e}", self.k));
+                    None
+                }
+            },
+        };
+        let accepted = setup.acceptance.stop && acceptance.as_ref().is_some_and(|a| a.pass);
         let record = IterationRecord {
             iteration: self.k,
             error_pct: errors,
             united_error_pct: united,
             gain_used: self.gain_used,
             correction_ns: self.correction_ns,
+            acceptance,
+            acceptance_ns: t0.elapsed().as_nanos() as u64,
         };
         self.history.push(record.clone());
         let k = self.k;
@@ -384,6 +442,15 @@ impl<'s> Campaign<'s> {
                 self.best_response.copy_from_slice(&self.response);
             }
             if crit <= it.tolerance_pct {
+                return Some(Status::Converged);
+            }
+            if accepted {
+                // The accepted drive is the one the campaign ends with, whatever its RMS error.
+                self.accepted = true;
+                self.best_crit = crit;
+                self.best_iteration = k;
+                self.best_drive.copy_from_slice(&self.drive);
+                self.best_response.copy_from_slice(&self.response);
                 return Some(Status::Converged);
             }
             // A noise-aware law states the noise floor: an error within the tolerance of the
@@ -447,6 +514,42 @@ impl<'s> Campaign<'s> {
         let force_error_pct = setup.target.force.as_ref().map(|f| channel_errors_pct(f, &final_drive, setup.n_in));
         let drive_peak_ratio = setup.target.force.as_ref().map(|f| peak_ratio(f, &final_drive, setup.n_in));
         let noise_floor_pct = self.law.as_ref().and_then(|l| l.noise_floor_pct().map(<[f64]>::to_vec));
+        let acceptance_problem = self.acceptance_problem;
+        // The final drive is the best cycle's: its figures are already in the history.
+        let best = self.history.iter().find(|r| r.iteration == self.best_iteration).and_then(|r| r.acceptance.clone());
+        let acceptance = match (&self.judge, best) {
+            (Some(judge), Some(cycle)) if self.best_iteration > 0 => {
+                let cycles: Vec<(u32, Option<&CycleAcceptance>)> =
+                    self.history.iter().map(|r| (r.iteration, r.acceptance.as_ref())).collect();
+                let stats = |x: &[f64], c: usize, n_out: usize| {
+                    let (mut sq, mut peak) = (0.0, 0.0_f64);
+                    for v in x.iter().skip(c).step_by(n_out) {
+                        sq += v * v;
+                        peak = peak.max(v.abs());
+                    }
+                    let rms = (sq / setup.n as f64).sqrt();
+                    (rms, (rms > 0.0).then(|| peak / rms))
+                };
+                let n_out = setup.n_out;
+                let (rms, crest_factor) = (0..n_out)
+                    .map(|c| {
+                        let (tr, tc) = stats(target, c, n_out);
+                        let (rr, rc) = stats(&final_response, c, n_out);
+                        ([tr, rr], [tc, rc])
+                    })
+                    .unzip();
+                Some(FinalAcceptance {
+                    pass: cycle.pass,
+                    target_damage: judge.target_damage(),
+                    rms,
+                    crest_factor,
+                    cycle,
+                    stopped: self.accepted,
+                    held_last: if self.accepted { held_last(&cycles) } else { None },
+                })
+            }
+            _ => None,
+        };
         CampaignResult {
             status,
             law: self.planner.kind(),
@@ -464,6 +567,8 @@ impl<'s> Campaign<'s> {
             noise_floor_pct,
             frf,
             abort: self.abort,
+            acceptance,
+            acceptance_problem,
         }
     }
 }

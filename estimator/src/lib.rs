@@ -6,6 +6,7 @@
 //! no files, no knowledge of the rig's model; the same campaign runs in `rigloop solo`, in the
 //! estimator process and in tests.
 
+pub mod acceptance;
 pub mod campaign;
 pub mod cmat;
 pub mod dense;
@@ -20,7 +21,8 @@ pub mod signals;
 pub mod spectrum;
 
 pub use campaign::{
-    run_campaign, Campaign, CampaignResult, CheckpointError, Event, IterationRecord, NoObserver, Observer, Play, Status,
+    run_campaign, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance, IterationRecord, NoObserver,
+    Observer, Play, Status,
 };
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;

@@ -2,7 +2,12 @@
 //! `rigloop solo` and the estimator process share. The run directory knows only plain data, so
 //! the processes on the rig side link none of the estimator's numerics.
 
-use crate::{CampaignResult, CampaignSetup, FrfMatrix, IterationRecord, Status, Target};
+use crate::acceptance::criterion_name;
+use crate::{CampaignResult, CampaignSetup, FinalAcceptance, FrfMatrix, IterationRecord, Status, Target};
+use rigloop_durability::{CriterionResult, Limit};
+use rigloop_rundir::acceptance::{
+    AcceptanceRow, AcceptanceSummary, AcceptanceTable, ChannelAcceptanceSummary, CriterionOutcome, HeldLastSummary,
+};
 use rigloop_rundir::summary::{AbortSummary, HistoryEntry, Summary, SCHEMA, VERSION};
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
 
@@ -28,6 +33,103 @@ pub fn convergence_table(outputs: &[String], records: &[IterationRecord]) -> Con
     }
 }
 
+/// `acceptance.csv` of a campaign's history: every cycle's figures per output (cycles whose
+/// figures could not be computed have no rows).
+pub fn acceptance_table(outputs: &[String], slopes: &[f64], records: &[IterationRecord]) -> AcceptanceTable {
+    let mut rows = Vec::new();
+    for r in records {
+        let Some(a) = &r.acceptance else { continue };
+        for (ch, name) in a.channels.iter().zip(outputs) {
+            let f = &ch.figures;
+            rows.push(AcceptanceRow {
+                iteration: r.iteration,
+                channel: name.clone(),
+                rms_error_pct: f.rms_error_percent,
+                damage_ratio: f.damage.iter().map(|d| d.ratio).collect(),
+                psd_max_error_db: f.psd_max_abs_error_db,
+                psd_worst_hz: f.psd_worst_hz,
+                peak_ratio: f.peak_ratio,
+                correlation: f.correlation.unwrap_or(f64::NAN),
+                pass: ch.verdict.pass,
+                failed: ch.verdict.failures().map(|c| criterion_name(&c.criterion)).collect(),
+            });
+        }
+    }
+    AcceptanceTable { slopes: slopes.to_vec(), rows }
+}
+
+/// A criterion's outcome in the summary's words.
+pub fn criterion_outcome(c: &CriterionResult) -> CriterionOutcome {
+    let (min, max) = match c.limit {
+        Limit::Within { lo, hi } => (Some(lo), hi),
+        Limit::AtMost { max } => (None, max),
+    };
+    CriterionOutcome { criterion: criterion_name(&c.criterion), value: c.value, min, max, pass: c.pass }
+}
+
+/// The summary's `acceptance` object of a campaign's final acceptance.
+pub fn acceptance_summary(setup: &CampaignSetup, result: &CampaignResult, a: &FinalAcceptance) -> AcceptanceSummary {
+    let plan = &setup.acceptance;
+    let channels = a
+        .cycle
+        .channels
+        .iter()
+        .enumerate()
+        .zip(&setup.outputs)
+        .map(|((c, ch), name)| {
+            let f = &ch.figures;
+            ChannelAcceptanceSummary {
+                channel: name.clone(),
+                pass: ch.verdict.pass,
+                criteria: ch.verdict.criteria.iter().map(criterion_outcome).collect(),
+                rms_error_pct: f.rms_error_percent,
+                damage_ratio: f.damage.iter().map(|d| d.ratio).collect(),
+                target_damage: a.target_damage.get(c).cloned().unwrap_or_default(),
+                psd_max_error_db: f.psd_max_abs_error_db,
+                psd_worst_hz: f.psd_worst_hz,
+                peak_ratio: f.peak_ratio,
+                correlation: f.correlation,
+                rms: a.rms.get(c).copied().unwrap_or([f64::NAN; 2]),
+                crest_factor: a.crest_factor.get(c).copied().unwrap_or([None; 2]),
+            }
+        })
+        .collect();
+    AcceptanceSummary {
+        configured: plan.configured,
+        stop: plan.stop,
+        stopped: a.stopped,
+        pass: a.pass,
+        cycle: result.best_iteration,
+        slopes: plan.settings.slopes.clone(),
+        segment: plan.settings.segment_len,
+        psd_range_hz: a.cycle.channels.first().map_or([0.0, 0.0], |c| c.figures.psd_range),
+        channels,
+        held_last: a.held_last.as_ref().map(|h| HeldLastSummary {
+            channel: setup.outputs.get(h.channel).cloned().unwrap_or_default(),
+            criterion: criterion_name(&h.criterion),
+            since_cycle: h.since,
+        }),
+    }
+}
+
+/// Why acceptance stopped the campaign, in words (`reason` of the summary).
+pub fn acceptance_reason(summary: &AcceptanceSummary) -> Option<String> {
+    if !summary.stopped {
+        return None;
+    }
+    let last = summary
+        .held_last
+        .as_ref()
+        .map(|h| {
+            format!(
+                "; the last criterion to hold was {} on '{}' (from cycle {})",
+                h.criterion, h.channel, h.since_cycle
+            )
+        })
+        .unwrap_or_default();
+    Some(format!("acceptance: every channel passed its [acceptance] criteria at cycle {}{last}", summary.cycle))
+}
+
 /// Everything of a finished campaign the run directory keeps but the summary, channels
 /// labelled by `channels`.
 pub fn results<'a>(setup: &'a CampaignSetup, result: &'a CampaignResult, channels: &Channels) -> CampaignResults<'a> {
@@ -37,6 +139,7 @@ pub fn results<'a>(setup: &'a CampaignSetup, result: &'a CampaignResult, channel
         dt: setup.dt,
         frf: identified_frf(&result.frf, &outputs, &inputs),
         convergence: convergence_table(&outputs, &result.history),
+        acceptance: acceptance_table(&outputs, &setup.acceptance.settings.slopes, &result.history),
         target: &setup.target.values,
         clean_target: setup.target.clean.as_deref(),
         force: setup.target.force.as_deref(),
@@ -49,6 +152,12 @@ pub fn results<'a>(setup: &'a CampaignSetup, result: &'a CampaignResult, channel
 /// ran it, in the run directory `run_dir`.
 pub fn summary(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, processes: u32, run_dir: &str) -> Summary {
     let scenario = &setup.scenario;
+    let acceptance = result.acceptance.as_ref().map(|a| acceptance_summary(setup, result, a));
+    let reason = acceptance.as_ref().and_then(acceptance_reason);
+    let mut warnings = Vec::new();
+    if let Some(p) = &result.acceptance_problem {
+        warnings.push(format!("durability figures not computed for {p}"));
+    }
     Summary {
         scenario: scenario.name.clone(),
         rigloop_version: VERSION.to_string(),
@@ -90,11 +199,13 @@ pub fn summary(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, proc
             limit: a.limit,
             gain: a.gain,
         }),
-        warnings: Vec::new(),
+        warnings,
         rt: None,
         faults: Vec::new(),
         lost_timing_samples: None,
         remote: None,
+        acceptance,
+        reason,
     }
 }
 

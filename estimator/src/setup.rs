@@ -2,6 +2,7 @@
 //! target (simulated or measured, handed over by whoever ran the simulation or read the file) and
 //! the drive limit per input. The rig is a black box here: the estimator never sees the model.
 
+use crate::acceptance::AcceptancePlan;
 use crate::signals::{band_lines, Chirp, Cosine, Multisine};
 use crate::spectrum::CycleFft;
 use crate::MAX_CHANNELS;
@@ -54,6 +55,8 @@ pub struct CampaignSetup {
     pub target: Target,
     /// Peak drive per input, if limited.
     pub drive_limit: Option<Vec<f64>>,
+    /// The durability acceptance every cycle is held to (`[acceptance]`, or its defaults).
+    pub acceptance: AcceptancePlan,
 }
 
 impl CampaignSetup {
@@ -135,7 +138,19 @@ impl CampaignSetup {
                 ));
             }
         }
-        Ok(CampaignSetup { scenario: scenario.clone(), inputs, outputs, n_in, n_out, dt, n, target, drive_limit })
+        let acceptance = AcceptancePlan::new(scenario.acceptance.as_ref(), &outputs, n, dt)?;
+        Ok(CampaignSetup {
+            scenario: scenario.clone(),
+            inputs,
+            outputs,
+            n_in,
+            n_out,
+            dt,
+            n,
+            target,
+            drive_limit,
+            acceptance,
+        })
     }
 
     /// Lead-in repetitions of every drive cycle.

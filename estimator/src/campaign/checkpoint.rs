@@ -4,7 +4,7 @@
 //! the law's own state ([`crate::CorrectionLaw::save_state`]). Taken after identification and
 //! after every evaluated cycle, so a resumed campaign plays the same drives bit for bit.
 //!
-//! Format (all little-endian): the magic `RLCKPT01`, the body, and an FNV-1a 64 checksum of the
+//! Format (all little-endian): the magic `RLCKPT02`, the body, and an FNV-1a 64 checksum of the
 //! body. Every length in the body is checked against the campaign's own shape before anything is
 //! allocated, so a corrupt or foreign file is an error, never a panic or a huge allocation.
 
@@ -15,7 +15,7 @@ use crate::setup::CampaignSetup;
 use num_complex::Complex64;
 use rigloop_scenario::rng::Fnv1a;
 
-const MAGIC: &[u8; 8] = b"RLCKPT01";
+const MAGIC: &[u8; 8] = b"RLCKPT02";
 
 /// A checkpoint that cannot be restored: one sentence saying why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -169,6 +169,7 @@ impl<'s> Campaign<'s> {
             _ => 0,
         });
         w.u64(self.k as u64);
+        w.u64(self.accepted as u64);
         w.u64(self.best_iteration as u64);
         w.u64(self.growth_streak as u64);
         w.u64(self.correction_ns);
@@ -195,6 +196,32 @@ impl<'s> Campaign<'s> {
             w.f64(r.gain_used);
             w.u64(r.correction_ns);
             w.f64s(&r.error_pct);
+            w.u64(r.acceptance_ns);
+            match &r.acceptance {
+                None => w.u64(0),
+                Some(a) => {
+                    w.u64(1);
+                    for ch in &a.channels {
+                        let f = &ch.figures;
+                        w.u64(f.damage.len() as u64);
+                        for d in &f.damage {
+                            w.f64(d.slope);
+                            w.f64(d.ratio);
+                        }
+                        for x in [
+                            f.rms_error_percent,
+                            f.psd_range[0],
+                            f.psd_range[1],
+                            f.psd_max_abs_error_db,
+                            f.psd_worst_hz,
+                            f.peak_ratio,
+                            f.correlation.unwrap_or(f64::NAN),
+                        ] {
+                            w.f64(x);
+                        }
+                    }
+                }
+            }
         }
         w.bytes(&self.law.as_ref().map(|l| l.save_state()).unwrap_or_default());
         let hash = w.hash.finish();
@@ -243,6 +270,11 @@ impl<'s> Campaign<'s> {
                 .ok_or_else(|| CheckpointError(format!("{what} {x} is out of range")))
         };
         c.k = small(r.u64("cycle")?, "cycle")?;
+        c.accepted = match r.u64("accepted")? {
+            0 => false,
+            1 => true,
+            x => return Err(CheckpointError(format!("accepted flag {x} is neither 0 nor 1"))),
+        };
         c.best_iteration = small(r.u64("best iteration")?, "best iteration")?;
         c.growth_streak = small(r.u64("growth streak")?, "growth streak")?;
         c.correction_ns = r.u64("correction time")?;
@@ -281,7 +313,21 @@ impl<'s> Campaign<'s> {
             let correction_ns = r.u64("history correction time")?;
             let mut error_pct = vec![0.0; n_out];
             r.f64s_into(&mut error_pct, "history errors")?;
-            c.history.push(IterationRecord { iteration, error_pct, united_error_pct, gain_used, correction_ns });
+            let acceptance_ns = r.u64("history acceptance time")?;
+            let acceptance = match r.u64("history acceptance flag")? {
+                0 => None,
+                1 => Some(read_acceptance(&mut r, setup)?),
+                x => return Err(CheckpointError(format!("acceptance flag {x} is neither 0 nor 1"))),
+            };
+            c.history.push(IterationRecord {
+                iteration,
+                error_pct,
+                united_error_pct,
+                gain_used,
+                correction_ns,
+                acceptance,
+                acceptance_ns,
+            });
         }
         let ln = r.bounded(body.len(), "law state")?;
         let law_state = r.take(ln, "law state")?;
@@ -296,4 +342,40 @@ impl<'s> Campaign<'s> {
         c.stage = stage;
         Ok(c)
     }
+}
+
+/// One cycle's acceptance figures as [`Campaign::checkpoint`] wrote them; the verdicts are
+/// evaluated again from them with the setup's criteria.
+fn read_acceptance(
+    r: &mut Reader<'_>,
+    setup: &CampaignSetup,
+) -> Result<crate::acceptance::CycleAcceptance, CheckpointError> {
+    let slopes = setup.acceptance.settings.slopes.len();
+    let mut key = Vec::with_capacity(setup.n_out);
+    for _ in 0..setup.n_out {
+        let count = r.u64("acceptance slopes")?;
+        if count != slopes as u64 {
+            return Err(CheckpointError(format!("it has {count} damage slopes, the campaign {slopes}")));
+        }
+        let mut damage = Vec::with_capacity(slopes);
+        for _ in 0..slopes {
+            let slope = r.f64("acceptance slope")?;
+            let ratio = r.f64("acceptance damage ratio")?;
+            damage.push(rigloop_durability::SlopeRatio { slope, ratio });
+        }
+        let mut x = [0.0; 7];
+        for v in &mut x {
+            *v = r.f64("acceptance figure")?;
+        }
+        key.push(rigloop_durability::KeyFigures {
+            rms_error_percent: x[0],
+            damage,
+            psd_range: [x[1], x[2]],
+            psd_max_abs_error_db: x[3],
+            psd_worst_hz: x[4],
+            peak_ratio: x[5],
+            correlation: (!x[6].is_nan()).then_some(x[6]),
+        });
+    }
+    Ok(setup.acceptance.of_key_figures(key))
 }

@@ -6,6 +6,7 @@
 //! (`rigloop_estimator::record`), so the rig side links none of its numerics. Used by
 //! `rigloop solo`, the supervisor, the three processes, `rigloop report` and the plots alike.
 
+pub mod acceptance;
 pub mod convergence;
 pub mod frf;
 pub mod frf_bin;
@@ -18,6 +19,9 @@ pub mod summary;
 mod table;
 pub mod timing;
 
+pub use acceptance::{
+    AcceptanceRow, AcceptanceSummary, AcceptanceTable, ChannelAcceptanceSummary, CriterionOutcome, HeldLastSummary,
+};
 pub use convergence::{ConvergenceTable, ConvergenceWriter};
 pub use frf::IdentifiedFrf;
 pub use frf_table::{FrfSeries, FrfTable};

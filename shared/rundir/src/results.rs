@@ -24,6 +24,8 @@ pub struct CampaignResults<'a> {
     pub frf: IdentifiedFrf,
     /// Errors per output and cycle.
     pub convergence: ConvergenceTable,
+    /// Durability figures per output and cycle (`acceptance.csv`).
+    pub acceptance: crate::AcceptanceTable,
     /// The target as the campaign saw it: outputs interleaved.
     pub target: &'a [f64],
     /// The noise-free target (simulated targets).
@@ -58,6 +60,7 @@ impl RunDir {
             self.write_convergence(&r.convergence)?;
         }
         self.write_scenario(r.scenario)?;
+        self.write_acceptance(&r.acceptance)?;
         // Full resolution in frf.bin; frf.csv decimated for people (frf_bin.rs).
         self.write_frf_bin(&r.frf)?;
         self.write_frf(&crate::frf_bin::decimated_table(&r.frf))?;

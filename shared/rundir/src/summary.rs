@@ -110,6 +110,14 @@ pub struct Summary {
     /// The rig host and the clock offset (run with `--rig` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub remote: Option<crate::RemoteSummary>,
+    /// The final drive's durability figures and verdicts per output (`docs/durability.md`);
+    /// absent when no drive was played or the figures could not be computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceptance: Option<crate::AcceptanceSummary>,
+    /// Why the iteration stopped, in words, when it was not the tolerance, the cycle budget or a
+    /// guard (today: `[acceptance] stop` held).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 /// One process fault of a `rigloop run` (`faults` of the summary).
@@ -187,7 +195,7 @@ impl Summary {
 
 /// Errors of a diverged cycle are NaN, which JSON writes as `null`; these read `null` back as NaN
 /// so that a summary always round-trips.
-mod nan {
+pub(crate) mod nan {
     use serde::{Deserialize, Deserializer};
 
     pub fn scalar<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {

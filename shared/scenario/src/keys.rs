@@ -45,6 +45,16 @@ pub const KEYS: &[&str] = &[
     "iteration.regularisation",
     "iteration.drive_limit",
     "iteration.structure",
+    "acceptance",
+    "acceptance.stop",
+    "acceptance.slopes",
+    "acceptance.damage_ratio",
+    "acceptance.max_rms_error_pct",
+    "acceptance.max_psd_error_db",
+    "acceptance.psd_range",
+    "acceptance.peak_ratio",
+    "acceptance.segment",
+    "acceptance.channel",
 ];
 
 /// True when `key` is a key of the schema; `model.params.<name>` is one for any name (the

@@ -6,6 +6,7 @@
 //!
 //! The keys are documented in `docs/scenario.md`.
 
+pub mod acceptance;
 pub mod builtin;
 pub mod keys;
 pub mod realtime;

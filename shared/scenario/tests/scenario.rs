@@ -84,6 +84,14 @@ fn the_unset_key_list_is_the_schema() {
             Override::parse_set("iteration.structure=\"sdof-cubic\"").unwrap(),
             Override::parse_set("target.file=\"x.rsp\"").unwrap(),
             Override::parse_set("model.params.ks=1.0").unwrap(),
+            Override::parse_set("acceptance.stop=true").unwrap(),
+            Override::parse_set("acceptance.damage_ratio=[0.8, 1.25]").unwrap(),
+            Override::parse_set("acceptance.max_rms_error_pct=5.0").unwrap(),
+            Override::parse_set("acceptance.max_psd_error_db=3.0").unwrap(),
+            Override::parse_set("acceptance.psd_range=[0.5, 20.0]").unwrap(),
+            Override::parse_set("acceptance.peak_ratio=[0.9, 1.1]").unwrap(),
+            Override::parse_set("acceptance.segment=512").unwrap(),
+            Override::parse_set("acceptance.channel=[{name = \"x1\", max_rms_error_pct = 2.0}]").unwrap(),
         ],
     )
     .unwrap();
@@ -150,5 +158,33 @@ proptest! {
             Ok(s) => prop_assert!(s.validate("again").is_ok()),
             Err(e) => prop_assert!(!e.to_string().is_empty()),
         }
+    }
+}
+
+#[test]
+fn acceptance_table_is_checked_key_by_key() {
+    let set = |s: &str| Override::parse_set(s).unwrap();
+    let ok = load_builtin(
+        "thesis-2dof-lin",
+        &[set("acceptance.stop=true"), set("acceptance.damage_ratio=[[0.7, 1.4], [0.8, 1.25], [0.5, 2.0]]")],
+    )
+    .unwrap();
+    let a = ok.acceptance.as_ref().expect("the table is kept");
+    assert_eq!(a.slopes, vec![3.0, 5.0, 8.0], "default slopes");
+    assert_eq!(a.limits_of("x1").damage_ratio.unwrap().band(2), Some([0.5, 2.0]));
+    for (o, key) in [
+        (vec![set("acceptance.damage_ratio=[[0.7, 1.4]]")], "acceptance.damage_ratio"),
+        (vec![set("acceptance.damage_ratio=[1.3, 0.8]")], "acceptance.damage_ratio"),
+        (vec![set("acceptance.slopes=[]")], "acceptance.slopes"),
+        (vec![set("acceptance.max_rms_error_pct=-1.0")], "acceptance.max_rms_error_pct"),
+        (vec![set("acceptance.psd_range=[20.0, 5.0]")], "acceptance.psd_range"),
+        (vec![set("acceptance.segment=1")], "acceptance.segment"),
+        (vec![set("acceptance.stop=true"), set("acceptance.channel=[]")], "acceptance.stop"),
+        (vec![set("acceptance.channel=[{name = \"a\", peak_ratio = [2.0, 1.0]}]")], "acceptance.channel[0].peak_ratio"),
+        (vec![set("acceptance.channel=[{name = \"a\"}, {name = \"a\"}]")], "acceptance.channel[1].name"),
+        (vec![set("acceptance.stopp=true")], "stopp"),
+    ] {
+        let e = load_builtin("thesis-2dof-lin", &o).unwrap_err().to_string();
+        assert!(e.contains(key), "{key}: {e}");
     }
 }

@@ -60,6 +60,10 @@ pub struct Scenario {
     /// Real-time hardening of `rigloop run` (`[realtime]`).
     #[serde(default, skip_serializing_if = "crate::realtime::RealtimeSpec::is_default")]
     pub realtime: crate::realtime::RealtimeSpec,
+    /// Durability acceptance criteria and the stop on them (`[acceptance]`); without it the
+    /// figures are still computed every cycle, held to the default damage band, never stopping.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceptance: Option<crate::acceptance::AcceptanceSpec>,
 }
 
 fn default_name() -> String {

@@ -17,7 +17,11 @@ impl Scenario {
         run_keys(self, &bad)?;
         identification(self, &sampling, &bad)?;
         target(self, &sampling, &bad)?;
-        iteration(self, &bad)
+        iteration(self, &bad)?;
+        match self.acceptance.as_ref().and_then(|a| a.problem()) {
+            Some((key, message)) => bad(&key, message),
+            None => Ok(()),
+        }
     }
 }
 
