@@ -242,8 +242,7 @@ fn main() -> ExitCode {
             eprintln!("rigloop: {e}");
             if json {
                 // --json promises one object on stdout, failures included.
-                let o = serde_json::json!({ "status": "error", "exit_code": e.code, "message": e.message });
-                println!("{o}");
+                println!("{}", e.to_json());
             }
             ExitCode::from(e.code)
         }

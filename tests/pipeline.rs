@@ -137,6 +137,9 @@ fn sequence_gap_is_reported() {
     );
     let j = json(&o);
     assert_eq!((j["status"].as_str(), j["exit_code"].as_u64()), (Some("error"), Some(3)), "--json failure: {j}");
+    // the estimator saw the gap and left it typed; the supervisor reports it beside the sentence
+    assert_eq!(j["lost_blocks"].as_u64(), Some(1), "the one block skipped is reported as lost: {j}");
+    assert!(j["message"].as_str().unwrap().contains("expected block 3, got 4"), "{j}");
     assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new(), "shared memory left after the failed run");
 }
 

@@ -91,8 +91,9 @@ pub enum RemoteError {
         /// Zenoh's message.
         detail: String,
     },
-    /// The local iceoryx2 side failed.
-    #[error(transparent)]
+    /// The local iceoryx2 side failed, or blocks were lost on the wire (a sequence gap); the
+    /// transport's error is the source, so a gap's lost blocks reach the supervisor.
+    #[error("{0}")]
     Ipc(#[from] IpcError),
     /// The run directory could not be read or written.
     #[error(transparent)]

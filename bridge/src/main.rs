@@ -6,7 +6,7 @@
 use rigloop_bridge::auth::AuthFile;
 use rigloop_bridge::RemoteError;
 use rigloop_launch::ProcessArgs;
-use rigloop_rundir::RunDir;
+use rigloop_rundir::{ProcessError, RunDir};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -120,7 +120,8 @@ fn relay(mut args: Vec<String>) -> ExitCode {
         Err(e) => {
             let message = e.to_string();
             eprintln!("rigloop-bridge: {message}");
-            RunDir::new(&process_args.run_dir).write_process_error("bridge", &message);
+            let error = ProcessError { message, lost_blocks: rigloop_runtime::lost_blocks(&e) };
+            RunDir::new(&process_args.run_dir).write_process_error("bridge", &error);
             ExitCode::from(e.exit_code())
         }
     }

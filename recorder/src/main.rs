@@ -24,7 +24,7 @@ mod histograms;
 mod record;
 mod writer;
 
-use rigloop_rundir::{RunDir, RunDirError};
+use rigloop_rundir::{ProcessError, RunDir, RunDirError};
 use rigloop_runtime::IpcError;
 
 /// Why the recorder failed.
@@ -33,8 +33,9 @@ pub(crate) enum RecorderError {
     /// The run directory could not be read or written (exit 3; the supervisor checked it).
     #[error(transparent)]
     RunDir(#[from] RunDirError),
-    /// The transport failed, a peer died or a sequence gap was seen (exit 3).
-    #[error(transparent)]
+    /// The transport failed, a peer died or a sequence gap was seen (exit 3); the transport's
+    /// error is the source, so a sequence gap's lost blocks reach the supervisor.
+    #[error("{0}")]
     Ipc(#[from] IpcError),
     /// Writing a histogram file failed (exit 3).
     #[error("{path}: cannot write: {source}")]
@@ -64,6 +65,9 @@ fn main() -> std::process::ExitCode {
         "recorder",
         record::run_recorder,
         RecorderError::exit_code,
-        |args, message| RunDir::new(&args.run_dir).write_process_error("recorder", message),
+        |args, message, lost_blocks| {
+            let error = ProcessError { message: message.to_string(), lost_blocks };
+            RunDir::new(&args.run_dir).write_process_error("recorder", &error)
+        },
     )
 }

@@ -86,10 +86,10 @@ fn run_child(
     let text = std::fs::read_to_string(&stdout_path).unwrap_or_default();
     let _ = std::fs::remove_file(&stdout_path);
     if let Some(sig) = rigloop_runtime::stop::requested() {
-        return Err(CliError {
-            code: rigloop_runtime::stop::exit_code(sig),
-            message: format!("stopped by {}", rigloop_runtime::stop::signal_name(sig)),
-        });
+        return Err(CliError::new(
+            rigloop_runtime::stop::exit_code(sig),
+            format!("stopped by {}", rigloop_runtime::stop::signal_name(sig)),
+        ));
     }
     let summary: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or(serde_json::Value::Null);
     match status.code() {

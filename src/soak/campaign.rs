@@ -164,7 +164,7 @@ pub struct FaultEntry {
 }
 
 /// What a campaign printed on stdout: the run's summary, or on failure its `--json` error
-/// object (`status`, `exit_code`, `message`, and `lost_blocks` when the failure was lost blocks).
+/// object (`status`, `exit_code`, `message`, and `lost_blocks` when a sequence gap ended it).
 /// Only the fields the soak reads; anything else is ignored.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(default)]
@@ -193,11 +193,10 @@ impl CampaignOutput {
         std::fs::read(path).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default()
     }
 
-    /// Blocks this campaign lost: the output's `lost_blocks` field, else those its failure's
-    /// sentence names (`... expected block E, got G`) while the run's error object does not yet
-    /// carry the field.
+    /// Blocks this campaign lost: the output's typed `lost_blocks` field (the error object of a
+    /// run a sequence gap ended), 0 without one. The sentence is never parsed.
     pub fn lost_blocks(&self) -> u64 {
-        self.lost_blocks.unwrap_or_else(|| self.message.as_deref().map_or(0, gap_in_message))
+        self.lost_blocks.unwrap_or(0)
     }
 
     /// Faults injected and recovered, and the slowest detection.
@@ -225,17 +224,6 @@ pub struct FaultCounts {
     pub recovered: u64,
     /// The largest `detected_after_ms` of any entry.
     pub detected_after_ms_max: Option<f64>,
-}
-
-/// Blocks lost according to a failed run's sentence (`sequence gap on service S: expected block
-/// E, got G`), 0 when it names no gap. Only for error objects without `lost_blocks`.
-fn gap_in_message(message: &str) -> u64 {
-    let num = |s: &str| -> Option<u64> { s.chars().take_while(char::is_ascii_digit).collect::<String>().parse().ok() };
-    let Some(at) = message.find("expected block ") else { return 0 };
-    let rest = &message[at + "expected block ".len()..];
-    let Some(expected) = num(rest) else { return 0 };
-    let Some(g) = rest.find("got ") else { return 0 };
-    num(&rest[g + 4..]).map(|got| got.saturating_sub(expected)).unwrap_or(0)
 }
 
 /// How a campaign ended and what it measured.
@@ -319,12 +307,18 @@ mod tests {
     }
 
     #[test]
-    fn lost_blocks_come_from_the_field_before_the_sentence() {
+    fn lost_blocks_come_from_the_typed_field_only() {
         let gap = "sequence gap on service rl00_resp: expected block 7, got 9";
-        assert_eq!(output(json!({"status": "error", "message": gap})).lost_blocks(), 2);
+        let failed = output(json!({"status": "error", "exit_code": 3, "message": gap, "lost_blocks": 2}));
+        assert_eq!(failed.lost_blocks(), 2);
+        // the field, not the sentence, is what counts: a sentence that names another gap does not
         assert_eq!(output(json!({"status": "error", "message": gap, "lost_blocks": 5})).lost_blocks(), 5);
+        assert_eq!(output(json!({"status": "error", "message": gap})).lost_blocks(), 0, "no field, no parsing");
         assert_eq!(output(json!({"message": "the rigloop-plant process was killed by signal 9"})).lost_blocks(), 0);
-        assert_eq!(output(json!({"message": "expected block x, got 3"})).lost_blocks(), 0);
+        assert_eq!(output(json!({"status": "converged", "lost_blocks": 0})).lost_blocks(), 0);
+        // judged like the soak judges it: a failed campaign keeps its lost blocks
+        let e = CampaignEnd::judge(&failed, 3, false, false, b"", &reference());
+        assert_eq!((e.outcome, e.lost_blocks, e.error.as_str()), (Outcome::Failed, 2, gap));
     }
 
     #[test]

@@ -33,13 +33,13 @@ pub fn references(exe: &Path, names: &[String], dir: &Path, say: &dyn Fn(&str)) 
         let r = reference(exe, n, &dir.join("reference").join(n));
         if let Some(sig) = rigloop_runtime::stop::requested() {
             // a terminal's Ctrl-C also reached the reference run: stop here, nothing to report
-            return Err(CliError {
-                code: rigloop_runtime::stop::exit_code(sig),
-                message: format!(
+            return Err(CliError::new(
+                rigloop_runtime::stop::exit_code(sig),
+                format!(
                     "the soak was interrupted by {} while computing the fault-free references; no campaign ran",
                     rigloop_runtime::stop::signal_name(sig)
                 ),
-            });
+            ));
         }
         refs.push(r?);
     }

@@ -4,7 +4,7 @@
 use super::children::{describe, Child, Failure};
 use crate::error::CliError;
 use rigloop_launch::{FaultAction, FaultSpec, Role};
-use rigloop_rundir::{FaultRecord, RunDir};
+use rigloop_rundir::{FaultRecord, ProcessError, RunDir};
 use rigloop_runtime::heartbeat::Heartbeat;
 
 /// Restarts allowed per process after faults; one more fault of that process ends the run.
@@ -45,7 +45,8 @@ impl<'a> FaultLog<'a> {
     /// a process that failed on bad input (exit 2), a remote campaign (its failures are mostly
     /// the link's, which a restart would meet again; `--resume` goes on once the rig host is
     /// back) or a process past [`MAX_RESTARTS`] stops the run, with the sentence its failure
-    /// left in the run directory (`error`); anything else restarts it.
+    /// left in the run directory (`error`) and the blocks a sequence gap lost; anything else
+    /// restarts it.
     #[allow(clippy::too_many_arguments)]
     pub fn failed(
         &mut self,
@@ -55,7 +56,7 @@ impl<'a> FaultLog<'a> {
         dir: &RunDir,
         since_ns: u64,
         remote: bool,
-        error: Option<String>,
+        error: Option<ProcessError>,
     ) -> Verdict {
         let status = c.status.unwrap_or(0);
         let mut fault = self.record(c, f, status, heartbeat, dir, since_ns);
@@ -67,7 +68,8 @@ impl<'a> FaultLog<'a> {
         if bad_input || remote || *restarted > MAX_RESTARTS {
             let resume = format!("`rigloop run --resume {}` goes on from the last checkpoint", dir.path().display());
             let name = c.name;
-            let message = match (bad_input, error) {
+            let lost_blocks = error.as_ref().and_then(|e| e.lost_blocks);
+            let message = match (bad_input, error.map(|e| e.message)) {
                 (true, Some(e)) => format!("the {name} process failed: {e}"),
                 (true, None) => format!("the {name} process {what}; the run was stopped"),
                 (false, e) => {
@@ -79,7 +81,7 @@ impl<'a> FaultLog<'a> {
                     )
                 }
             };
-            return Verdict::Stop(CliError { code: if bad_input { 2 } else { 3 }, message });
+            return Verdict::Stop(CliError { lost_blocks, ..CliError::new(if bad_input { 2 } else { 3 }, message) });
         }
         fault.recovered = true;
         if !self.quiet {

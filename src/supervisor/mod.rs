@@ -180,12 +180,9 @@ fn check_saved(generation: &Generation, dir: &RunDir, sig: i32) -> Result<(), Cl
         return Ok(());
     }
     let name = rigloop_runtime::stop::signal_name(sig);
-    Err(CliError {
-        code: rigloop_runtime::stop::exit_code(sig),
-        message: format!(
+    Err(CliError::new(rigloop_runtime::stop::exit_code(sig), format!(
             "rigloop run was interrupted by {name} before it could save its results; its processes were stopped and its shared memory removed"
-        ),
-    })
+        )))
 }
 
 /// What the stricken processes left for their supervisor, stale once they are restarted.

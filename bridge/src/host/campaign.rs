@@ -295,6 +295,7 @@ fn watch(plant: &mut PlantWatch<'_>, relays: &mut Relays, stop: &AtomicBool, los
                     let detail = plant
                         .rundir
                         .read_process_error("plant")
+                        .map(|e| e.message)
                         .unwrap_or_else(|| format!("the plant process ended with {st}"));
                     failure = Some((code, format!("the plant process failed: {detail}")));
                 }

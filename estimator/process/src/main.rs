@@ -10,7 +10,7 @@ use rigloop_estimator::{record, Campaign, CampaignSetup, CheckpointError, Event,
 use rigloop_launch::{Mode, ProcessArgs};
 use rigloop_protocol::{Channel, ServiceSpec, PACED_AHEAD};
 use rigloop_rig::{Phase, Rig, RigError};
-use rigloop_rundir::{Convergence, RunDir, RunDirError};
+use rigloop_rundir::{Convergence, ProcessError, RunDir, RunDirError};
 use rigloop_runtime::process::{handshake, pin_if_spinning, process_main, SpinRole};
 use rigloop_runtime::runtime::PlayStreamer;
 use rigloop_runtime::stats::StatsWriter;
@@ -26,8 +26,9 @@ enum EstimatorError {
     /// The scenario could not be set up (bad input, exit 2).
     #[error(transparent)]
     Setup(#[from] SetupError),
-    /// The transport failed or a peer died (exit 3).
-    #[error(transparent)]
+    /// The transport failed or a peer died (exit 3); the transport's error is the source, so a
+    /// sequence gap's lost blocks reach the supervisor.
+    #[error("{0}")]
     Ipc(#[from] IpcError),
     /// The rig failed (exit 3).
     #[error(transparent)]
@@ -166,7 +167,8 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
 
 fn main() -> std::process::ExitCode {
     rigloop_runtime::stop::install();
-    process_main("estimator", run_estimator, EstimatorError::exit_code, |args, message| {
-        RunDir::new(&args.run_dir).write_process_error("estimator", message)
+    process_main("estimator", run_estimator, EstimatorError::exit_code, |args, message, lost_blocks| {
+        let error = ProcessError { message: message.to_string(), lost_blocks };
+        RunDir::new(&args.run_dir).write_process_error("estimator", &error)
     })
 }

@@ -7,7 +7,7 @@ mod task;
 use rigloop_launch::ProcessArgs;
 use rigloop_plant::{Model, ModelError, SensorNoise, SimulatedRig, Simulator};
 use rigloop_protocol::{Channel, ServiceSpec};
-use rigloop_rundir::{RunDir, RunDirError};
+use rigloop_rundir::{ProcessError, RunDir, RunDirError};
 use rigloop_runtime::process::{handshake, pin_if_spinning, process_main, wait_until_unsubscribed, SpinRole};
 use rigloop_runtime::runtime::{serve, Schedule, ServeError};
 use rigloop_runtime::stats::StatsWriter;
@@ -23,8 +23,9 @@ enum PlantError {
     /// The model is invalid (bad input, exit 2).
     #[error("model: {0}")]
     Model(#[from] ModelError),
-    /// The transport failed, a peer died or the protocol was broken (exit 3).
-    #[error(transparent)]
+    /// The transport failed, a peer died or the protocol was broken (exit 3); the transport's
+    /// error is the source, so a sequence gap's lost blocks reach the supervisor.
+    #[error("{0}")]
     Ipc(#[from] IpcError),
 }
 
@@ -75,7 +76,8 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
 fn main() -> std::process::ExitCode {
     // Ctrl-C reaches the whole process group: keep serving until the estimator ends the stream.
     rigloop_runtime::stop::ignore();
-    process_main("plant", run_plant, PlantError::exit_code, |args, message| {
-        RunDir::new(&args.run_dir).write_process_error("plant", message)
+    process_main("plant", run_plant, PlantError::exit_code, |args, message, lost_blocks| {
+        let error = ProcessError { message: message.to_string(), lost_blocks };
+        RunDir::new(&args.run_dir).write_process_error("plant", &error)
     })
 }

@@ -162,7 +162,7 @@ impl RunDir {
     pub fn timing_json(&self) -> PathBuf {
         self.pipeline_dir().join("timing.json")
     }
-    /// `pipeline/<role>.error`: the one sentence a failed process leaves.
+    /// `pipeline/<role>.error`: what a failed process leaves ([`ProcessError`]).
     pub fn process_error(&self, role: &str) -> PathBuf {
         self.pipeline_dir().join(format!("{role}.error"))
     }
@@ -187,16 +187,32 @@ impl RunDir {
         read_json_opt(&self.summary_json())
     }
 
-    /// Leaves a failed process's message for the supervisor (best effort: the process is
+    /// Leaves a failed process's error for the supervisor (best effort: the process is
     /// failing already).
-    pub fn write_process_error(&self, role: &str, message: &str) {
-        let _ = std::fs::write(self.process_error(role), message);
+    pub fn write_process_error(&self, role: &str, error: &ProcessError) {
+        if let Ok(text) = serde_json::to_string(error) {
+            let _ = std::fs::write(self.process_error(role), text + "\n");
+        }
     }
 
-    /// The message a failed process left, if any.
-    pub fn read_process_error(&self, role: &str) -> Option<String> {
-        std::fs::read_to_string(self.process_error(role)).ok().map(|s| s.trim().to_string()).filter(|s| !s.is_empty())
+    /// The error a failed process left, if any (none for a missing, unreadable or empty file,
+    /// or one without a sentence).
+    pub fn read_process_error(&self, role: &str) -> Option<ProcessError> {
+        let text = std::fs::read_to_string(self.process_error(role)).ok()?;
+        let error: ProcessError = serde_json::from_str(&text).ok()?;
+        (!error.message.trim().is_empty()).then_some(error)
     }
+}
+
+/// What a failed pipeline process leaves for its supervisor in `pipeline/<role>.error`: its
+/// one-sentence error, and, typed, what the supervisor reports beside it in `--json`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct ProcessError {
+    /// The failure's sentence.
+    pub message: String,
+    /// Blocks lost when a sequence gap ended the process (`got - expected`); `None` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost_blocks: Option<u64>,
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
@@ -252,4 +268,28 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| RunDirError::Json { path: path.to_path_buf(), message: e.to_string() })?;
     write_atomic(path, (text + "\n").as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_process_error_comes_back_as_it_was_left() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = RunDir::new(tmp.path());
+        std::fs::create_dir_all(dir.pipeline_dir()).unwrap();
+        assert_eq!(dir.read_process_error("plant"), None, "nothing left yet");
+        let gap =
+            ProcessError { message: "sequence gap on service s: expected block 3, got 5".into(), lost_blocks: Some(2) };
+        dir.write_process_error("estimator", &gap);
+        assert_eq!(dir.read_process_error("estimator"), Some(gap));
+        let plain = ProcessError { message: "the plant diverged".into(), lost_blocks: None };
+        dir.write_process_error("plant", &plain);
+        assert_eq!(dir.read_process_error("plant"), Some(plain));
+        let text = std::fs::read_to_string(dir.process_error("plant")).unwrap();
+        assert!(!text.contains("lost_blocks"), "no field without a gap: {text}");
+        std::fs::write(dir.process_error("recorder"), "{\"message\": \"  \"}").unwrap();
+        assert_eq!(dir.read_process_error("recorder"), None, "an empty sentence is no error");
+    }
 }

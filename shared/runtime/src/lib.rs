@@ -145,6 +145,25 @@ pub enum IpcError {
     },
 }
 
+impl IpcError {
+    /// Blocks lost when this is a [`IpcError::SequenceGap`] (`got - expected`), else `None`.
+    pub fn lost_blocks(&self) -> Option<u64> {
+        match self {
+            IpcError::SequenceGap { expected, got, .. } => Some(got.saturating_sub(*expected)),
+            _ => None,
+        }
+    }
+}
+
+/// Blocks lost according to `error` or the first of its sources that is an [`IpcError`]
+/// sequence gap (see [`IpcError::lost_blocks`]); `None` when no gap is in the chain. This is how
+/// a pipeline process tells its supervisor, in typed form, that blocks were lost.
+pub fn lost_blocks(error: &(dyn std::error::Error + 'static)) -> Option<u64> {
+    std::iter::successors(Some(error), |e| e.source())
+        .find_map(|e| e.downcast_ref::<IpcError>())
+        .and_then(IpcError::lost_blocks)
+}
+
 /// Shorthand for results of this module.
 pub type Result<T, E = IpcError> = std::result::Result<T, E>;
 
@@ -161,4 +180,34 @@ pub(crate) fn invalid_name<E: std::error::Error + Send + Sync + 'static>(
     name: &str,
 ) -> impl FnOnce(E) -> IpcError + '_ {
     move |e| IpcError::InvalidName { name: name.to_string(), source: Box::new(e) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A process's error wrapping the transport's, as the pipeline processes' errors do.
+    #[derive(Debug, thiserror::Error)]
+    enum Wrapper {
+        #[error("{0}")]
+        Ipc(#[from] IpcError),
+        #[error("rig failure: {0}")]
+        Boxed(#[source] BoxedError),
+    }
+
+    fn gap(expected: u64, got: u64) -> IpcError {
+        IpcError::SequenceGap { service: "s".into(), expected, got }
+    }
+
+    #[test]
+    fn lost_blocks_are_found_through_the_sources() {
+        assert_eq!(gap(3, 4).lost_blocks(), Some(1));
+        assert_eq!(lost_blocks(&gap(7, 12)), Some(5));
+        assert_eq!(lost_blocks(&Wrapper::Ipc(gap(2, 4))), Some(2));
+        assert_eq!(lost_blocks(&Wrapper::Boxed(Box::new(gap(0, 3)))), Some(3));
+        let other = IpcError::Interrupted { service: "s".into() };
+        assert_eq!(other.lost_blocks(), None);
+        assert_eq!(lost_blocks(&Wrapper::Ipc(other)), None);
+        assert_eq!(lost_blocks(&Wrapper::Boxed("not the transport".into())), None);
+    }
 }

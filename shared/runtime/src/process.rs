@@ -115,12 +115,13 @@ pub fn pin_if_spinning(args: &ProcessArgs, role: SpinRole) -> Option<usize> {
 
 /// The `main` of a pipeline process: parses its arguments (exit 2 on bad ones), ties its life to
 /// the supervisor, runs `body`, and on failure prints one sentence, lets `report` leave it where
-/// the supervisor reads it, and exits with `exit_code(&error)`.
-pub fn process_main<E: std::fmt::Display>(
+/// the supervisor reads it, with the blocks lost when a sequence gap ended it
+/// ([`crate::lost_blocks`]), and exits with `exit_code(&error)`.
+pub fn process_main<E: std::error::Error + 'static>(
     role: &str,
     body: impl FnOnce(&ProcessArgs) -> Result<(), E>,
     exit_code: impl FnOnce(&E) -> u8,
-    report: impl FnOnce(&ProcessArgs, &str),
+    report: impl FnOnce(&ProcessArgs, &str, Option<u64>),
 ) -> std::process::ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let args = match ProcessArgs::parse(&argv) {
@@ -143,7 +144,7 @@ pub fn process_main<E: std::fmt::Display>(
         Err(e) => {
             let message = e.to_string();
             eprintln!("rigloop-{role}: {message}");
-            report(&args, &message);
+            report(&args, &message, crate::lost_blocks(&e));
             std::process::ExitCode::from(exit_code(&e))
         }
     }

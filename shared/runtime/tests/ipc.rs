@@ -256,7 +256,9 @@ fn forced_sequence_gap_is_reported() {
             assert_eq!(b.header().sequence, seq);
         }
         match sub.receive(WaitMode::Event, deadline()) {
-            Err(IpcError::SequenceGap { service, expected, got }) => {
+            Err(e @ IpcError::SequenceGap { .. }) => {
+                assert_eq!(e.lost_blocks(), Some(1), "{e}");
+                let IpcError::SequenceGap { service, expected, got } = e else { unreachable!() };
                 assert_eq!(service, run.service_name(Channel::Drive));
                 assert_eq!((expected, got), (2, 3));
             }
