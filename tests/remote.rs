@@ -7,32 +7,18 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod support;
-use support::{child_pid, json, leftovers, rigloop_with, run_id, stderr};
+use support::{
+    child_pid, json, leftovers, rigloop_with, run_id, signal, signal_group, stderr, wait_for, wait_for_some,
+};
 
 /// Top bits of this file's run ids (`support::run_id`).
 const RUN_ID_TAG: u16 = 0x7e59;
 
-extern "C" {
-    #[link_name = "kill"]
-    fn libc_kill(pid: i32, sig: i32) -> i32;
-}
-const SIGKILL: i32 = 9;
-const SIGTERM: i32 = 15;
-const SIGSTOP: i32 = 19;
-
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-
-fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
-    let start = Instant::now();
-    while !ok() {
-        assert!(start.elapsed() < limit, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// A running rig host and the lines it printed.
@@ -94,7 +80,7 @@ impl RigHost {
     }
 
     fn stop(mut self) -> Vec<String> {
-        unsafe { libc_kill(self.child.id() as i32, SIGTERM) };
+        signal(self.child.id(), libc::SIGTERM);
         let _ = self.child.wait();
         let lines = self.lines.lock().unwrap().clone();
         lines
@@ -196,7 +182,7 @@ fn the_host_survives_a_workstation_that_dies_mid_play() {
     let host = RigHost::start(free_port(), None, root.path());
     let (child, _out, _id) = start_slow_campaign(&host, root.path());
     std::thread::sleep(Duration::from_millis(1500));
-    unsafe { libc_kill(-(child.id() as i32), SIGKILL) };
+    signal_group(child.id(), libc::SIGKILL);
     let mut child = child;
     let _ = child.wait();
     wait_for("the host to end the campaign", Duration::from_secs(30), || host.printed("workstation disconnected"));
@@ -338,10 +324,8 @@ fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on
     let root = tempfile::tempdir().unwrap();
     let host = RigHost::start(free_port(), None, root.path());
     let (child, _out, id) = start_slow_campaign(&host, root.path());
-    let mut plant = None;
-    wait_for("the host's plant process", Duration::from_secs(30), || {
-        plant = child_pid(host.child.id(), "rigloop-plant");
-        plant.is_some()
+    let plant = wait_for_some("the host's plant process", Duration::from_secs(30), || {
+        child_pid(host.child.id(), "rigloop-plant")
     });
     // Stopped mid-play, once it has served blocks (stopped during its start-up, the handshake's
     // own timeout ends the run).
@@ -351,7 +335,7 @@ fn a_stalled_plant_on_the_rig_host_ends_the_run_with_exit_3_and_the_host_goes_on
         rigloop_runtime::heartbeat::Heartbeat::open_at(&beats).is_ok_and(|h| h.beats(rigloop_launch::Role::Plant) > 20)
     });
     // SIGSTOP: the plant still exists (waitpid sees nothing) but serves no more blocks.
-    unsafe { libc_kill(plant.unwrap() as i32, SIGSTOP) };
+    signal(plant, libc::SIGSTOP);
     // (Before the host watched its plant's heartbeat the run waited until the host was stopped.)
     let mut child = child;
     wait_for("the run to end after its plant stalled", Duration::from_secs(120), || {

@@ -8,15 +8,10 @@
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod support;
-use support::{rigloop, stderr};
-
-extern "C" {
-    #[link_name = "kill"]
-    fn libc_kill(pid: i32, sig: i32) -> i32;
-}
+use support::{rigloop, signal, stderr, wait_for};
 
 /// `rigloop soak ARGS` with its own iceoryx2 base directory `ipc`.
 fn soak_cmd(ipc: &Path, args: &[&str]) -> Command {
@@ -215,21 +210,9 @@ fn sigint_ends_the_soak_with_130_and_a_report() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // wait for the first finished campaign
-    let t = Instant::now();
-    while run_ids(&dir).is_empty() {
-        assert!(t.elapsed() < Duration::from_secs(120), "no campaign finished");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    // SAFETY: kill(2) of the soak this test started.
-    unsafe {
-        libc_kill(child.id() as i32, 2);
-    }
-    let t = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        assert!(t.elapsed() < Duration::from_secs(120), "the soak did not stop after SIGINT");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for("the first finished campaign", Duration::from_secs(120), || !run_ids(&dir).is_empty());
+    signal(child.id(), libc::SIGINT);
+    wait_for("the soak to stop after SIGINT", Duration::from_secs(120), || child.try_wait().unwrap().is_some());
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "stderr: {}", stderr(&o));
     let r = read_report(&dir);
