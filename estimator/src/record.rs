@@ -6,18 +6,10 @@ use crate::{CampaignResult, CampaignSetup, FrfMatrix, IterationRecord, Status, T
 use rigloop_rundir::summary::{AbortSummary, HistoryEntry, Summary, SCHEMA, VERSION};
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
 
-/// The identified lines of `frf`, channels named by `outputs` and `inputs`.
-pub fn identified_frf(frf: &FrfMatrix, outputs: &[String], inputs: &[String]) -> IdentifiedFrf {
-    let lines: Vec<usize> = (0..frf.lines()).filter(|&k| frf.active[k]).collect();
-    IdentifiedFrf {
-        outputs: outputs.to_vec(),
-        inputs: inputs.to_vec(),
-        n: frf.n,
-        dt: frf.dt,
-        h: lines.iter().flat_map(|&k| frf.at(k).iter().copied()).collect(),
-        coherence: lines.iter().flat_map(|&k| frf.coherence_at(k).iter().copied()).collect(),
-        lines,
-    }
+/// `frf` as the run directory writes it, channels named by `outputs` and `inputs`: a view of
+/// its own storage, nothing copied.
+pub fn identified_frf<'a>(frf: &'a FrfMatrix, outputs: &'a [String], inputs: &'a [String]) -> IdentifiedFrf<'a> {
+    IdentifiedFrf { outputs, inputs, n: frf.n, dt: frf.dt, active: &frf.active, h: &frf.h, coherence: &frf.coherence }
 }
 
 /// The convergence table of a campaign's history, one column per output.
@@ -31,12 +23,12 @@ pub fn convergence_table(outputs: &[String], records: &[IterationRecord]) -> Con
 /// Everything of a finished campaign the run directory keeps but the summary, channels
 /// labelled by `channels`.
 pub fn results<'a>(setup: &'a CampaignSetup, result: &'a CampaignResult, channels: &Channels) -> CampaignResults<'a> {
-    let (outputs, inputs) = (channels.output_names(), channels.input_names());
     CampaignResults {
         scenario: &setup.scenario,
         dt: setup.dt,
-        frf: identified_frf(&result.frf, &outputs, &inputs),
-        convergence: convergence_table(&outputs, &result.history),
+        // the setup's channel names are the rig's (`CampaignSetup::new` got them from `channels`)
+        frf: identified_frf(&result.frf, &setup.outputs, &setup.inputs),
+        convergence: convergence_table(&channels.output_names(), &result.history),
         target: &setup.target.values,
         clean_target: setup.target.clean.as_deref(),
         force: setup.target.force.as_deref(),
@@ -122,19 +114,23 @@ mod tests {
     use num_complex::Complex64;
 
     #[test]
-    fn only_the_active_lines_are_kept_in_line_order() {
+    fn the_view_lends_the_frf_and_walks_only_its_active_lines() {
         let (n_out, n_in, n) = (2, 1, 8);
         let lines = n / 2 + 1;
         let h = (0..lines * 2).map(|x| Complex64::new(x as f64, -(x as f64))).collect();
         let coherence = (0..lines * 2).map(|x| x as f64 / 10.0).collect();
         let active = vec![false, true, false, true, true];
         let frf = FrfMatrix { n_out, n_in, n, dt: 0.5, h, coherence, active };
-        let id = identified_frf(&frf, &["a".into(), "b".into()], &["f".into()]);
-        assert_eq!(id.lines, vec![1, 3, 4]);
-        for (r, &k) in id.lines.iter().enumerate() {
-            assert_eq!(id.at(r), frf.at(k));
-            assert_eq!(id.coherence_at(r), frf.coherence_at(k));
+        let (outputs, inputs) = (["a".to_string(), "b".to_string()], ["f".to_string()]);
+        let id = identified_frf(&frf, &outputs, &inputs);
+        assert_eq!(id.lines().collect::<Vec<_>>(), vec![1, 3, 4]);
+        assert_eq!(id.identified_lines(), 3);
+        for k in id.lines() {
+            assert_eq!(id.at(k), frf.at(k));
+            assert_eq!(id.coherence_at(k), frf.coherence_at(k));
             assert_eq!(id.frequency(k), frf.frequency(k));
         }
+        // a view of the FRF's own storage, not a copy
+        assert!(std::ptr::eq(id.h, frf.h.as_slice()) && std::ptr::eq(id.coherence, frf.coherence.as_slice()));
     }
 }

@@ -37,11 +37,11 @@ pub const CSV_MAX_LINES: usize = 2048;
 pub fn encode_frf_bin(frf: &IdentifiedFrf) -> Vec<u8> {
     let (n_out, n_in) = (frf.n_out(), frf.n_in());
     let m = n_out * n_in;
-    let names: usize = frf.outputs.iter().chain(&frf.inputs).map(|s| 4 + s.len()).sum();
-    let mut out = Vec::with_capacity(40 + names + frf.lines.len() * (4 + 4 * n_out + 8 * m));
+    let names: usize = frf.outputs.iter().chain(frf.inputs).map(|s| 4 + s.len()).sum();
+    let mut out = Vec::with_capacity(40 + names + frf.identified_lines() * (4 + 4 * n_out + 8 * m));
     write_head(&mut out, MAGIC, frf);
-    for r in 0..frf.lines.len() {
-        let (h, c) = (frf.at(r), frf.coherence_at(r));
+    for k in frf.lines() {
+        let (h, c) = (frf.at(k), frf.coherence_at(k));
         // the coherence of a row is the same for every input: its first entry
         for o in 0..n_out {
             out.extend_from_slice(&(c[o * n_in] as f32).to_le_bytes());
@@ -61,12 +61,12 @@ fn write_head(out: &mut Vec<u8>, magic: &[u8; 8], frf: &IdentifiedFrf) {
     out.extend_from_slice(&(frf.n_in() as u32).to_le_bytes());
     out.extend_from_slice(&(frf.n as u64).to_le_bytes());
     out.extend_from_slice(&frf.dt.to_le_bytes());
-    out.extend_from_slice(&(frf.lines.len() as u64).to_le_bytes());
-    for s in frf.outputs.iter().chain(&frf.inputs) {
+    out.extend_from_slice(&(frf.identified_lines() as u64).to_le_bytes());
+    for s in frf.outputs.iter().chain(frf.inputs) {
         out.extend_from_slice(&(s.len() as u32).to_le_bytes());
         out.extend_from_slice(s.as_bytes());
     }
-    for &k in &frf.lines {
+    for k in frf.lines() {
         out.extend_from_slice(&(k as u32).to_le_bytes());
     }
 }
@@ -215,33 +215,56 @@ mod tests {
     use super::*;
     use num_complex::Complex64;
 
-    fn names(v: &[&str]) -> Vec<String> {
-        v.iter().map(|s| s.to_string()).collect()
+    /// What a test FRF view borrows: every line `0..=n/2`, the ones not kept inactive and NaN
+    /// (so a writer that touched them would show it).
+    struct Owned {
+        outputs: Vec<String>,
+        inputs: Vec<String>,
+        n: usize,
+        dt: f64,
+        active: Vec<bool>,
+        h: Vec<Complex64>,
+        coherence: Vec<f64>,
     }
 
-    /// An FRF of `outputs` x `inputs` on the lines `keep` accepts, `H` and coherence by
-    /// `(line, output, input)`.
+    impl Owned {
+        fn view(&self) -> IdentifiedFrf<'_> {
+            IdentifiedFrf {
+                outputs: &self.outputs,
+                inputs: &self.inputs,
+                n: self.n,
+                dt: self.dt,
+                active: &self.active,
+                h: &self.h,
+                coherence: &self.coherence,
+            }
+        }
+    }
+
+    /// An FRF of `outputs` x `inputs` identified on the lines `keep` accepts, `H` and coherence
+    /// by `(line, output, input)`.
     fn identified(
         (outputs, inputs): (&[&str], &[&str]),
         (n, dt): (usize, f64),
         keep: impl Fn(usize) -> bool,
         value: impl Fn(usize, usize, usize) -> (Complex64, f64),
-    ) -> IdentifiedFrf {
-        let lines: Vec<usize> = (0..=n / 2).filter(|&k| keep(k)).collect();
+    ) -> Owned {
+        let active: Vec<bool> = (0..=n / 2).map(&keep).collect();
         let (mut h, mut coherence) = (Vec::new(), Vec::new());
-        for &k in &lines {
+        for (k, &a) in active.iter().enumerate() {
             for o in 0..outputs.len() {
                 for i in 0..inputs.len() {
-                    let (z, c) = value(k, o, i);
+                    let (z, c) = if a { value(k, o, i) } else { (Complex64::new(f64::NAN, f64::NAN), f64::NAN) };
                     h.push(z);
                     coherence.push(c);
                 }
             }
         }
-        IdentifiedFrf { outputs: names(outputs), inputs: names(inputs), n, dt, lines, h, coherence }
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
+        Owned { outputs: names(outputs), inputs: names(inputs), n, dt, active, h, coherence }
     }
 
-    fn frf(n: usize) -> IdentifiedFrf {
+    fn frf(n: usize) -> Owned {
         identified(
             (&["z", "zu"], &["f"]),
             (n, 0.01),
@@ -251,7 +274,7 @@ mod tests {
     }
 
     /// A 2 x 2 FRF whose coherence differs per output and is repeated across the row's inputs.
-    fn mimo(n: usize) -> IdentifiedFrf {
+    fn mimo(n: usize) -> Owned {
         identified(
             (&["a", "b"], &["f", "r"]),
             (n, 0.002),
@@ -280,17 +303,21 @@ mod tests {
 
     #[test]
     fn binary_round_trip_equals_the_table_to_f32_precision() {
-        let f = frf(64);
+        let owned = frf(64);
+        let f = owned.view();
         let bytes = encode_frf_bin(&f);
         let lines = (0..33).filter(|k| k % 3 != 1).count();
+        assert_eq!(f.identified_lines(), lines);
         assert_eq!(bytes.len(), 40 + (4 + 1) + (4 + 2) + (4 + 1) + lines * (4 + 4 * 2 + 8 * 2));
         let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
         assert_close(&back, &FrfTable::from_identified(&f));
+        assert!(back.series.iter().all(|s| s.magnitude.iter().chain(&s.coherence).all(|x| x.is_finite())));
     }
 
     #[test]
     fn mimo_coherence_is_stored_once_per_output_and_read_back_per_pair() {
-        let f = mimo(32);
+        let owned = mimo(32);
+        let f = owned.view();
         let bytes = encode_frf_bin(&f);
         assert_eq!(bytes.len(), 40 + 4 * 4 + 4 + 16 * (4 + 4 * 2 + 8 * 4));
         let back = parse_frf_bin(&bytes, Path::new("frf.bin")).unwrap();
@@ -300,11 +327,12 @@ mod tests {
     #[test]
     fn first_version_files_are_still_read() {
         // RLFRF001 by hand: per line and pair Re H, Im H, coherence.
-        let f = mimo(8);
+        let owned = mimo(8);
+        let f = owned.view();
         let mut v1 = Vec::new();
         write_head(&mut v1, MAGIC_V1, &f);
-        for r in 0..f.lines.len() {
-            for (h, c) in f.at(r).iter().zip(f.coherence_at(r)) {
+        for k in f.lines() {
+            for (h, c) in f.at(k).iter().zip(f.coherence_at(k)) {
                 for x in [h.re as f32, h.im as f32, *c as f32] {
                     v1.extend_from_slice(&x.to_le_bytes());
                 }
@@ -317,7 +345,7 @@ mod tests {
 
     #[test]
     fn bad_files_name_the_offset_and_never_panic() {
-        let good = encode_frf_bin(&frf(16));
+        let good = encode_frf_bin(&frf(16).view());
         for cut in 0..good.len() {
             assert!(parse_frf_bin(&good[..cut], Path::new("x.bin")).is_err(), "cut at {cut}");
         }
@@ -332,7 +360,8 @@ mod tests {
 
     #[test]
     fn decimated_csv_keeps_the_first_line_and_bounds_the_rows() {
-        let f = frf(3 * 2 * CSV_MAX_LINES * 2);
+        let owned = frf(3 * 2 * CSV_MAX_LINES * 2);
+        let f = owned.view();
         let full = FrfTable::from_identified(&f);
         let t = decimated_table(&f);
         for (d, s) in t.series.iter().zip(&full.series) {
@@ -341,7 +370,8 @@ mod tests {
             assert_eq!(d.magnitude[1], s.magnitude[s.freq_hz.len().div_ceil(CSV_MAX_LINES)]);
         }
         // Small FRFs are kept whole.
-        let f = frf(64);
+        let owned = frf(64);
+        let f = owned.view();
         assert_eq!(decimated_table(&f), FrfTable::from_identified(&f));
     }
 }

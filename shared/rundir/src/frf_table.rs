@@ -64,9 +64,9 @@ impl FrfTable {
         for (i, o) in frf.outputs.iter().enumerate() {
             for (j, inp) in frf.inputs.iter().enumerate() {
                 let mut s = FrfSeries::empty(o, inp);
-                for (r, &k) in frf.lines.iter().enumerate() {
-                    let v = frf.at(r)[i * n_in + j];
-                    s.push(frf.frequency(k), v.norm(), v.arg().to_degrees(), frf.coherence_at(r)[i * n_in + j]);
+                for k in frf.lines() {
+                    let v = frf.at(k)[i * n_in + j];
+                    s.push(frf.frequency(k), v.norm(), v.arg().to_degrees(), frf.coherence_at(k)[i * n_in + j]);
                 }
                 series.push(s);
             }

@@ -20,8 +20,8 @@ pub struct CampaignResults<'a> {
     pub scenario: &'a Scenario,
     /// Sample interval, s.
     pub dt: f64,
-    /// The identified FRF.
-    pub frf: IdentifiedFrf,
+    /// The identified FRF, borrowed from the campaign's result.
+    pub frf: IdentifiedFrf<'a>,
     /// Errors per output and cycle.
     pub convergence: ConvergenceTable,
     /// The target as the campaign saw it: outputs interleaved.
