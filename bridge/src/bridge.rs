@@ -14,6 +14,7 @@ use crate::session::{keys, open, Side, LOSS_DEADLINE};
 use crate::wire::{decode_next, encode_block, encode_bundle, Stamps};
 use crate::{wait_matching, zerr, RemoteError};
 use hdrhistogram::Histogram;
+use rigloop_latency::zenoh::block_publisher;
 use rigloop_launch::{ProcessArgs, WaitMode};
 use rigloop_protocol::{BlockKind, Channel, ServiceSpec};
 use rigloop_rundir::{RemoteReport, RemoteSummary, RunDir, TimingStats};
@@ -23,7 +24,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -94,12 +94,7 @@ pub fn relay(rig: &str, auth: Option<&AuthFile>, args: &ProcessArgs) -> Result<(
     let _s3 = sub(keys::status(run_id), Up::Status)?;
     let _s4 = sub(keys::rt_grant(run_id), Up::RtGrant)?;
     drop(tx);
-    let drive_pub = session
-        .declare_publisher(keys::drive(run_id))
-        .congestion_control(CongestionControl::Block)
-        .express(true)
-        .wait()
-        .map_err(zerr("declare_publisher"))?;
+    let drive_pub = block_publisher(&session, keys::drive(run_id)).map_err(zerr("declare_publisher"))?;
 
     let offset = sync_clock(&session, rig)?;
     start_campaign(&session, rig, &dir, args)?;

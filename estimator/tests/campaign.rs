@@ -5,7 +5,7 @@ mod common;
 
 use common::{run, run_recorded};
 use rigloop_estimator::Status;
-use rigloop_rig::Phase;
+use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::builtin::load_builtin;
 use rigloop_scenario::scenario::{Override, Scenario};
 
@@ -228,13 +228,8 @@ struct ScriptedRig {
     cycle: usize,
 }
 
-impl rigloop_rig::Rig for ScriptedRig {
-    fn play(
-        &mut self,
-        request: &rigloop_rig::PlayRequest,
-        drive: &[f64],
-        response: &mut [f64],
-    ) -> Result<(), rigloop_rig::RigError> {
+impl Rig for ScriptedRig {
+    fn play(&mut self, request: &PlayRequest, drive: &[f64], response: &mut [f64]) -> Result<(), RigError> {
         if request.phase == Phase::Identification {
             return self.inner.play(request, drive, response);
         }

@@ -489,22 +489,29 @@ struct Leg<'o> {
     iterations: usize,
 }
 
+impl Leg<'_> {
+    /// Round trips, warm-up included.
+    fn total(&self) -> usize {
+        self.opts.warmup + self.iterations
+    }
+
+    /// The pong side's arguments for this leg over `transport` (`socket`: the Unix socket's
+    /// path, empty for iceoryx2).
+    fn pong_args(&self, transport: Transport, socket: PathBuf) -> PongArgs {
+        let (run_id, size_bytes, touch) = (self.run_id, self.size, self.opts.touch);
+        PongArgs { transport, run_id, size_bytes, round_trips: self.total(), touch, socket }
+    }
+}
+
 fn ping_iceoryx2(leg: Leg<'_>, start: &mut StartPong<'_>) -> Result<Histogram<u64>> {
-    let Leg { run_id, opts, size, iterations } = leg;
+    let Leg { run_id, opts, size, .. } = leg;
     {
         let run = RunIpc::new(run_id, "bench-ping")?;
         let spec = spec_for(size);
         let mut publisher = run.publisher(PING, spec)?;
         let mut sub = run.subscriber(PONG, spec)?;
-        let total = opts.warmup + iterations;
-        let pong = start(PongArgs {
-            transport: Transport::Iceoryx2,
-            run_id,
-            size_bytes: size,
-            round_trips: total,
-            touch: opts.touch,
-            socket: PathBuf::new(),
-        })?;
+        let total = leg.total();
+        let pong = start(leg.pong_args(Transport::Iceoryx2, PathBuf::new()))?;
         let measured = (|| {
             publisher.wait_for_peers(1, PEER_TIMEOUT)?;
             sub.wait_for_peers(1, PEER_TIMEOUT)?;
@@ -546,22 +553,15 @@ fn ping_iceoryx2(leg: Leg<'_>, start: &mut StartPong<'_>) -> Result<Histogram<u6
 }
 
 fn ping_uds(leg: Leg<'_>, start: &mut StartPong<'_>) -> Result<Histogram<u64>> {
-    let Leg { run_id, opts, size, iterations } = leg;
+    let Leg { run_id, opts, size, .. } = leg;
     let dir = root_dir_for(run_id);
     {
         std::fs::create_dir_all(&dir).map_err(io("creating the socket directory"))?;
         let socket = dir.join("bench.sock");
         let listener = UnixListener::bind(&socket).map_err(io("binding the socket"))?;
         listener.set_nonblocking(true).map_err(io("configuring the socket"))?;
-        let total = opts.warmup + iterations;
-        let pong = start(PongArgs {
-            transport: Transport::Uds,
-            run_id,
-            size_bytes: size,
-            round_trips: total,
-            touch: opts.touch,
-            socket,
-        })?;
+        let total = leg.total();
+        let pong = start(leg.pong_args(Transport::Uds, socket))?;
         let measured = (|| {
             let t_accept = Instant::now();
             let mut stream = loop {

@@ -27,14 +27,20 @@ fn zerr<E: std::fmt::Display>(op: &'static str) -> impl FnOnce(E) -> BenchError 
     move |e| BenchError::Failed(format!("zenoh {op}: {e}"))
 }
 
-/// A publisher on `key` that blocks rather than drops and sends at once (no batching).
-fn publisher<'s>(session: &'s Session, key: &'static str) -> Result<zenoh::pubsub::Publisher<'s>> {
-    session
-        .declare_publisher(key)
-        .congestion_control(CongestionControl::Block)
-        .express(true)
-        .wait()
-        .map_err(zerr("declare_publisher"))
+/// A publisher on `key` that blocks rather than drops and sends at once (no batching): the
+/// publisher rigloop carries blocks on over Zenoh, the bridge's links and this row alike, so the
+/// row measures the hop a remote block takes.
+pub fn block_publisher<'k, K>(session: &Session, key: K) -> zenoh::Result<zenoh::pubsub::Publisher<'k>>
+where
+    K: TryInto<zenoh::key_expr::KeyExpr<'k>>,
+    <K as TryInto<zenoh::key_expr::KeyExpr<'k>>>::Error: Into<zenoh::Error>,
+{
+    session.declare_publisher(key).congestion_control(CongestionControl::Block).express(true).wait()
+}
+
+/// [`block_publisher`] on one of this row's keys.
+fn publisher(session: &Session, key: &'static str) -> Result<zenoh::pubsub::Publisher<'static>> {
+    block_publisher(session, key).map_err(zerr("declare_publisher"))
 }
 
 /// Waits until `p` has a matching subscriber, so the first ping is not sent into the void.

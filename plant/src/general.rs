@@ -7,7 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::model::Model;
-use crate::rk4::{blown_up, rk4_step, Diverged};
+use crate::rk4::{rk4_step, Diverged, Rk4State};
 
 /// Kernels for more coordinates than this visit only the non-zero couplings (sparse rows);
 /// smaller ones run dense fixed-size loops, which measured faster there (`BENCHMARKS.md`).
@@ -105,11 +105,8 @@ pub(crate) struct Kernel<const N: usize> {
     /// Whether the sparse rows are used (larger models) or the dense arrays (small ones, where
     /// fully unrolled fixed-size loops beat index lists); both give the same bits.
     pub(crate) sparse: bool,
-    pub(crate) q: [f64; N],
-    pub(crate) v: [f64; N],
-    g0: [f64; N],
-    has_prev: bool,
-    samples: u64,
+    /// Where the integration stands.
+    pub(crate) state: Rk4State<N>,
 }
 
 impl<const N: usize> Kernel<N> {
@@ -139,11 +136,7 @@ impl<const N: usize> Kernel<N> {
             b: SparseRows::from_rows(model.inputs.iter().map(|i| i.vector.as_slice())),
             s: SparseRows::from_rows(model.outputs.iter().map(|o| o.vector.as_slice())),
             fe: vec![0.0; model.elements.len()],
-            q: [0.0; N],
-            v: [0.0; N],
-            g0: [0.0; N],
-            has_prev: false,
-            samples: 0,
+            state: Rk4State::rest(),
         }
     }
 
@@ -204,17 +197,17 @@ impl<const N: usize> Kernel<N> {
     /// One RK4 step from forces g0 (previous sample) to g1 (this sample), midpoint in between.
     #[inline(always)]
     fn step<const SPARSE: bool>(&mut self, g1: &[f64; N], fe: &mut [f64]) {
-        let g0 = self.g0;
+        let g0 = self.state.g0;
         let (q, v) = rk4_step(
-            &self.q,
-            &self.v,
+            &self.state.q,
+            &self.state.v,
             &g0,
             g1,
             self.dt,
             #[inline(always)]
             |q, v, g| self.accel::<SPARSE>(q, v, g, fe),
         );
-        (self.q, self.v) = (q, v);
+        (self.state.q, self.state.v) = (q, v);
     }
 
     pub(crate) fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
@@ -223,10 +216,7 @@ impl<const N: usize> Kernel<N> {
         } else {
             self.run_samples::<false>(drive, response);
         }
-        if blown_up(&self.q, &self.v) {
-            return Err(Diverged { sample: self.samples });
-        }
-        Ok(())
+        self.state.check()
     }
 
     #[inline(always)]
@@ -250,22 +240,20 @@ impl<const N: usize> Kernel<N> {
                     }
                 }
             }
-            if self.has_prev {
+            if self.state.has_prev {
                 self.step::<SPARSE>(&g1, &mut fe);
             }
-            self.g0 = g1;
-            self.has_prev = true;
-            self.samples += 1;
+            self.state.took_sample(g1);
             for (o, yi) in y.iter_mut().enumerate() {
                 let mut acc = 0.0;
                 if SPARSE {
                     for s in self.s.row(o) {
-                        acc += s.a * self.q[s.i];
+                        acc += s.a * self.state.q[s.i];
                     }
                 } else {
                     let si = &self.dense_s[o];
                     for i in 0..N {
-                        acc += si[i] * self.q[i];
+                        acc += si[i] * self.state.q[i];
                     }
                 }
                 *yi = acc;
@@ -279,10 +267,6 @@ impl<const N: usize> Kernel<N> {
     }
 
     pub(crate) fn reset(&mut self) {
-        self.q = [0.0; N];
-        self.v = [0.0; N];
-        self.g0 = [0.0; N];
-        self.has_prev = false;
-        self.samples = 0;
+        self.state = Rk4State::rest();
     }
 }

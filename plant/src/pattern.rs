@@ -19,7 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::model::Model;
-use crate::rk4::{blown_up, rk4_step, Diverged};
+use crate::rk4::{rk4_step, Diverged, Rk4State};
 
 /// What one entry of a coupling, input or selection vector is, as far as the code goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -175,11 +175,8 @@ pub(crate) struct PatternKernel<T, const N: usize, const E: usize, const I: usiz
     k: [f64; E],
     k3: [f64; E],
     c: [f64; E],
-    pub(crate) q: [f64; N],
-    pub(crate) v: [f64; N],
-    g0: [f64; N],
-    has_prev: bool,
-    samples: u64,
+    /// Where the integration stands.
+    pub(crate) state: Rk4State<N>,
     pattern: std::marker::PhantomData<T>,
 }
 
@@ -204,11 +201,7 @@ impl<T: Pattern<N, E, I, O>, const N: usize, const E: usize, const I: usize, con
             k: std::array::from_fn(|e| els[e].k),
             k3: std::array::from_fn(|e| els[e].k_cubic),
             c: std::array::from_fn(|e| els[e].c),
-            q: [0.0; N],
-            v: [0.0; N],
-            g0: [0.0; N],
-            has_prev: false,
-            samples: 0,
+            state: Rk4State::rest(),
             pattern: std::marker::PhantomData,
         })
     }
@@ -241,15 +234,15 @@ impl<T: Pattern<N, E, I, O>, const N: usize, const E: usize, const I: usize, con
     #[inline(always)]
     fn step(&mut self, g1: &[f64; N]) {
         let (q, v) = rk4_step(
-            &self.q,
-            &self.v,
-            &self.g0,
+            &self.state.q,
+            &self.state.v,
+            &self.state.g0,
             g1,
             self.dt,
             #[inline(always)]
             |q, v, g| self.accel(q, v, g),
         );
-        (self.q, self.v) = (q, v);
+        (self.state.q, self.state.v) = (q, v);
     }
 
     /// Integrates one block (the layout of [`Simulator::run_block`](crate::Simulator::run_block)).
@@ -263,24 +256,19 @@ impl<T: Pattern<N, E, I, O>, const N: usize, const E: usize, const I: usize, con
                     g1[i] = T::B[j][i].add(g1[i], self.b[j][i], u[j]);
                 }
             }
-            if self.has_prev {
+            if self.state.has_prev {
                 self.step(&g1);
             }
-            self.g0 = g1;
-            self.has_prev = true;
-            self.samples += 1;
+            self.state.took_sample(g1);
             for o in 0..O {
                 let mut acc = 0.0;
                 for i in 0..N {
-                    acc = T::S[o][i].add(acc, self.s[o][i], self.q[i]);
+                    acc = T::S[o][i].add(acc, self.s[o][i], self.state.q[i]);
                 }
                 y[o] = acc;
             }
         }
-        if blown_up(&self.q, &self.v) {
-            return Err(Diverged { sample: self.samples });
-        }
-        Ok(())
+        self.state.check()
     }
 
     /// Number of coordinates.
@@ -290,10 +278,6 @@ impl<T: Pattern<N, E, I, O>, const N: usize, const E: usize, const I: usize, con
 
     /// Back to rest: zero state, no previous input sample.
     pub(crate) fn reset(&mut self) {
-        self.q = [0.0; N];
-        self.v = [0.0; N];
-        self.g0 = [0.0; N];
-        self.has_prev = false;
-        self.samples = 0;
+        self.state = Rk4State::rest();
     }
 }

@@ -19,6 +19,46 @@ pub(crate) fn blown_up(q: &[f64], v: &[f64]) -> bool {
     q.iter().chain(v).any(|x| !x.is_finite() || x.abs() >= BLOW_UP)
 }
 
+/// What every kernel carries from sample to sample: the state `(q, v)`, the previous sample's
+/// input forces and the samples taken since the last reset.
+#[derive(Debug, Clone)]
+pub(crate) struct Rk4State<const N: usize> {
+    /// Generalised positions.
+    pub(crate) q: [f64; N],
+    /// Generalised velocities.
+    pub(crate) v: [f64; N],
+    /// The previous sample's input forces (the start of the next step).
+    pub(crate) g0: [f64; N],
+    /// Whether there is a previous sample (not right after a reset).
+    pub(crate) has_prev: bool,
+    /// Samples taken since the last reset.
+    samples: u64,
+}
+
+impl<const N: usize> Rk4State<N> {
+    /// At rest: zero state, no previous input sample.
+    pub(crate) fn rest() -> Self {
+        Rk4State { q: [0.0; N], v: [0.0; N], g0: [0.0; N], has_prev: false, samples: 0 }
+    }
+
+    /// Books the sample whose input forces were `g1` (after the step to it, if any): they start
+    /// the next step.
+    #[inline(always)]
+    pub(crate) fn took_sample(&mut self, g1: [f64; N]) {
+        self.g0 = g1;
+        self.has_prev = true;
+        self.samples += 1;
+    }
+
+    /// The divergence check run after every block.
+    pub(crate) fn check(&self) -> Result<(), Diverged> {
+        if blown_up(&self.q, &self.v) {
+            return Err(Diverged { sample: self.samples });
+        }
+        Ok(())
+    }
+}
+
 /// One classic RK4 step of `q'' = accel(q, q', g)` over `h` from state `(q, v)`, the input forces
 /// going linearly from `g0` (previous sample) to `g1` (this sample), so stages 2 and 3 see their
 /// midpoint. The one integration scheme of every kernel; each supplies its own `accel`.

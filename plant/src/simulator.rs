@@ -111,20 +111,20 @@ impl Simulator {
 
     /// Generalised positions (for tests and diagnostics).
     pub fn positions(&self) -> &[f64] {
-        with_kernel!(&self.engine, k => &k.q[..k.dofs()])
+        with_kernel!(&self.engine, k => &k.state.q[..k.dofs()])
     }
 
     /// Generalised velocities.
     pub fn velocities(&self) -> &[f64] {
-        with_kernel!(&self.engine, k => &k.v[..k.dofs()])
+        with_kernel!(&self.engine, k => &k.state.v[..k.dofs()])
     }
 
     /// Sets the state (free-response tests start from a displaced state).
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) {
         with_kernel!(&mut self.engine, k => {
             let n = k.dofs();
-            k.q[..n].copy_from_slice(q);
-            k.v[..n].copy_from_slice(v);
+            k.state.q[..n].copy_from_slice(q);
+            k.state.v[..n].copy_from_slice(v);
         })
     }
 
@@ -150,8 +150,8 @@ mod tests {
         k.sparse = sparse;
         let mut out = vec![0.0; drive.len() / model.n_inputs() * model.n_outputs()];
         k.run_block(drive, &mut out).unwrap();
-        out.extend_from_slice(&k.q);
-        out.extend_from_slice(&k.v);
+        out.extend_from_slice(&k.state.q);
+        out.extend_from_slice(&k.state.v);
         out
     }
 

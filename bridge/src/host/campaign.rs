@@ -8,6 +8,7 @@ use super::relay::{relay_drive, relay_response, Stamped};
 use super::request::{CampaignReply, CampaignRequest, CampaignSettings};
 use crate::session::{keys, LOSS_DEADLINE};
 use crate::{wait_matching, zerr, RemoteError};
+use rigloop_latency::zenoh::block_publisher;
 use rigloop_launch::{ProcessArgs, Role};
 use rigloop_protocol::ServiceSpec;
 use rigloop_rundir::RunDir;
@@ -20,7 +21,6 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
@@ -179,14 +179,7 @@ impl Links {
             .wait()
             .map_err(zerr("liveliness subscriber"))?;
         let drive_sub = session.declare_subscriber(keys::drive(run)).wait().map_err(zerr("declare_subscriber"))?;
-        let publisher = |key: String| {
-            session
-                .declare_publisher(key)
-                .congestion_control(CongestionControl::Block)
-                .express(true)
-                .wait()
-                .map_err(zerr("declare_publisher"))
-        };
+        let publisher = |key: String| block_publisher(session, key).map_err(zerr("declare_publisher"));
         let up = UpLinks {
             response_pub: publisher(keys::response(run))?,
             stats_pub: publisher(keys::plant_stats(run))?,

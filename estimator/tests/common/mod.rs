@@ -4,6 +4,7 @@
 use rigloop_estimator::{road_force, run_campaign, CampaignResult, CampaignSetup, LawPlanner, NoObserver, Target};
 use rigloop_plant::target::simulate_target;
 use rigloop_plant::{Model, SimulatedRig, Simulator};
+use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::scenario::{CycleKind, Scenario};
 
 /// The checked campaign and its simulated rig, or the first error as a sentence.
@@ -42,7 +43,7 @@ pub struct RecordingRig {
     /// Largest |drive| per input over identification plays only.
     pub ident_peak: Vec<f64>,
     /// The phase of every play, in order.
-    pub phases: Vec<rigloop_rig::Phase>,
+    pub phases: Vec<Phase>,
 }
 
 #[allow(dead_code)]
@@ -53,14 +54,9 @@ impl RecordingRig {
     }
 }
 
-impl rigloop_rig::Rig for RecordingRig {
-    fn play(
-        &mut self,
-        request: &rigloop_rig::PlayRequest,
-        drive: &[f64],
-        response: &mut [f64],
-    ) -> Result<(), rigloop_rig::RigError> {
-        let ident = request.phase == rigloop_rig::Phase::Identification;
+impl Rig for RecordingRig {
+    fn play(&mut self, request: &PlayRequest, drive: &[f64], response: &mut [f64]) -> Result<(), RigError> {
+        let ident = request.phase == Phase::Identification;
         for frame in drive.chunks_exact(self.n_in) {
             for (j, x) in frame.iter().enumerate() {
                 // NaN must count as over any limit.

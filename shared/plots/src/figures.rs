@@ -7,7 +7,9 @@ use plotters::style::BLACK;
 
 use crate::axis::{fmt_tick, AxisKind};
 use crate::decimate::{decimate_min_max, DECIMATION_BUCKETS};
-use crate::panel::{draw_panel, draw_panel_with_x, draw_signal_pair, shared_x_range, HLine, Line, Panel, SignalPair};
+use crate::panel::{
+    draw_panel, draw_panel_with_x, draw_signal_pair, shared_x_range, HLine, Line, PairLabels, Panel, SignalPair,
+};
 use crate::render::{render, PlotError};
 use crate::style::{DARK_RED, PALETTE};
 
@@ -77,19 +79,12 @@ pub fn plot_overlay(
     target: &[f64],
     response: &[f64],
 ) -> Result<(), PlotError> {
-    let pair = SignalPair {
-        name: channel,
-        unit,
-        dt,
-        a_label: "target",
-        a: target,
-        b_label: "response",
-        b: response,
-        diff_label: "target − response",
-        diff_a_minus_b: true,
-    };
+    let pair = SignalPair { name: channel, unit, dt, a: target, b: response, labels: &OVERLAY };
     render(path, TALL_SIZE, title, |area| draw_signal_pair(area, &pair))
 }
+
+/// The labels of [`plot_overlay`].
+const OVERLAY: PairLabels = PairLabels { a: "target", b: "response", diff: "target − response", a_minus_b: true };
 
 /// Plots a frequency response function in three stacked panels sharing the
 /// frequency axis: magnitude (log y), phase (degrees) and coherence (0..1), which is
@@ -172,19 +167,13 @@ pub fn plot_drive_vs_force(
     drive: &[f64],
     force: &[f64],
 ) -> Result<(), PlotError> {
-    let pair = SignalPair {
-        name: input,
-        unit,
-        dt,
-        a_label: "drive",
-        a: drive,
-        b_label: "true force",
-        b: force,
-        diff_label: "force − drive",
-        diff_a_minus_b: false,
-    };
+    let pair = SignalPair { name: input, unit, dt, a: drive, b: force, labels: &DRIVE_VS_FORCE };
     render(path, TALL_SIZE, title, |area| draw_signal_pair(area, &pair))
 }
+
+/// The labels of [`plot_drive_vs_force`].
+const DRIVE_VS_FORCE: PairLabels =
+    PairLabels { a: "drive", b: "true force", diff: "force − drive", a_minus_b: false };
 
 /// Plots latency percentile distributions HdrHistogram-style: the x axis is the
 /// percentile on a log scale of 1/(1-p) (ticks 50%, 90%, 99%, 99.9%, ...), so the tail

@@ -235,6 +235,18 @@ fn draw_no_data(area: &Area, caption: &str) -> DrawResult {
     Ok(())
 }
 
+/// What a two-signal figure calls its signals, and which difference it draws.
+pub(crate) struct PairLabels {
+    /// Legend entry of the first signal.
+    pub(crate) a: &'static str,
+    /// Legend entry of the second signal.
+    pub(crate) b: &'static str,
+    /// Legend entry and caption of the difference.
+    pub(crate) diff: &'static str,
+    /// `a - b` if true, `b - a` otherwise.
+    pub(crate) a_minus_b: bool,
+}
+
 /// Two signals plus their difference, as drawn by the overlay and drive plots.
 pub(crate) struct SignalPair<'a> {
     /// Channel name (captions, y description).
@@ -243,18 +255,12 @@ pub(crate) struct SignalPair<'a> {
     pub(crate) unit: &'a str,
     /// Sample interval in seconds; not positive finite means "x is the sample index".
     pub(crate) dt: f64,
-    /// Legend entry of `a`.
-    pub(crate) a_label: &'a str,
     /// First signal.
     pub(crate) a: &'a [f64],
-    /// Legend entry of `b`.
-    pub(crate) b_label: &'a str,
     /// Second signal.
     pub(crate) b: &'a [f64],
-    /// Legend entry and caption of the difference.
-    pub(crate) diff_label: &'a str,
-    /// `a - b` if true, `b - a` otherwise.
-    pub(crate) diff_a_minus_b: bool,
+    /// Their names and the difference drawn.
+    pub(crate) labels: &'a PairLabels,
 }
 
 /// Draws `s` as two panels sharing the time axis: both signals (top, 60%) and their
@@ -265,9 +271,10 @@ pub(crate) fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
     let to_points = |samples: &[f64]| -> Vec<(f64, f64)> {
         decimate_min_max(samples, DECIMATION_BUCKETS).into_iter().map(|(i, v)| (i as f64 * dt, v)).collect()
     };
-    let diff: Vec<f64> = s.a.iter().zip(s.b).map(|(a, b)| if s.diff_a_minus_b { a - b } else { b - a }).collect();
+    let l = s.labels;
+    let diff: Vec<f64> = s.a.iter().zip(s.b).map(|(a, b)| if l.a_minus_b { a - b } else { b - a }).collect();
     let top = Panel {
-        caption: format!("{}: {} and {}", s.name, s.a_label, s.b_label),
+        caption: format!("{}: {} and {}", s.name, l.a, l.b),
         x_desc: x_desc.into(),
         y_desc,
         x_kind: AxisKind::Linear,
@@ -275,15 +282,15 @@ pub(crate) fn draw_signal_pair(area: &Area, s: &SignalPair) -> DrawResult {
         x_min_step: 0.0,
         y_fixed: None,
         lines: vec![
-            Line::new(Some(s.a_label.to_string()), PALETTE[0], to_points(s.a)),
-            Line::new(Some(s.b_label.to_string()), PALETTE[1], to_points(s.b)),
+            Line::new(Some(l.a.to_string()), PALETTE[0], to_points(s.a)),
+            Line::new(Some(l.b.to_string()), PALETTE[1], to_points(s.b)),
         ],
         hlines: Vec::new(),
     };
     let bottom = Panel {
-        caption: format!("difference {}", s.diff_label),
+        caption: format!("difference {}", l.diff),
         y_desc: if s.unit.is_empty() { "difference".into() } else { format!("difference ({})", s.unit) },
-        lines: vec![Line::new(Some(s.diff_label.to_string()), RED, to_points(&diff))],
+        lines: vec![Line::new(Some(l.diff.to_string()), RED, to_points(&diff))],
         ..top.clone()
     };
     let x_range = shared_x_range(&[&top, &bottom]);
