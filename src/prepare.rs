@@ -4,7 +4,7 @@
 
 use crate::error::CliError;
 use crate::load::Loaded;
-use rigloop_estimator::{road_force, CampaignSetup, Target};
+use rigloop_estimator::{road_force, CampaignSetup, Target, Truths};
 use rigloop_plant::target::simulate_target;
 use rigloop_plant::{Model, SensorNoise, SimulatedRig, Simulator};
 use rigloop_rundir::{ChannelLabel, Channels, Handover, TargetChannels};
@@ -15,6 +15,8 @@ use rigloop_scenario::scenario::TargetSource;
 pub struct Prepared {
     /// The checked campaign.
     pub setup: CampaignSetup,
+    /// A simulated target's truths, for the final report only.
+    pub truths: Truths,
     /// The rig's model (the simulated rig and the plant process build it).
     pub model: Model,
     /// The rig's channel names and units.
@@ -38,6 +40,7 @@ impl Prepared {
         rigloop_estimator::record::handover(
             self.channels.clone(),
             &self.setup.target,
+            &self.truths,
             self.sensor_noise.as_ref().map(|n| n.sigma.clone()),
         )
     }
@@ -56,10 +59,10 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
     let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("model: {e}")))?;
     let (dt, n) = (scenario.dt(), scenario.samples());
     rigloop_stability::check_step(&model, dt).map_err(CliError::input)?;
-    let (target, sensor_noise) = match scenario.target.source {
+    let (target, truths, sensor_noise) = match scenario.target.source {
         TargetSource::File => {
             let values = loaded.measured.ok_or_else(|| CliError::input("target.file: was not loaded"))?;
-            (Target { values, clean: None, force: None }, None)
+            (Target { values }, Truths::default(), None)
         }
         TargetSource::Simulated => {
             let force = road_force(&scenario, model.n_inputs(), n, dt).map_err(CliError::input)?;
@@ -71,7 +74,7 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
                 .map_err(|e| {
                     CliError::input(format!("target.force: the simulated vehicle diverged under this road force ({e})"))
                 })?;
-            (Target { values: t.values, clean: Some(t.clean), force: Some(t.force) }, t.sensor_noise)
+            (Target { values: t.values }, Truths { clean: Some(t.clean), force: Some(t.force) }, t.sensor_noise)
         }
     };
     let channels = Channels {
@@ -80,5 +83,6 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
     };
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)
         .map_err(CliError::input)?;
-    Ok(Prepared { setup, model, channels, sensor_noise, target_channels, warnings })
+    truths.check(&setup).map_err(CliError::input)?;
+    Ok(Prepared { setup, truths, model, channels, sensor_noise, target_channels, warnings })
 }

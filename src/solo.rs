@@ -38,7 +38,8 @@ pub fn run_prepared(prepared: Prepared, observer: &mut dyn Observer) -> Result<S
             None => {}
         }
     }
-    let result = campaign.finish();
+    let mut result = campaign.finish();
+    result.judge(&prepared.setup, &prepared.truths);
     Ok(SoloOutcome { prepared, result })
 }
 
@@ -51,7 +52,7 @@ pub fn write_run_dir(
 ) -> Result<Summary, CliError> {
     dir.create().map_err(CliError::runtime)?;
     let p = &outcome.prepared;
-    let results = record::results(&p.setup, &outcome.result, &p.channels);
+    let results = record::results(&p.setup, &outcome.result, &p.channels, &p.truths);
     dir.write_results(&results, &p.channels, Convergence::Write).map_err(CliError::runtime)?;
     let _ = std::fs::remove_dir(dir.pipeline_dir());
     let summary = summary();

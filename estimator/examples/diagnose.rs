@@ -79,7 +79,7 @@ fn main() {
         load_builtin(name, &overrides).expect("scenario")
     };
     let r = common::run(&s);
-    let (setup, _) = common::prepare(&s).unwrap();
+    let (setup, _, truths) = common::prepare_with_truths(&s).unwrap();
     println!(
         "{name}: law {} status {} after {} cycles (best {}), errors {:?}, force errors {:?}",
         r.law.as_str(),
@@ -94,10 +94,10 @@ fn main() {
     println!("united error per cycle: {}", hist.join(" "));
     let (n, dt) = (setup.n, setup.dt);
     energy_split("response", &setup.target.values, &r.final_response, setup.n_out, n, dt);
-    if let Some(c) = &setup.target.clean {
+    if let Some(c) = &truths.clean {
         energy_split("clean", c, &r.final_response, setup.n_out, n, dt);
     }
-    if let Some(f) = &setup.target.force {
+    if let Some(f) = &truths.force {
         energy_split("drive", f, &r.final_drive, setup.n_in, n, dt);
         let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
         println!("drive rms {:.1}, force rms {:.1}", rms(&r.final_drive), rms(f));

@@ -15,7 +15,7 @@ use crate::acceptance::{held_last, CycleAcceptance, CycleJudge, HeldLast};
 use crate::frf::{plan_identification, FrfMatrix, H1Accumulator, IdentificationPlan};
 use crate::law::{CorrectionLaw, LawPlanner, PlayedCycle};
 use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
-use crate::setup::{limit_excess, CampaignSetup, DriveAbort};
+use crate::setup::{limit_excess, CampaignSetup, DriveAbort, Truths};
 use crate::spectrum::{CycleFft, FftPlanner};
 use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::scenario::{Criterion, LawKind};
@@ -106,11 +106,11 @@ pub struct CampaignResult {
     pub error_pct: Vec<f64>,
     /// United error of the final drive, percent.
     pub united_error_pct: f64,
-    /// Final response against the noise-free target (simulated targets).
+    /// Final response against the noise-free target (simulated targets, once [`CampaignResult::judge`]d).
     pub clean_error_pct: Option<Vec<f64>>,
-    /// Final drive against the true force (simulated targets).
+    /// Final drive against the true force (simulated targets, once judged).
     pub force_error_pct: Option<Vec<f64>>,
-    /// Peak of the final drive over the true force's peak per input (simulated targets).
+    /// Peak of the final drive over the true force's peak per input (simulated targets, once judged).
     pub drive_peak_ratio: Option<Vec<f64>>,
     /// The noise floor the law estimated per output, percent (noise-aware laws, when it
     /// matters): the campaign converges once the error against the denoised target meets the
@@ -125,6 +125,18 @@ pub struct CampaignResult {
     pub acceptance: Option<FinalAcceptance>,
     /// Why the acceptance figures are missing for a cycle, the first time it happened.
     pub acceptance_problem: Option<String>,
+}
+
+impl CampaignResult {
+    /// The final report's view of a simulated target: the final response against the
+    /// noise-free target and the final drive against the true force, from `truths` (which the
+    /// campaign that produced this result never saw).
+    pub fn judge(&mut self, setup: &CampaignSetup, truths: &Truths) {
+        let (n_in, n_out) = (setup.n_in, setup.n_out);
+        self.clean_error_pct = truths.clean.as_ref().map(|c| channel_errors_pct(c, &self.final_response, n_out));
+        self.force_error_pct = truths.force.as_ref().map(|f| channel_errors_pct(f, &self.final_drive, n_in));
+        self.drive_peak_ratio = truths.force.as_ref().map(|f| peak_ratio(f, &self.final_drive, n_in));
+    }
 }
 
 /// The final drive's acceptance (`acceptance` of the summary): its cycle's figures and
@@ -510,9 +522,6 @@ impl<'s> Campaign<'s> {
         let target = &setup.target.values;
         let error_pct = channel_errors_pct(target, &final_response, setup.n_out);
         let united = united_error_pct(target, &final_response);
-        let clean_error_pct = setup.target.clean.as_ref().map(|c| channel_errors_pct(c, &final_response, setup.n_out));
-        let force_error_pct = setup.target.force.as_ref().map(|f| channel_errors_pct(f, &final_drive, setup.n_in));
-        let drive_peak_ratio = setup.target.force.as_ref().map(|f| peak_ratio(f, &final_drive, setup.n_in));
         let noise_floor_pct = self.law.as_ref().and_then(|l| l.noise_floor_pct().map(<[f64]>::to_vec));
         let acceptance_problem = self.acceptance_problem;
         // The final drive is the best cycle's: its figures are already in the history.
@@ -561,9 +570,9 @@ impl<'s> Campaign<'s> {
             final_response,
             error_pct,
             united_error_pct: united,
-            clean_error_pct,
-            force_error_pct,
-            drive_peak_ratio,
+            clean_error_pct: None,
+            force_error_pct: None,
+            drive_peak_ratio: None,
             noise_floor_pct,
             frf,
             abort: self.abort,

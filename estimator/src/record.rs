@@ -3,7 +3,7 @@
 //! the processes on the rig side link none of the estimator's numerics.
 
 use crate::acceptance::criterion_name;
-use crate::{CampaignResult, CampaignSetup, FinalAcceptance, FrfMatrix, IterationRecord, Status, Target};
+use crate::{CampaignResult, CampaignSetup, FinalAcceptance, FrfMatrix, IterationRecord, Status, Target, Truths};
 use rigloop_durability::{CriterionResult, Limit};
 use rigloop_rundir::acceptance::{
     AcceptanceRow, AcceptanceSummary, AcceptanceTable, ChannelAcceptanceSummary, CriterionOutcome, HeldLastSummary,
@@ -123,8 +123,13 @@ pub fn acceptance_reason(summary: &AcceptanceSummary) -> Option<String> {
 }
 
 /// Everything of a finished campaign the run directory keeps but the summary, channels
-/// labelled by `channels`.
-pub fn results<'a>(setup: &'a CampaignSetup, result: &'a CampaignResult, channels: &Channels) -> CampaignResults<'a> {
+/// labelled by `channels`; a simulated target's `truths` are written beside it.
+pub fn results<'a>(
+    setup: &'a CampaignSetup,
+    result: &'a CampaignResult,
+    channels: &Channels,
+    truths: &'a Truths,
+) -> CampaignResults<'a> {
     CampaignResults {
         scenario: &setup.scenario,
         dt: setup.dt,
@@ -133,8 +138,8 @@ pub fn results<'a>(setup: &'a CampaignSetup, result: &'a CampaignResult, channel
         convergence: convergence_table(&channels.output_names(), &result.history),
         acceptance: acceptance_table(&channels.output_names(), &setup.acceptance.settings.slopes, &result.history),
         target: &setup.target.values,
-        clean_target: setup.target.clean.as_deref(),
-        force: setup.target.force.as_deref(),
+        clean_target: truths.clean.as_deref(),
+        force: truths.force.as_deref(),
         final_response: &result.final_response,
         final_drive: &result.final_drive,
     }
@@ -201,22 +206,22 @@ pub fn summary(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, proc
     }
 }
 
-/// What the supervisor hands to the pipeline processes: the rig's `channels`, the `target` with
-/// its truths, and the sensors' noise levels.
-pub fn handover(channels: Channels, target: &Target, sensor_sigma: Option<Vec<f64>>) -> Handover {
+/// What the supervisor hands to the pipeline processes: the rig's `channels`, the `target`, its
+/// `truths` (for the estimator's final report) and the sensors' noise levels.
+pub fn handover(channels: Channels, target: &Target, truths: &Truths, sensor_sigma: Option<Vec<f64>>) -> Handover {
     Handover {
         channels,
         target: target.values.clone(),
-        clean_target: target.clean.clone(),
-        force: target.force.clone(),
+        clean_target: truths.clean.clone(),
+        force: truths.force.clone(),
         sensor_sigma,
     }
 }
 
-/// The target a hand-over carries, moved out of it (a target is the whole cycle per channel:
-/// no second copy of it in the estimator process).
-pub fn target(handover: Handover) -> Target {
-    Target { values: handover.target, clean: handover.clean_target, force: handover.force }
+/// The target and its truths a hand-over carries, moved out of it (a target is the whole cycle
+/// per channel: no second copy of it in the estimator process).
+pub fn target(handover: Handover) -> (Target, Truths) {
+    (Target { values: handover.target }, Truths { clean: handover.clean_target, force: handover.force })
 }
 
 #[cfg(test)]

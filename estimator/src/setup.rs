@@ -23,15 +23,40 @@ fn invalid(key: &str, message: String) -> SetupError {
     SetupError { key: key.to_string(), message }
 }
 
-/// The target responses, and for simulated targets the truths behind them.
+/// The target responses the campaign replicates, as a lab has them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
     /// Target as given (noisy or not): `n` samples, outputs interleaved.
     pub values: Vec<f64>,
-    /// Noise-free target (simulated targets only).
+}
+
+/// What a simulation knows about its target and a lab never does: the noise-free target and the
+/// true road force. Neither the campaign nor its setup holds them (so no law, and no part of the
+/// iteration, can use them); only the final report reads them ([`CampaignResult::judge`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Truths {
+    /// Noise-free target: `n` samples, outputs interleaved.
     pub clean: Option<Vec<f64>>,
-    /// True road force (simulated targets only): `n` samples, inputs interleaved.
+    /// True road force: `n` samples, inputs interleaved.
     pub force: Option<Vec<f64>>,
+}
+
+impl Truths {
+    /// Checks the truths' shapes against the campaign `setup`.
+    pub fn check(&self, setup: &CampaignSetup) -> Result<(), SetupError> {
+        let n = setup.n;
+        for (key, v, channels) in [("target", &self.clean, setup.n_out), ("target.force", &self.force, setup.n_in)] {
+            if let Some(v) = v {
+                if v.len() != n * channels {
+                    return Err(invalid(
+                        key,
+                        format!("holds {} values, expected {n} samples x {channels} channels", v.len()),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Everything a campaign needs, checked.
@@ -120,12 +145,6 @@ impl CampaignSetup {
             Ok(())
         };
         shape("target", &target.values, n_out)?;
-        if let Some(c) = &target.clean {
-            shape("target", c, n_out)?;
-        }
-        if let Some(f) = &target.force {
-            shape("target.force", f, n_in)?;
-        }
         for (c, name) in outputs.iter().enumerate() {
             let ss: f64 = target.values.iter().skip(c).step_by(n_out).map(|x| x * x).sum();
             if !ss.is_finite() {

@@ -109,8 +109,8 @@ fn final_drive_is_the_best_played_one_not_the_last() {
 
 /// The true road force's peak of a simulated scenario.
 fn force_peak(s: &Scenario) -> f64 {
-    let (setup, _) = common::prepare(s).unwrap();
-    setup.target.force.unwrap().iter().fold(0.0, |m, x| m.max(x.abs()))
+    let (_, _, truths) = common::prepare_with_truths(s).unwrap();
+    truths.force.unwrap().iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 #[test]

@@ -87,7 +87,7 @@ fn law_state_round_trips_to_the_same_steps() {
     use rigloop_estimator::{Campaign, Event, LawPlanner, PlayedCycle};
     use rigloop_rig::Rig;
     let s = restoring("thesis-1dof-nl-cosine", "\"sdof-cubic\"", &[]);
-    let (setup, mut rig) = common::prepare(&s).unwrap();
+    let (setup, mut rig, truths) = common::prepare_with_truths(&s).unwrap();
     let planner = LawPlanner::from_spec(&s.iteration);
     let mut campaign = Campaign::new(&setup, planner);
     let frf = loop {
@@ -101,7 +101,7 @@ fn law_state_round_trips_to_the_same_steps() {
     a.prepare(&setup.target.values);
     let n = setup.n;
     let target = &setup.target.values;
-    let drive: Vec<f64> = setup.target.force.as_ref().unwrap().iter().map(|f| 0.9 * f).collect();
+    let drive: Vec<f64> = truths.force.as_ref().unwrap().iter().map(|f| 0.9 * f).collect();
     let y1: Vec<f64> = target.iter().map(|t| 0.8 * t).collect();
     a.step(&PlayedCycle { target, drive: &drive, response: Some(&y1) }, &mut vec![0.0; n]);
     let saved = a.save_state();

@@ -60,7 +60,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     let scenario = dir.read_scenario()?;
     let handover = dir.read_handover()?;
     let channels = handover.channels.clone();
-    let target = record::target(handover);
+    let (target, truths) = record::target(handover);
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)?;
     let block = scenario.block;
 
@@ -152,13 +152,15 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
             _ => {}
         }
     }
-    let result = campaign.finish();
+    let mut result = campaign.finish();
+    // the truths (clean target, true force) reach only the final report
+    result.judge(&setup, &truths);
     rig.finish(Duration::from_secs(5))?;
     rigloop_runtime::heartbeat::beat();
     if !args.quiet {
         eprintln!("{name}: writing the results to {}", args.run_dir.display());
     }
-    let results = record::results(&setup, &result, &channels);
+    let results = record::results(&setup, &result, &channels, &truths);
     rigloop_runtime::heartbeat::busy(|| dir.write_results(&results, &channels, Convergence::Recorded))?;
     let summary = record::summary(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;
