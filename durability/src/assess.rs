@@ -96,10 +96,8 @@ pub struct ChannelFigures {
     pub response_crossings: Vec<u64>,
 }
 
-/// Computes every figure of `target` and its `response` (equal lengths) with `settings`.
-pub fn channel_figures(target: &[f64], response: &[f64], settings: &FigureSettings) -> Result<ChannelFigures> {
-    check_signal(target, "target")?;
-    check_signal(response, "response")?;
+/// A target and its response must be equally long.
+fn check_pair_lengths(target: &[f64], response: &[f64]) -> Result<()> {
     if target.len() != response.len() {
         return Err(DurabilityError::LengthMismatch {
             what: "target and response",
@@ -107,6 +105,14 @@ pub fn channel_figures(target: &[f64], response: &[f64], settings: &FigureSettin
             right: response.len(),
         });
     }
+    Ok(())
+}
+
+/// Computes every figure of `target` and its `response` (equal lengths) with `settings`.
+pub fn channel_figures(target: &[f64], response: &[f64], settings: &FigureSettings) -> Result<ChannelFigures> {
+    check_signal(target, "target")?;
+    check_signal(response, "response")?;
+    check_pair_lengths(target, response)?;
     check_param("dt", settings.dt, settings.dt > 0.0, "the sample interval must be finite and > 0")?;
 
     let ts = stats_unchecked(target);
@@ -415,13 +421,7 @@ impl TargetFigures {
     /// The key figures of `response` against `target` (the signal this was made of).
     pub fn key_figures(&self, target: &[f64], response: &[f64], plan: &mut WelchPlan) -> Result<KeyFigures> {
         check_signal(response, "response")?;
-        if target.len() != response.len() {
-            return Err(DurabilityError::LengthMismatch {
-                what: "target and response",
-                left: target.len(),
-                right: response.len(),
-            });
-        }
+        check_pair_lengths(target, response)?;
         let e_norm2: f64 = target.iter().zip(response).map(|(t, y)| (t - y) * (t - y)).sum();
         let peak = response.iter().fold(0.0_f64, |m, y| m.max(y.abs()));
         // The response's pseudo-damage per slope summed as the rainflow count emits its cycles
