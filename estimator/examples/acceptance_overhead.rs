@@ -30,17 +30,19 @@ fn main() {
         let once = t1.elapsed().as_secs_f64();
         let cycles: u64 = r.history.iter().map(|h| h.acceptance_ns).sum();
         let spent = cycles as f64 * 1e-9 + once;
-        ratios.push((spent / wall, spent, wall, r.iterations));
+        let steps: u64 = r.history.iter().map(|h| h.correction_ns).sum();
+        ratios.push((spent / wall, spent, wall, r.iterations, steps as f64 * 1e-9));
     }
     ratios.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (lo, mid, hi) = (ratios[0], ratios[ratios.len() / 2], ratios[ratios.len() - 1]);
     println!(
-        "{name}: {} cycles, {} samples x {} outputs; acceptance figures {:.2} ms of {:.1} ms campaign wall \
+        "{name}: {} cycles, {} samples x {} outputs; acceptance figures {:.2} ms (the law's steps {:.2} ms) of {:.1} ms campaign wall \
          (median of {runs}): {:.1} % [min {:.1} %, max {:.1} %]",
         mid.3,
         s.samples(),
         common::prepare(&s).unwrap().0.n_out,
         mid.1 * 1e3,
+        mid.4 * 1e3,
         mid.2 * 1e3,
         mid.0 * 100.0,
         lo.0 * 100.0,

@@ -134,14 +134,18 @@ impl AcceptancePlan {
 }
 
 /// A campaign's per-cycle judge: the target side of every channel's figures computed once, so a
-/// cycle costs only its response's rainflow count, PSD and sums.
+/// cycle costs only its responses' rainflow counts, PSDs and sums; the channels are shared out
+/// over up to two threads (the figures of one channel do not depend on another's, so the result
+/// is the same bit for bit on any number of threads).
 pub struct CycleJudge {
     /// Per output: the target channel and its precomputed figures.
     targets: Vec<(Vec<f64>, TargetFigures)>,
-    welch: WelchPlan,
-    /// One response channel, de-interleaved.
-    response: Vec<f64>,
+    /// Per worker thread: its Welch plan and one de-interleaved response channel.
+    workers: Vec<(WelchPlan, Vec<f64>)>,
 }
+
+/// Most threads a cycle's figures are shared out over.
+const MAX_WORKERS: usize = 2;
 
 impl CycleJudge {
     /// The judge of responses to `target` (`n_out` outputs interleaved) under `plan`.
@@ -155,7 +159,12 @@ impl CycleJudge {
             })
             .collect::<Result<Vec<_>, DurabilityError>>()?;
         let n = target.len() / n_out.max(1);
-        Ok(CycleJudge { targets, welch, response: Vec::with_capacity(n) })
+        let threads = std::thread::available_parallelism().map_or(1, |p| p.get()).clamp(1, MAX_WORKERS).min(n_out);
+        let mut workers = vec![(welch, Vec::with_capacity(n))];
+        for _ in 1..threads {
+            workers.push((WelchPlan::new(plan.settings.segment_len, plan.settings.dt)?, Vec::with_capacity(n)));
+        }
+        Ok(CycleJudge { targets, workers })
     }
 
     /// The target's pseudo-damage per output and slope.
@@ -167,13 +176,38 @@ impl CycleJudge {
     /// figures, bit for bit, as [`AcceptancePlan::assess`].
     pub fn assess(&mut self, plan: &AcceptancePlan, response: &[f64]) -> Result<CycleAcceptance, DurabilityError> {
         let n_out = self.targets.len();
-        let mut key = Vec::with_capacity(n_out);
-        for (c, (t, f)) in self.targets.iter().enumerate() {
-            self.response.clear();
-            self.response.extend(response.iter().skip(c).step_by(n_out));
-            key.push(f.key_figures(t, &self.response, &mut self.welch)?);
+        let targets = &self.targets;
+        // Worker w takes channels w, w + workers, ...
+        let stride = self.workers.len();
+        let judge = |w: usize, (welch, y): &mut (WelchPlan, Vec<f64>)| {
+            (w..n_out)
+                .step_by(stride)
+                .map(|c| {
+                    let (t, f) = &targets[c];
+                    y.clear();
+                    y.extend(response.iter().skip(c).step_by(n_out));
+                    f.key_figures(t, y, welch).map(|k| (c, k))
+                })
+                .collect::<Result<Vec<_>, DurabilityError>>()
+        };
+        let parts: Vec<Result<Vec<(usize, KeyFigures)>, DurabilityError>> = match self.workers.as_mut_slice() {
+            [only] => vec![judge(0, only)],
+            [first, rest @ ..] => std::thread::scope(|s| {
+                let handles: Vec<_> =
+                    rest.iter_mut().enumerate().map(|(i, w)| s.spawn(move || judge(i + 1, w))).collect();
+                let mut parts = vec![judge(0, first)];
+                parts.extend(handles.into_iter().map(|h| h.join().expect("a figures worker panicked")));
+                parts
+            }),
+            [] => Vec::new(),
+        };
+        let mut key: Vec<Option<KeyFigures>> = vec![None; n_out];
+        for part in parts {
+            for (c, k) in part? {
+                key[c] = Some(k);
+            }
         }
-        Ok(plan.of_key_figures(key))
+        Ok(plan.of_key_figures(key.into_iter().map(|k| k.expect("every channel judged")).collect()))
     }
 }
 
