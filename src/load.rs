@@ -42,8 +42,10 @@ pub struct ScenarioArgs {
     /// Sample interval in seconds of a CSV target without a time column.
     #[arg(long, value_name = "SECONDS")]
     pub dt: Option<f64>,
-    /// Empty a non-empty --out directory before the run (without it, a non-empty --out is
-    /// refused).
+    /// Clear a previous run's files from a non-empty --out directory before the run (without it,
+    /// a non-empty --out is refused). Only a rigloop run directory is cleared (one holding the
+    /// .rigloop-run marker, or only files of rigloop's names), only rigloop's own files, and
+    /// never one that holds an input of this run.
     #[arg(long)]
     pub force: bool,
     /// The `--set`/`--unset` arguments in command-line order (filled from the parsed command

@@ -68,7 +68,8 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
     let prepared = prepare(load(args)?)?;
     let scenario = &prepared.setup.scenario;
     let mut progress = Progress::new(&scenario.name, scenario.iteration.tolerance_pct, args.quiet);
-    let dir = crate::outdir::choose(args.out.as_deref(), args.force, &scenario.name)?;
+    let inputs = crate::outdir::inputs_of(args, scenario);
+    let dir = crate::outdir::choose(args.out.as_deref(), args.force, &scenario.name, &inputs)?;
     let outcome = run_prepared(prepared, &mut progress)?;
     progress.finish();
     let run_dir = dir.path().display().to_string();

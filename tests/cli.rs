@@ -444,3 +444,38 @@ fn acceptance_figures_are_reported_every_cycle_and_can_stop_the_iteration() {
         "acceptance.damage_ratio",
     );
 }
+
+#[test]
+fn force_never_deletes_a_users_files_and_an_unwritable_out_fails_before_playing() {
+    // A user's folder with their scenario in it: `--out . --force` must refuse and remove nothing.
+    let d = tmp("users-folder");
+    std::fs::create_dir_all(d.join("sub")).unwrap();
+    std::fs::write(d.join("thesis.docx"), "mine").unwrap();
+    std::fs::write(d.join("sub/data.bin"), "mine").unwrap();
+    let toml = output(&["scenarios", "--show", "thesis-2dof-lin"]).stdout;
+    std::fs::write(d.join("my.toml"), &toml).unwrap();
+    let o = support::output_in(Some(&d), &["solo", "--config", "my.toml", "--out", ".", "--force", "--quiet"]);
+    support::expect_bad(&o, &["my.toml", "an input of this run"]);
+    let outside = tmp("users-scenario");
+    let cfg = outside.join("my.toml");
+    std::fs::write(&cfg, &toml).unwrap();
+    let o = output(&["solo", "--config", cfg.to_str().unwrap(), "--out", d.to_str().unwrap(), "--force", "--quiet"]);
+    support::expect_bad(&o, &["not a rigloop run directory"]);
+    for f in ["thesis.docx", "sub/data.bin", "my.toml"] {
+        assert!(d.join(f).exists(), "{f} was deleted");
+    }
+    // A previous run's directory is cleared of rigloop's files only, and reused.
+    let run = tmp("rerun");
+    support::solo(&["--scenario", "thesis-2dof-lin"], &run);
+    std::fs::write(run.join("notes.txt"), "mine").unwrap();
+    let again = support::solo(&["--scenario", "thesis-2dof-lin", "--force"], &run);
+    assert_eq!(again["status"], "converged");
+    assert!(run.join(".rigloop-run").is_file() && run.join("summary.json").is_file());
+    assert_eq!(std::fs::read_to_string(run.join("notes.txt")).unwrap(), "mine");
+    // An --out that cannot be created fails at once (exit 2), before any play.
+    let blocker = tmp("blocker");
+    std::fs::write(blocker.join("file"), "x").unwrap();
+    let target = blocker.join("file/run");
+    let o = output(&["solo", "--scenario", "full-car-nl", "--out", target.to_str().unwrap(), "--quiet"]);
+    support::expect_bad(&o, &["cannot create it"]);
+}

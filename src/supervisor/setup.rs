@@ -47,7 +47,8 @@ fn resumed(run_dir: &Path) -> Result<CampaignDir, CliError> {
 fn fresh(scenario: &ScenarioArgs) -> Result<CampaignDir, CliError> {
     let prepared = prepare(load(scenario)?)?;
     let sc = &prepared.setup.scenario;
-    let dir = crate::outdir::choose(scenario.out.as_deref(), scenario.force, &sc.name)?;
+    let inputs = crate::outdir::inputs_of(scenario, sc);
+    let dir = crate::outdir::choose(scenario.out.as_deref(), scenario.force, &sc.name, &inputs)?;
     dir.create().map_err(CliError::runtime)?;
     let pdir = dir.pipeline_dir();
     let _ = std::fs::remove_dir_all(&pdir);
