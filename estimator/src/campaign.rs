@@ -98,9 +98,10 @@ pub struct CampaignResult {
     pub best_iteration: u32,
     /// Per-iteration errors.
     pub history: Vec<IterationRecord>,
-    /// Final drive: `n` samples, inputs interleaved.
+    /// Final drive: `n` samples, inputs interleaved; the best cycle's, all zeros when no cycle
+    /// was finished with a finite response.
     pub final_drive: Vec<f64>,
-    /// Its measured response: `n` samples, outputs interleaved.
+    /// Its measured response: `n` samples, outputs interleaved (zeros with the zero drive).
     pub final_response: Vec<f64>,
     /// Errors of the final drive per channel, percent.
     pub error_pct: Vec<f64>,
@@ -513,8 +514,13 @@ impl<'s> Campaign<'s> {
         let status = self.status().unwrap_or(Status::Interrupted);
         // a cycle whose play was interrupted is not finished: it does not count
         let iterations = if self.pending.is_some() && self.stage == Stage::Iterate { self.k - 1 } else { self.k };
-        let (final_drive, final_response) =
-            if self.best_iteration > 0 { (self.best_drive, self.best_response) } else { (self.drive, self.response) };
+        // With no played cycle that gave a finite response (interrupted before the first ended,
+        // or the first blew up) there is no drive to offer: the rig at rest, and its response.
+        let (final_drive, final_response) = if self.best_iteration > 0 {
+            (self.best_drive, self.best_response)
+        } else {
+            (vec![0.0; self.drive.len()], vec![0.0; self.response.len()])
+        };
         let mut fft_planner = self.fft_planner;
         let frf = self
             .frf

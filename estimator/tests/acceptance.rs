@@ -171,3 +171,29 @@ fn a_restarted_campaign_keeps_the_figures_of_the_cycles_before() {
     assert_eq!(ra.held_last, wa.held_last);
     assert!(ra.stopped);
 }
+
+#[test]
+fn a_campaign_stopped_before_its_first_cycle_ended_offers_no_drive() {
+    let s = scenario("thesis-2dof-lin", &[]);
+    let (setup, mut rig) = prepare(&s).unwrap();
+    let mut c = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
+    // identification, then stop with the first drive cycle requested but never completed
+    loop {
+        let play = c.next_play().unwrap();
+        if play.request.phase == rigloop_rig::Phase::Iteration {
+            // half of the cycle measured, as a play cut short would leave it
+            let half = play.response.len() / 2;
+            play.response[..half].fill(1.0);
+            break;
+        }
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        c.complete(outcome).unwrap();
+    }
+    let r = c.finish();
+    assert_eq!(r.status, Status::Interrupted);
+    assert_eq!((r.iterations, r.best_iteration), (0, 0));
+    assert!(r.final_drive.iter().all(|x| *x == 0.0), "no unfinished drive is offered");
+    assert!(r.final_response.iter().all(|x| *x == 0.0), "no half-measured response is judged");
+    assert!(r.error_pct.iter().all(|e| (*e - 100.0).abs() < 1e-12), "{:?}", r.error_pct);
+    assert!(r.acceptance.is_none());
+}
