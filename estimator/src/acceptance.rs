@@ -4,12 +4,21 @@
 //! campaign can stop as soon as every channel would be signed off, and the run directory shows
 //! how each figure came in cycle by cycle.
 
-use crate::setup::SetupError;
 use rigloop_durability::{
     channel_figures, default_segment, evaluate_key, AcceptanceCriteria, ChannelFigures, ChannelVerdict, Criterion,
     DurabilityError, FigureSettings, KeyFigures, SlopeBand, TargetFigures, WelchPlan,
 };
 use rigloop_scenario::acceptance::AcceptanceSpec;
+
+/// Why an `[acceptance]` table does not fit the rig or the cycle: one sentence naming the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct AcceptanceError {
+    /// The dotted scenario key at fault.
+    pub key: String,
+    /// What is wrong.
+    pub message: String,
+}
 
 /// The resolved acceptance of a campaign: figure settings, each output's criteria, and whether
 /// the iteration stops once every channel passes.
@@ -29,11 +38,11 @@ impl AcceptancePlan {
     /// The plan of `spec` (the defaults when `None`) for a cycle of `n` samples every `dt` s
     /// and the rig's `outputs`: per-channel tables must name outputs, the Welch segment must
     /// fit in the cycle and the PSD range must hold lines.
-    pub fn new(spec: Option<&AcceptanceSpec>, outputs: &[String], n: usize, dt: f64) -> Result<Self, SetupError> {
+    pub fn new(spec: Option<&AcceptanceSpec>, outputs: &[String], n: usize, dt: f64) -> Result<Self, AcceptanceError> {
         let configured = spec.is_some();
         let default = AcceptanceSpec::default();
         let spec = spec.unwrap_or(&default);
-        let bad = |key: &str, message: String| SetupError { key: key.to_string(), message };
+        let bad = |key: &str, message: String| AcceptanceError { key: key.to_string(), message };
         for (i, c) in spec.channel.iter().enumerate() {
             if !outputs.contains(&c.name) {
                 return Err(bad(

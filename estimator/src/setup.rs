@@ -157,7 +157,8 @@ impl CampaignSetup {
                 ));
             }
         }
-        let acceptance = AcceptancePlan::new(scenario.acceptance.as_ref(), &outputs, n, dt)?;
+        let acceptance = AcceptancePlan::new(scenario.acceptance.as_ref(), &outputs, n, dt)
+            .map_err(|e| invalid(&e.key, e.message))?;
         Ok(CampaignSetup {
             scenario: scenario.clone(),
             inputs,
