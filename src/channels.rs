@@ -80,6 +80,27 @@ pub fn describe_mapping(file: &str, outputs: &[&str], map: &TargetChannels) -> S
     line
 }
 
+/// Refuses a file channel whose unit is given and is not the rig channel's: a target in `mm`
+/// matched to an output in `m` would be replicated a thousand times too large. Units compare
+/// exactly after trimming (`N` and `kN` differ); an empty unit on either side is not checked.
+pub fn check_unit(
+    file: &str,
+    column: &rigloop_formats::ChannelInfo,
+    channel: &str,
+    unit: &str,
+) -> Result<(), MappingError> {
+    let got = column.unit.trim();
+    if got.is_empty() || unit.trim().is_empty() || got == unit.trim() {
+        return Ok(());
+    }
+    Err(MappingError(format!(
+        "{file}: channel '{}' is in {got}, but the rig's channel '{channel}' is in {}; convert the file to {} (rigloop does not convert units)",
+        column.name.trim(),
+        unit.trim(),
+        unit.trim()
+    )))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

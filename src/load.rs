@@ -213,6 +213,10 @@ fn match_channels(
     let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
     let columns: Vec<&str> = th.channels.iter().map(|c| c.name.as_str()).collect();
     let (order, map) = crate::channels::map_channels(&names, &columns, file).map_err(CliError::input)?;
+    for (o, &c) in order.iter().enumerate() {
+        crate::channels::check_unit(file, &th.channels[c], &model.outputs[o].name, &model.outputs[o].unit)
+            .map_err(CliError::input)?;
+    }
     let mut out = Vec::with_capacity(samples * names.len());
     for i in 0..samples {
         for &c in &order {

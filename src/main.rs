@@ -26,12 +26,28 @@ enum Command {
         scenario: ScenarioArgs,
         #[command(flatten)]
         pipeline: rigloop::supervisor::PipelineArgs,
+        #[command(flatten)]
+        from: rigloop::from::FromArgs,
     },
     /// Run a campaign in this one process (same numerics, same drive digest as `run`).
     Solo {
         #[command(flatten)]
         scenario: ScenarioArgs,
+        #[command(flatten)]
+        from: rigloop::from::FromArgs,
     },
+    /// Run a campaign through files, for a rig whose controller plays drive files and records
+    /// responses: `start` writes the identification drives, `identify` takes their responses and
+    /// writes the first drive, `next` takes each drive's response and writes the next drive or
+    /// ends the campaign (docs/offline.md). Every step is atomic and may be run again.
+    Offline {
+        #[command(subcommand)]
+        step: rigloop::offline::OfflineStep,
+    },
+    /// Play a drive file on the scenario's simulated rig and write its response: the rig of an
+    /// offline campaign when there is no real one (docs/offline.md). Exit 1 when the simulated
+    /// specimen diverged (no response written).
+    Play(rigloop::play::PlayArgs),
     /// List the built-in scenarios, or print one as TOML.
     Scenarios {
         /// Print scenario NAME as TOML (a starting point for your own file).
@@ -226,14 +242,25 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
-    let matches = Cli::command().get_matches();
-    let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let matches = match Cli::command().try_get_matches() {
+        Ok(m) => m,
+        Err(e) => usage_error(e),
+    };
+    let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| usage_error(e));
     // --set and --unset apply in command-line order, which only the matches know.
     let json = match (&mut cli.command, matches.subcommand()) {
-        (Command::Run { scenario, .. } | Command::Solo { scenario }, Some((_, sub))) => {
+        (Command::Run { scenario, .. } | Command::Solo { scenario, .. }, Some((_, sub))) => {
             scenario.order_overrides(sub);
             scenario.json
         }
+        (Command::Offline { step: rigloop::offline::OfflineStep::Start { scenario, .. } }, Some((_, sub))) => {
+            if let Some((_, start)) = sub.subcommand() {
+                scenario.order_overrides(start);
+            }
+            scenario.json
+        }
+        (Command::Offline { step }, _) => step.json(),
+        (Command::Play(args), _) => args.json,
         (Command::Thesis { json, .. }, _) => *json,
         (Command::Soak(args), _) => args.json,
         (Command::Assess(args), _) => args.json,
@@ -254,6 +281,27 @@ fn main() -> ExitCode {
     }
 }
 
+/// A command line clap refuses: its message on stderr as clap prints it and exit 2; with
+/// `--json` anywhere on the line, also the error object on stdout, as every other failure has.
+/// `--help` and `--version` print as usual.
+fn usage_error(e: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    let wants_json = std::env::args_os().skip(1).any(|a| a == "--json");
+    let informational = matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    );
+    if wants_json && !informational {
+        let text = e.render().to_string();
+        let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("invalid command line");
+        let message = first.trim().trim_start_matches("error: ").to_string();
+        let _ = e.print();
+        println!("{}", CliError::new(2, message).to_json());
+        std::process::exit(2);
+    }
+    e.exit()
+}
+
 fn print_summary(summary: &rigloop_rundir::Summary, json: bool) {
     if json {
         println!("{}", serde_json::to_string(summary).unwrap_or_else(|_| "{}".into()));
@@ -264,13 +312,13 @@ fn print_summary(summary: &rigloop_rundir::Summary, json: bool) {
 
 fn dispatch(command: Command) -> Result<u8, CliError> {
     match command {
-        Command::Solo { scenario } => {
-            let summary = rigloop::solo::solo(&scenario)?;
+        Command::Solo { scenario, from } => {
+            let summary = rigloop::solo::solo(&scenario, &from)?;
             print_summary(&summary, scenario.json);
             Ok(rigloop::exit_code(&summary))
         }
-        Command::Run { scenario, pipeline } => {
-            let summary = rigloop::supervisor::run(&scenario, &pipeline)?;
+        Command::Run { scenario, pipeline, from } => {
+            let summary = rigloop::supervisor::run(&scenario, &pipeline, &from)?;
             print_summary(&summary, scenario.json);
             Ok(rigloop::exit_code(&summary))
         }
@@ -341,6 +389,8 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             Ok(0)
         }
         Command::Assess(args) => rigloop::assess::assess(&args),
+        Command::Offline { step } => rigloop::offline::offline(&step),
+        Command::Play(args) => rigloop::play::play(&args),
         Command::Report { run_dir } => {
             let files = rigloop::report::render(&run_dir)?;
             for f in files {

@@ -31,6 +31,8 @@ pub const OWN_ENTRIES: &[&str] = &[
     "histograms",
     "plots",
     "pipeline",
+    "offline",
+    "PLAY.md",
 ];
 
 /// The run directory for `out` (or the default for scenario `name`), absolute, checked to be
@@ -76,7 +78,15 @@ fn entries(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
 }
 
 fn is_own(p: &Path) -> bool {
-    p.file_name().and_then(|n| n.to_str()).is_some_and(|n| OWN_ENTRIES.contains(&n))
+    p.file_name().and_then(|n| n.to_str()).is_some_and(|n| OWN_ENTRIES.contains(&n) || is_offline_play(n))
+}
+
+/// An offline campaign's drive file: `ident-NN.drv`/`.csv` or `drive-NNN.drv`/`.csv`.
+fn is_offline_play(name: &str) -> bool {
+    let Some((stem, ext)) = name.rsplit_once('.') else { return false };
+    let digits = |d: &str| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit());
+    matches!(ext, "drv" | "csv")
+        && (stem.strip_prefix("ident-").is_some_and(digits) || stem.strip_prefix("drive-").is_some_and(digits))
 }
 
 fn prepare(dir: &Path, force: bool, inputs: &[&Path]) -> Result<(), CliError> {

@@ -4,7 +4,7 @@
 
 use crate::error::CliError;
 use crate::load::Loaded;
-use rigloop_estimator::{road_force, CampaignSetup, Target, Truths};
+use rigloop_estimator::{road_force, CampaignSetup, Start, Target, Truths};
 use rigloop_plant::target::simulate_target;
 use rigloop_plant::{Model, SensorNoise, SimulatedRig, Simulator};
 use rigloop_rundir::{ChannelLabel, Channels, Handover, TargetChannels};
@@ -27,6 +27,8 @@ pub struct Prepared {
     pub target_channels: Option<TargetChannels>,
     /// What the loader did not apply as written.
     pub warnings: Vec<String>,
+    /// What the campaign starts from (`--from`; nothing by default).
+    pub start: Start,
 }
 
 impl Prepared {
@@ -43,6 +45,23 @@ impl Prepared {
             &self.truths,
             self.sensor_noise.as_ref().map(|n| n.sigma.clone()),
         )
+    }
+
+    /// Takes the start `--from` asks for (checked against this campaign), noting it among the
+    /// warnings so the summary says what the campaign did not do itself.
+    pub fn start_from(&mut self, from: &crate::from::FromArgs) -> Result<(), CliError> {
+        self.start = crate::from::load_start(from, &self.setup, &self.channels)?;
+        if let Some(dir) = &from.from {
+            let parts: Vec<&str> = [
+                self.start.frf.as_ref().map(|_| "its FRF (no identification plays)"),
+                self.start.drive.as_ref().map(|_| "its final drive (played as the first cycle)"),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            self.warnings.push(format!("started from {}: {}", dir.display(), parts.join(" and ")));
+        }
+        Ok(())
     }
 
     /// Adds what the loader found (channel mapping, warnings) to a campaign's summary.
@@ -84,5 +103,5 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)
         .map_err(CliError::input)?;
     truths.check(&setup).map_err(CliError::input)?;
-    Ok(Prepared { setup, truths, model, channels, sensor_noise, target_channels, warnings })
+    Ok(Prepared { setup, truths, model, channels, sensor_noise, target_channels, warnings, start: Start::default() })
 }

@@ -14,11 +14,17 @@ use std::path::Path;
 
 /// Checks that `run_dir` holds an unfinished, unowned `rigloop run` and returns it.
 pub fn check(run_dir: &Path) -> Result<RunDir, CliError> {
-    let dir = RunDir::new(run_dir);
+    // absolute, so the resumed summary's run_dir names the directory from anywhere
+    let dir = RunDir::new(std::path::absolute(run_dir).unwrap_or_else(|_| run_dir.to_path_buf()));
     let shown = run_dir.display();
     if !dir.scenario_toml().is_file() || !dir.pipeline_dir().join("channels.json").is_file() {
         return Err(CliError::input(format!(
             "{shown}: not the run directory of an unfinished `rigloop run` (no scenario.toml or pipeline/channels.json)"
+        )));
+    }
+    if run_dir.join(crate::offline::OFFLINE_DIR).join("state.json").is_file() {
+        return Err(CliError::input(format!(
+            "{shown}: is an offline campaign, played by its rig's controller: go on with `rigloop offline next {shown} RESPONSE` (`rigloop offline status {shown}` says what to play)"
         )));
     }
     if dir.summary_json().is_file() {
@@ -54,4 +60,52 @@ pub fn rewrite_convergence(dir: &RunDir, summary: &Summary) -> Result<(), CliErr
         history: summary.history.iter().map(|h| (h.iteration, h.error_pct.clone())).collect(),
     };
     rigloop_rundir::write_atomic(&dir.convergence_csv(), table.to_csv().as_bytes()).map_err(CliError::runtime)
+}
+
+/// How a `rigloop run` was launched, kept in `pipeline/launch.json` so that `--resume` goes on
+/// the same way: on the same rig host (never silently on the local simulator) and in the same
+/// mode unless told otherwise.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Launch {
+    /// `--rig LOCATOR` of a remote campaign.
+    pub rig: Option<String>,
+    /// `--auth FILE` of a remote campaign, absolute.
+    pub auth: Option<String>,
+    /// `free` or `paced`.
+    pub mode: String,
+}
+
+impl Launch {
+    fn path(dir: &RunDir) -> std::path::PathBuf {
+        dir.pipeline_dir().join("launch.json")
+    }
+
+    /// Records how the campaign in `dir` is launched.
+    pub fn write(&self, dir: &RunDir) -> Result<(), CliError> {
+        rigloop_rundir::write_json(&Self::path(dir), self).map_err(CliError::runtime)
+    }
+
+    /// How the campaign in `dir` was launched (`None` for a run of a version that did not say).
+    pub fn read(dir: &RunDir) -> Result<Option<Launch>, CliError> {
+        let path = Self::path(dir);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        rigloop_rundir::read_json(&path).map(Some).map_err(CliError::input)
+    }
+
+    /// The options that resume the campaign as it was launched, for advice (` --rig X --auth Y`).
+    pub fn resume_options(&self) -> String {
+        let mut s = String::new();
+        if let Some(r) = &self.rig {
+            s.push_str(&format!(" --rig {r}"));
+        }
+        if let Some(a) = &self.auth {
+            s.push_str(&format!(" --auth {a}"));
+        }
+        if self.mode != "free" {
+            s.push_str(&format!(" --mode {}", self.mode));
+        }
+        s
+    }
 }

@@ -21,10 +21,11 @@ pub struct SoloOutcome {
 /// Runs a prepared campaign on its simulated rig. A SIGINT/SIGTERM noted by
 /// `rigloop_runtime::stop` (installed by `solo`) ends it between plays with status `interrupted`
 /// and everything finished so far in the result.
-pub fn run_prepared(prepared: Prepared, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
+pub fn run_prepared(mut prepared: Prepared, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
     let mut rig = prepared.rig();
     let planner = LawPlanner::from_spec(&prepared.setup.scenario.iteration);
-    let mut campaign = Campaign::new(&prepared.setup, planner);
+    let start = std::mem::take(&mut prepared.start);
+    let mut campaign = Campaign::starting_from(&prepared.setup, planner, start).map_err(CliError::input)?;
     let hint = campaign.plays_hint();
     while let Some(play) = campaign.next_play() {
         if rigloop_runtime::stop::requested().is_some() {
@@ -62,10 +63,11 @@ pub fn write_run_dir(
 }
 
 /// The `solo` command: returns the summary (already written to the run directory).
-pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
+pub fn solo(args: &ScenarioArgs, from: &crate::from::FromArgs) -> Result<Summary, CliError> {
     let t0 = Instant::now();
     rigloop_runtime::stop::install();
-    let prepared = prepare(load(args)?)?;
+    let mut prepared = prepare(load(args)?)?;
+    prepared.start_from(from)?;
     let scenario = &prepared.setup.scenario;
     let mut progress = Progress::new(&scenario.name, scenario.iteration.tolerance_pct, args.quiet);
     let inputs = crate::outdir::inputs_of(args, scenario);

@@ -381,6 +381,18 @@ fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
         let dir = root.path().join("rig-host").join(format!("rl{r:016x}"));
         assert!(!dir.exists(), "the killed rig host's campaign directory {} was not removed", dir.display());
     }
+    // the advice names the rig host, and a resume without --rig is refused, never local
+    assert!(message.contains(&format!("--rig {}", host.locator)), "the advice does not name --rig: {message:?}");
+    let refused = Command::new(rigloop_with(&["rigloop-bridge"]))
+        .args(["run", "--resume"])
+        .arg(out.path())
+        .args(["--json", "--quiet"])
+        .env("RIGLOOP_IPC_ROOT", root.path())
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2), "resumed without --rig: {}", stderr(&refused));
+    assert!(stderr(&refused).contains("ran on the rig host"), "{}", stderr(&refused));
+    assert!(!out.path().join("summary.json").exists(), "the refused resume ran the campaign");
     let id2 = run_id(RUN_ID_TAG);
     let mut c = Command::new(rigloop_with(&["rigloop-bridge"]));
     c.args(["run", "--resume"])

@@ -229,7 +229,23 @@ pub struct Campaign<'s> {
     acceptance_problem: Option<String>,
     /// Acceptance stopped the iteration.
     accepted: bool,
+    /// The drive the first cycle plays instead of the first correction (`--from`).
+    start_drive: Option<Vec<f64>>,
 }
+
+/// What a campaign may start from instead of nothing (`--from RUN_DIR`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Start {
+    /// An FRF identified before on this rig and cycle: identification is skipped.
+    pub frf: Option<FrfMatrix>,
+    /// A drive played before (inputs interleaved): the first cycle plays it as it is.
+    pub drive: Option<Vec<f64>>,
+}
+
+/// A start that does not fit the campaign: one sentence saying why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct StartError(pub String);
 
 impl<'s> Campaign<'s> {
     /// A campaign on `setup` whose law `planner` builds once the FRF is identified.
@@ -276,6 +292,7 @@ impl<'s> Campaign<'s> {
             judge,
             acceptance_problem,
             accepted: false,
+            start_drive: None,
         }
     }
 
@@ -300,6 +317,23 @@ impl<'s> Campaign<'s> {
             Stage::Done(s) => Some(s),
             _ => None,
         }
+    }
+
+    /// Every identification play in playing order, its request and its drive cycle (inputs
+    /// interleaved) handed to `visit` one at a time, without playing any: what an offline loop
+    /// writes out for a rig controller to play. Only the drive being visited is in memory.
+    /// Visits nothing once identification is over.
+    pub fn visit_identification<E>(
+        &mut self,
+        mut visit: impl FnMut(&PlayRequest, &[f64]) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let Some(fft) = self.fft.as_mut() else { return Ok(()) };
+        let mut drive = vec![0.0; self.setup.n * self.setup.n_in];
+        for (index, request) in self.plan.requests.iter().enumerate() {
+            self.plan.render(index, fft, &mut drive);
+            visit(request, &drive)?;
+        }
+        Ok(())
     }
 
     /// The next play, or `None` when the campaign has ended. Asking again before
@@ -381,22 +415,82 @@ impl<'s> Campaign<'s> {
                 }
                 let frf = self.accumulator.take().expect("present").finish(&self.plan);
                 self.release_identification();
-                let mut law = self.planner.plan(&frf, self.setup.scenario.cycle, &mut self.fft_planner);
-                law.prepare(&self.setup.target.values);
-                for (drive, response) in std::mem::take(&mut self.ident_plays) {
-                    law.observe_identification(&drive, &response);
-                }
-                self.frf = Some(frf);
-                let t0 = std::time::Instant::now();
-                let first = PlayedCycle { target: &self.setup.target.values, drive: &self.drive, response: None };
-                law.step(&first, &mut self.step);
-                self.correction_ns = t0.elapsed().as_nanos() as u64;
-                self.law = Some(law);
-                self.stage = Stage::Iterate;
+                self.begin_iteration(frf);
                 Ok(Some(Event::Identified))
             }
             Stage::Iterate => Ok(Some(Event::Iteration(self.evaluate(diverged)))),
         }
+    }
+
+    /// From an FRF to the first drive cycle: the law is built (and shown the identification
+    /// plays), and the first step computed, or the start drive taken as the first cycle's drive.
+    fn begin_iteration(&mut self, frf: FrfMatrix) {
+        let mut law = self.planner.plan(&frf, self.setup.scenario.cycle, &mut self.fft_planner);
+        law.prepare(&self.setup.target.values);
+        for (drive, response) in std::mem::take(&mut self.ident_plays) {
+            law.observe_identification(&drive, &response);
+        }
+        self.frf = Some(frf);
+        match self.start_drive.take() {
+            Some(drive) => {
+                // the first cycle plays the start drive as it is
+                self.drive = drive;
+                self.step.iter_mut().for_each(|x| *x = 0.0);
+                self.correction_ns = 0;
+            }
+            None => {
+                let t0 = std::time::Instant::now();
+                let first = PlayedCycle { target: &self.setup.target.values, drive: &self.drive, response: None };
+                law.step(&first, &mut self.step);
+                self.correction_ns = t0.elapsed().as_nanos() as u64;
+            }
+        }
+        self.law = Some(law);
+        self.stage = Stage::Iterate;
+    }
+
+    /// A campaign on `setup` that starts from what an earlier campaign on the same rig and
+    /// cycle left (`--from RUN_DIR`): with an FRF it identifies nothing, with a drive its first
+    /// cycle plays that drive as it is. A law that learns from the identification plays cannot
+    /// start without them.
+    pub fn starting_from(
+        setup: &'s CampaignSetup,
+        planner: LawPlanner,
+        start: Start,
+    ) -> Result<Campaign<'s>, StartError> {
+        let (n, n_in, n_out) = (setup.n, setup.n_in, setup.n_out);
+        if let Some(d) = &start.drive {
+            if d.len() != n * n_in {
+                return Err(StartError(format!(
+                    "the start drive holds {} values, the campaign needs {n} samples of {n_in} inputs",
+                    d.len()
+                )));
+            }
+            if let Some(i) = d.iter().position(|x| !x.is_finite()) {
+                return Err(StartError(format!("the start drive's sample {} is not finite", i / n_in)));
+            }
+        }
+        if let Some(f) = &start.frf {
+            if (f.n, f.n_out, f.n_in) != (n, n_out, n_in) || f.h.len() != f.lines() * n_out * n_in {
+                return Err(StartError(format!(
+                    "the start FRF is {} x {} on a cycle of {} samples, the campaign's {n_out} x {n_in} on {n}",
+                    f.n_out, f.n_in, f.n
+                )));
+            }
+            if planner.wants_identification() {
+                return Err(StartError(format!(
+                    "iteration.law = \"{}\" learns from the identification plays, which a start from an FRF skips; identify again or use fixed-frf or padded",
+                    planner.kind().as_str()
+                )));
+            }
+        }
+        let mut c = Campaign::new(setup, planner);
+        c.start_drive = start.drive;
+        if let Some(frf) = start.frf {
+            c.release_identification();
+            c.begin_iteration(frf);
+        }
+        Ok(c)
     }
 
     fn release_identification(&mut self) {

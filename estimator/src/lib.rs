@@ -22,7 +22,7 @@ pub mod spectrum;
 
 pub use campaign::{
     run_campaign, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance, IterationRecord, NoObserver,
-    Observer, Play, Status,
+    Observer, Play, Start, StartError, Status,
 };
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;

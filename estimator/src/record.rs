@@ -224,6 +224,71 @@ pub fn target(handover: Handover) -> (Target, Truths) {
     (Target { values: handover.target }, Truths { clean: handover.clean_target, force: handover.force })
 }
 
+/// The FRF a run directory's `frf.bin` holds, as the campaign on `setup` inverts it (`--from`):
+/// every (output, input) pair of the campaign must be there by name, on the lines of its cycle of
+/// `n` samples every `dt` s. Lines the file does not list stay inactive.
+pub fn frf_from_table(
+    table: &rigloop_rundir::FrfTable,
+    outputs: &[String],
+    inputs: &[String],
+    n: usize,
+    dt: f64,
+) -> Result<FrfMatrix, String> {
+    use num_complex::Complex64;
+    let (n_out, n_in) = (outputs.len(), inputs.len());
+    let lines = n / 2 + 1;
+    let mut frf = FrfMatrix {
+        n_out,
+        n_in,
+        n,
+        dt,
+        h: vec![Complex64::new(0.0, 0.0); lines * n_out * n_in],
+        coherence: vec![0.0; lines * n_out * n_in],
+        active: vec![false; lines],
+    };
+    let spacing = 1.0 / (n as f64 * dt);
+    let mut seen: Option<Vec<usize>> = None;
+    for (o, out) in outputs.iter().enumerate() {
+        for (i, inp) in inputs.iter().enumerate() {
+            let s = table.series.iter().find(|s| &s.output == out && &s.input == inp).ok_or_else(|| {
+                format!("it holds no FRF from input '{inp}' to output '{out}' (was it identified on another rig?)")
+            })?;
+            let mut ks = Vec::with_capacity(s.freq_hz.len());
+            for (j, &f) in s.freq_hz.iter().enumerate() {
+                let k = (f / spacing).round();
+                if !(k >= 0.0 && (k as usize) < lines && (f - k * spacing).abs() <= 1e-6 * spacing.max(f)) {
+                    return Err(format!(
+                        "its line at {f} Hz is not a line of this campaign's cycle ({n} samples every {dt} s: lines every {spacing} Hz); samples and dt must be the run's"
+                    ));
+                }
+                let k = k as usize;
+                let (mag, ph) = (s.magnitude[j], s.phase_deg[j].to_radians());
+                if !(mag.is_finite() && ph.is_finite() && s.coherence[j].is_finite()) {
+                    return Err(format!("its FRF from '{inp}' to '{out}' at {f} Hz is not finite"));
+                }
+                let idx = (k * n_out + o) * n_in + i;
+                frf.h[idx] = Complex64::from_polar(mag, ph);
+                frf.coherence[idx] = s.coherence[j];
+                ks.push(k);
+            }
+            match &seen {
+                None => seen = Some(ks),
+                Some(first) if *first != ks => {
+                    return Err(format!("its pairs are identified on different lines ('{inp}' to '{out}')"))
+                }
+                Some(_) => {}
+            }
+        }
+    }
+    for k in seen.unwrap_or_default() {
+        frf.active[k] = true;
+    }
+    if !frf.active.iter().any(|a| *a) {
+        return Err("it holds no identified line".into());
+    }
+    Ok(frf)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -248,5 +313,34 @@ mod tests {
         }
         // a view of the FRF's own storage, not a copy
         assert!(std::ptr::eq(id.h, frf.h.as_slice()) && std::ptr::eq(id.coherence, frf.coherence.as_slice()));
+    }
+
+    #[test]
+    fn an_frf_read_back_from_frf_bin_is_the_one_written_to_float_precision() {
+        let (n_out, n_in, n, dt) = (2, 2, 64, 0.01);
+        let lines = n / 2 + 1;
+        let m = n_out * n_in;
+        let h: Vec<Complex64> =
+            (0..lines * m).map(|x| Complex64::from_polar(1.0 + x as f64 / 7.0, x as f64 * 0.37 - 2.0)).collect();
+        let coherence: Vec<f64> = (0..lines * m).map(|x| 0.5 + 0.4 * (((x / n_in) % 5) as f64) / 5.0).collect();
+        let active: Vec<bool> = (0..lines).map(|k| (3..20).contains(&k)).collect();
+        let frf = FrfMatrix { n_out, n_in, n, dt, h, coherence, active };
+        let (outputs, inputs) = (vec!["a".to_string(), "b".to_string()], vec!["f".to_string(), "g".to_string()]);
+        let bytes = rigloop_rundir::frf_bin::encode_frf_bin(&identified_frf(&frf, &outputs, &inputs));
+        let table = rigloop_rundir::frf_bin::parse_frf_bin(&bytes, std::path::Path::new("frf.bin")).unwrap();
+        let back = frf_from_table(&table, &outputs, &inputs, n, dt).unwrap();
+        assert_eq!(back.active, frf.active);
+        for k in (0..lines).filter(|&k| frf.active[k]) {
+            for (x, y) in frf.at(k).iter().zip(back.at(k)) {
+                assert!((x - y).norm() <= 1e-6 * x.norm(), "line {k}: {x} vs {y}");
+            }
+            for (x, y) in frf.coherence_at(k).iter().zip(back.coherence_at(k)) {
+                assert!((x - y).abs() < 1e-6, "line {k}: coherence {x} vs {y}");
+            }
+        }
+        // another cycle's lines, and a rig without one of the pairs, are refused
+        assert!(frf_from_table(&table, &outputs, &inputs, 100, dt).unwrap_err().contains("not a line"));
+        let other = vec!["a".to_string(), "c".to_string()];
+        assert!(frf_from_table(&table, &other, &inputs, n, dt).unwrap_err().contains("'c'"));
     }
 }

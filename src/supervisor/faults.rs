@@ -24,6 +24,9 @@ pub struct FaultLog<'a> {
     pub lost_timing: u64,
     /// No notice of restarts on stderr.
     quiet: bool,
+    /// What `rigloop run --resume DIR` needs besides the directory to go on as the campaign was
+    /// launched (` --rig LOCATOR --auth FILE`), for the advice of a stopped run.
+    pub resume_options: String,
 }
 
 /// Where a failed generation leaves the run.
@@ -38,7 +41,15 @@ impl<'a> FaultLog<'a> {
     /// No faults yet.
     pub fn new(specs: &'a [FaultSpec], quiet: bool) -> FaultLog<'a> {
         let accounted = vec![false; specs.len()];
-        FaultLog { specs, faults: Vec::new(), restarts: [0; 3], accounted, lost_timing: 0, quiet }
+        FaultLog {
+            specs,
+            faults: Vec::new(),
+            restarts: [0; 3],
+            accounted,
+            lost_timing: 0,
+            quiet,
+            resume_options: String::new(),
+        }
     }
 
     /// Books failure `f` of child `c` in the generation started at `since_ns` and decides:
@@ -66,7 +77,11 @@ impl<'a> FaultLog<'a> {
         let bad_input = !f.stalled && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 2;
         let what = if f.stalled { "stopped answering".to_string() } else { describe(status) };
         if bad_input || remote || *restarted > MAX_RESTARTS {
-            let resume = format!("`rigloop run --resume {}` goes on from the last checkpoint", dir.path().display());
+            let resume = format!(
+                "`rigloop run --resume {}{}` goes on from the last checkpoint",
+                dir.path().display(),
+                self.resume_options
+            );
             let name = c.name;
             let lost_blocks = error.as_ref().and_then(|e| e.lost_blocks);
             let message = match (bad_input, error.map(|e| e.message)) {

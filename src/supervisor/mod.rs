@@ -42,7 +42,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 /// Runs the campaign as three processes and returns the merged summary (also in `summary.json`).
-pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, CliError> {
+pub fn run(
+    scenario: &ScenarioArgs,
+    pipeline: &PipelineArgs,
+    from: &crate::from::FromArgs,
+) -> Result<Summary, CliError> {
     let t0 = Instant::now();
     // The options, the plant's side and the binaries, before anything is written.
     if !(pipeline.pace.is_finite() && pipeline.pace > 0.0) {
@@ -57,9 +61,61 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     let bins = plant_side.processes(PROCESSES).map(crate::binaries::binary);
     let bins: Vec<PathBuf> = bins.into_iter().collect::<Result<_, _>>()?;
 
+    if let Some(r) = &pipeline.resume {
+        let given = [
+            (scenario.scenario.is_some(), "--scenario"),
+            (scenario.config.is_some(), "--config"),
+            (scenario.target.is_some(), "--target"),
+            (!scenario.set.is_empty(), "--set"),
+            (!scenario.unset.is_empty(), "--unset"),
+            (scenario.dt.is_some(), "--dt"),
+            (scenario.out.is_some(), "--out"),
+            (from.from.is_some(), "--from"),
+        ];
+        if let Some((_, flag)) = given.iter().find(|(g, _)| *g) {
+            return Err(CliError::input(format!(
+                "{flag} cannot be combined with --resume: the campaign goes on with the scenario in {}/scenario.toml; start a new run to change it",
+                r.display()
+            )));
+        }
+    }
     // The run directory: a fresh campaign's, or the one to resume.
     let CampaignDir { dir, target_channels, mut warnings, realtime, block, dt } =
-        setup::campaign_dir(scenario, pipeline.resume.as_deref())?;
+        setup::campaign_dir(scenario, from, pipeline.resume.as_deref())?;
+    let launch = crate::resume::Launch {
+        rig: pipeline.rig.clone(),
+        auth: pipeline
+            .auth
+            .as_ref()
+            .map(|a| std::path::absolute(a).unwrap_or_else(|_| a.clone()).display().to_string()),
+        mode: pipeline.mode.as_str().to_string(),
+    };
+    if pipeline.resume.is_some() {
+        if let Some(before) = crate::resume::Launch::read(&dir)? {
+            let shown = dir.path().display();
+            match (&before.rig, &pipeline.rig) {
+                (Some(rig), None) => {
+                    return Err(CliError::input(format!(
+                        "{shown}: the campaign ran on the rig host at {rig}; resume it there with `rigloop run --resume {shown}{}` (it does not go on on the local simulator)",
+                        before.resume_options()
+                    )))
+                }
+                (None, Some(rig)) => {
+                    return Err(CliError::input(format!(
+                        "{shown}: the campaign ran on the local simulated rig; --rig {rig} would go on on another rig: resume it without --rig"
+                    )))
+                }
+                _ => {}
+            }
+            if before.mode != launch.mode {
+                warn(
+                    &mut warnings,
+                    format!("the campaign ran in --mode {}; it goes on in --mode {}", before.mode, launch.mode),
+                );
+            }
+        }
+    }
+    launch.write(&dir)?;
     let rt_priority = (pipeline.rt || realtime.enabled).then(|| pipeline.rt_priority.unwrap_or(realtime.priority));
     if pipeline.mode == Mode::Free && pipeline.pace != 1.0 {
         warn(&mut warnings, format!("--pace {} is ignored: it applies only with --mode paced", pipeline.pace));
@@ -97,6 +153,7 @@ pub fn run(scenario: &ScenarioArgs, pipeline: &PipelineArgs) -> Result<Summary, 
     // Generations of the three processes, each started from the estimator's checkpoint after
     // the last one's fault, until one ends the campaign (or a fault ends the run).
     let mut log = FaultLog::new(&pipeline.inject, scenario.quiet);
+    log.resume_options = launch.resume_options();
     let interrupted = loop {
         let heartbeat = Heartbeat::create(run_id).map_err(CliError::runtime)?;
         let started_ns = rigloop_runtime::monotonic_ns();

@@ -26,10 +26,14 @@ pub struct CampaignDir {
 }
 
 /// The run directory of the campaign to resume in `run_dir`, or of a fresh one from `scenario`.
-pub fn campaign_dir(scenario: &ScenarioArgs, resume: Option<&Path>) -> Result<CampaignDir, CliError> {
+pub fn campaign_dir(
+    scenario: &ScenarioArgs,
+    from: &crate::from::FromArgs,
+    resume: Option<&Path>,
+) -> Result<CampaignDir, CliError> {
     match resume {
         Some(run_dir) => resumed(run_dir),
-        None => fresh(scenario),
+        None => fresh(scenario, from),
     }
 }
 
@@ -44,8 +48,10 @@ fn resumed(run_dir: &Path) -> Result<CampaignDir, CliError> {
     Ok(CampaignDir { dir, target_channels: None, warnings: Vec::new(), realtime: resumed.realtime, block, dt })
 }
 
-fn fresh(scenario: &ScenarioArgs) -> Result<CampaignDir, CliError> {
-    let prepared = prepare(load(scenario)?)?;
+fn fresh(scenario: &ScenarioArgs, from: &crate::from::FromArgs) -> Result<CampaignDir, CliError> {
+    let mut prepared = prepare(load(scenario)?)?;
+    // checked here, before anything is written; the estimator reads it from pipeline/
+    prepared.start_from(from)?;
     let sc = &prepared.setup.scenario;
     let inputs = crate::outdir::inputs_of(scenario, sc);
     let dir = crate::outdir::choose(scenario.out.as_deref(), scenario.force, &sc.name, &inputs)?;
@@ -55,6 +61,11 @@ fn fresh(scenario: &ScenarioArgs) -> Result<CampaignDir, CliError> {
     std::fs::create_dir_all(&pdir).map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", pdir.display())))?;
     dir.write_scenario(sc).map_err(CliError::runtime)?;
     dir.write_handover(&prepared.handover()).map_err(CliError::runtime)?;
+    if let Some(src) = from.from.as_deref() {
+        // the FRF file itself, so the estimator reads exactly what `solo` reads
+        let frf_bin = prepared.start.frf.as_ref().map(|_| RunDir::new(src).frf_bin());
+        dir.write_start(frf_bin.as_deref(), prepared.start.drive.as_deref()).map_err(CliError::runtime)?;
+    }
     Ok(CampaignDir {
         realtime: sc.realtime.clone(),
         block: sc.block,

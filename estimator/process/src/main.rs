@@ -101,7 +101,22 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
             }
             c
         }
-        Err(_) => Campaign::new(&setup, planner),
+        Err(_) => {
+            // a campaign started `--from` an earlier run: the supervisor left what it starts from
+            let (table, drive) = dir.read_start()?;
+            let frf = match table {
+                Some(t) => Some(record::frf_from_table(&t, &setup.outputs, &setup.inputs, setup.n, setup.dt).map_err(
+                    |message| RunDirError::Handover {
+                        path: dir.pipeline_dir().join(rigloop_rundir::START_FRF),
+                        message,
+                    },
+                )?),
+                None => None,
+            };
+            let start = rigloop_estimator::Start { frf, drive };
+            Campaign::starting_from(&setup, planner, start)
+                .map_err(|e| RunDirError::Handover { path: dir.pipeline_dir(), message: e.to_string() })?
+        }
     };
     // written with fsync: a slow disk must not look like a stall
     let save = |campaign: &Campaign<'_>| -> Result<(), EstimatorError> {

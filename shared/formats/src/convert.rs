@@ -74,3 +74,21 @@ pub fn read_time_history(path: &Path, dt: Option<f64>) -> Result<crate::TimeHist
         Kind::Csv => read_csv(path, dt),
     }
 }
+
+/// Writes a time history to `path` in the format its extension names, keeping what it holds:
+/// RPC-III with 32-bit float samples (`.drv` a drive, `.rsp` a response, `.tim` as it is), CSV
+/// with every digit. Written atomically.
+pub fn write_time_history(path: &Path, th: &crate::TimeHistory) -> Result<(), FormatError> {
+    match kind_of(path)? {
+        Kind::Rpc3(tt) => {
+            let mut th = th.clone();
+            if let Some(tt) = tt {
+                th.time_type = tt;
+            }
+            let opts =
+                Rpc3WriteOptions { data_type: crate::rpc3::DataType::FloatingPoint, ..Rpc3WriteOptions::default() };
+            write_rpc3(path, &th, &opts)
+        }
+        Kind::Csv => write_csv(path, th),
+    }
+}

@@ -9,6 +9,12 @@ use rigloop_formats::raw::{read_f64_file, write_f64_file};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
+/// `pipeline/` file of a campaign started `--from` an earlier run: that run's `frf.bin`.
+pub const START_FRF: &str = "start_frf.bin";
+/// `pipeline/` file of a campaign started `--from` an earlier run: its drive, inputs
+/// interleaved, little-endian f64.
+pub const START_DRIVE: &str = "start_drive.f64";
+
 /// A channel's name and unit.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ChannelLabel {
@@ -132,5 +138,46 @@ impl RunDir {
             }
         }
         Ok(Handover { channels, target, clean_target, force, sensor_sigma })
+    }
+
+    /// What a campaign started `--from` an earlier run starts from: that run's FRF table
+    /// (`pipeline/start_frf.bin`) and drive (`pipeline/start_drive.f64`), each when present.
+    pub fn read_start(&self) -> crate::Result<(Option<crate::FrfTable>, Option<Vec<f64>>)> {
+        let frf_path = self.handover_path(START_FRF);
+        let frf = if frf_path.is_file() {
+            let bytes = std::fs::read(&frf_path).map_err(|source| RunDirError::Io {
+                op: "read",
+                path: frf_path.clone(),
+                source,
+            })?;
+            Some(crate::frf_bin::parse_frf_bin(&bytes, &frf_path)?)
+        } else {
+            None
+        };
+        let drive_path = self.handover_path(START_DRIVE);
+        let drive = if drive_path.is_file() {
+            Some(read_f64_file(&drive_path).map_err(|source| RunDirError::Io {
+                op: "read",
+                path: drive_path,
+                source,
+            })?)
+        } else {
+            None
+        };
+        Ok((frf, drive))
+    }
+
+    /// Writes what a campaign starts from (see [`RunDir::read_start`]): a copy of the earlier
+    /// run's `frf.bin`, and the drive.
+    pub fn write_start(&self, frf_bin: Option<&std::path::Path>, drive: Option<&[f64]>) -> crate::Result<()> {
+        if let Some(src) = frf_bin {
+            let to = self.handover_path(START_FRF);
+            std::fs::copy(src, &to).map_err(|source| RunDirError::Io { op: "write", path: to, source })?;
+        }
+        if let Some(d) = drive {
+            let to = self.handover_path(START_DRIVE);
+            write_f64_file(&to, d).map_err(|source| RunDirError::Io { op: "write", path: to, source })?;
+        }
+        Ok(())
     }
 }

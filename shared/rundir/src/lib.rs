@@ -25,7 +25,7 @@ pub use acceptance::{
 pub use convergence::{ConvergenceTable, ConvergenceWriter};
 pub use frf::IdentifiedFrf;
 pub use frf_table::{FrfSeries, FrfTable};
-pub use handover::{ChannelLabel, Channels, Handover};
+pub use handover::{ChannelLabel, Channels, Handover, START_DRIVE, START_FRF};
 pub use remote::{RemoteReport, RemoteSummary};
 pub use results::{CampaignResults, Convergence};
 pub use rt::{RtGrant, RtSummary};
