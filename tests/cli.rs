@@ -104,6 +104,29 @@ fn bad_input_exits_2_naming_the_key() {
         "dt=0.01\nsamples=256\n[model]\ndofs=[\"a\",\"b\"]\nmass=[1.0,1.0]\n[[model.element]]\nname=\"s\"\ncoupling=[1.0]\nk=100.0\n[[model.input]]\nname=\"f\"\nvector=[1.0,0.0]\n[[model.output]]\nname=\"a\"\nvector=[1.0,0.0]\n",
     );
     expect_bad(&["validate", &shape], &format!("{shape}: model.element[0].coupling"));
+    // Names and units that could not be written into the run's files are refused by validate
+    // (they used to fail only after the whole campaign had played).
+    let custom = |name: &str, unit: &str| {
+        format!(
+            "dt=0.01\nsamples=256\n[model]\ndofs=[\"a\"]\nmass=[1.0]\n[[model.element]]\nname=\"s\"\ncoupling=[1.0]\nk=100.0\nc=2.0\n[[model.input]]\nname=\"f\"\nvector=[1.0]\n[[model.output]]\nname={name:?}\nunit={unit:?}\nvector=[1.0]\n"
+        )
+    };
+    let fine = write("fine-names.toml", &custom("Rad Weg/links", "m"));
+    assert_eq!(output(&["validate", &fine]).status.code(), Some(0), "a plain name is refused");
+    let long = "x".repeat(200);
+    for (i, (name, unit, key)) in [
+        ("Rad Weg/\u{df}", "m", "model.output[0].name"),
+        (long.as_str(), "m", "model.output[0].name"),
+        ("a,b", "m", "model.output[0].name"),
+        ("z", "[m]", "model.output[0].unit"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let f = write(&format!("names-{i}.toml"), &custom(name, unit));
+        expect_bad(&["validate", &f], &format!("{f}: {key}"));
+        expect_bad(&["solo", "--config", &f, "--out", tmp(&format!("names-{i}")).to_str().unwrap()], key);
+    }
     // More validation branches, each naming its key.
     for (key, value) in [
         ("samples", "8"),
@@ -187,6 +210,24 @@ fn campaign_on_a_measured_rpc3_target_converges_and_writes_a_drive_file() {
     assert_eq!(d["target_channels"], by_name, "the swapped file is not matched by name: {d}");
     assert_eq!(d["drive_digest"], c["drive_digest"], "the swapped file drives differently from the file in order");
     assert_eq!(d["iterations"], c["iterations"]);
+    // The same target in mm, where the model's outputs are in m, is refused before anything
+    // plays (it used to be matched by name and replicated a thousand times too large).
+    let mm = second.join("target-mm.csv");
+    std::fs::write(&mm, in_order.replacen("z [m]", "z [mm]", 1)).unwrap();
+    let mm_out = tmp("mm");
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-nl",
+        "--target",
+        mm.to_str().unwrap(),
+        "--out",
+        mm_out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("target-mm.csv") && err.contains("is in mm") && err.contains("in m;"), "{err}");
+    assert!(!mm_out.join("drive.drv").exists());
 }
 
 #[test]
@@ -478,4 +519,26 @@ fn force_never_deletes_a_users_files_and_an_unwritable_out_fails_before_playing(
     let target = blocker.join("file/run");
     let o = output(&["solo", "--scenario", "full-car-nl", "--out", target.to_str().unwrap(), "--quiet"]);
     support::expect_bad(&o, &["cannot create it"]);
+}
+
+#[test]
+fn json_promises_one_object_on_command_line_errors_too() {
+    for args in [
+        &["solo", "--json", "--no-such-flag"][..],
+        &["run", "--json", "--mode", "fast"],
+        &["run", "--json", "--rt-priority", "150"],
+        &["run", "--json", "--inject", "kill-plant"],
+        &["offline", "next", "--json"],
+    ] {
+        let o = output(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let j = json(&o);
+        assert_eq!(j["status"], "error", "{args:?}");
+        assert_eq!(j["exit_code"], 2, "{args:?}");
+        assert!(!j["message"].as_str().unwrap().is_empty(), "{args:?}");
+        assert!(!stderr(&o).is_empty(), "{args:?}: clap's message is kept on stderr");
+    }
+    // help is not an error
+    let o = output(&["solo", "--help", "--json"]);
+    assert_eq!(o.status.code(), Some(0));
 }

@@ -71,6 +71,10 @@ pub struct Model {
     pub outputs: Vec<Output>,
 }
 
+/// The longest channel name or unit, in bytes: an RPC-III header value holds 96 bytes with its
+/// terminating NUL.
+pub const MAX_LABEL_BYTES: usize = 95;
+
 impl Model {
     /// Number of generalised coordinates.
     pub fn n_dofs(&self) -> usize {
@@ -145,6 +149,37 @@ impl Model {
         };
         channels("input", self.inputs.iter().map(|i| i.vector.as_slice()).collect())?;
         channels("output", self.outputs.iter().map(|o| o.vector.as_slice()).collect())?;
+        // Every name and unit is written into RPC-III headers (printable ASCII, at most 95
+        // bytes), CSV headers (`name [unit]`) and CSV rows: what validates must also write.
+        let label = |key: String, what: &str, text: &str, empty_ok: bool| -> Result<(), ModelError> {
+            let bad = if text.trim().is_empty() && !empty_ok {
+                Some("is empty".to_string())
+            } else if text.len() > MAX_LABEL_BYTES {
+                Some(format!("is {} bytes long; at most {MAX_LABEL_BYTES} fit a file header", text.len()))
+            } else if let Some(c) = text.chars().find(|c| !(' '..='~').contains(c)) {
+                Some(format!("holds {c:?}, which is not printable ASCII (RPC-III headers are ASCII)"))
+            } else {
+                text.chars().find(|c| matches!(c, ',' | '"' | '[' | ']')).map(|c| {
+                    format!("holds {c:?}, which would break the CSV files it names (commas, quotes and brackets are refused)")
+                })
+            };
+            match bad {
+                Some(m) => Err(ModelError::new(key, format!("{what} {text:?} {m}"))),
+                None => Ok(()),
+            }
+        };
+        for (i, c) in self.inputs.iter().enumerate() {
+            label(format!("model.input[{i}].name"), "name", &c.name, false)?;
+        }
+        for (i, c) in self.outputs.iter().enumerate() {
+            label(format!("model.output[{i}].name"), "name", &c.name, false)?;
+            label(format!("model.output[{i}].unit"), "unit", &c.unit, true)?;
+        }
+        let mut names: Vec<&str> = self.inputs.iter().map(|o| o.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(ModelError::new("model.input", format!("names '{}' twice", w[0])));
+        }
         let mut names: Vec<&str> = self.outputs.iter().map(|o| o.name.as_str()).collect();
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
