@@ -69,6 +69,11 @@ pub struct Rpc3WriteOptions {
     pub frames_per_group: Option<usize>,
     /// `INT_FULL_SCALE`: the integer that each channel's largest magnitude maps to (1..=32767).
     pub int_full_scale: i32,
+    /// Extra header records `(KEY, VALUE)` written after the standard ones (for example
+    /// `RIGLOOP_STATUS`): ASCII, a key shorter than 32 bytes and a value shorter than 96. A key
+    /// the writer sets itself (`FORMAT`, `DELTA_T`, `DESC.CHAN_1`, ...) is refused. Readers ignore
+    /// keys they do not know, so other RPC-III tools read such a file as usual.
+    pub extra_headers: Vec<(String, String)>,
 }
 
 impl Default for Rpc3WriteOptions {
@@ -79,6 +84,7 @@ impl Default for Rpc3WriteOptions {
             pts_per_frame: None,
             frames_per_group: None,
             int_full_scale: DEFAULT_INT_FULL_SCALE,
+            extra_headers: Vec::new(),
         }
     }
 }
@@ -90,6 +96,38 @@ pub fn read_rpc3(path: &Path) -> Result<TimeHistory, FormatError> {
     let name = path.display().to_string();
     let bytes = crate::timehistory::read_input(path)?;
     parse_rpc3(&bytes, &name)
+}
+
+/// The header records of an RPC-III file at `path`, `(KEY, VALUE)` in file order, keys and
+/// values trimmed (for keys [`read_rpc3`] does not use, such as `RIGLOOP_STATUS`).
+pub fn read_rpc3_header(path: &Path) -> Result<Vec<(String, String)>, FormatError> {
+    let name = path.display().to_string();
+    let bytes = crate::timehistory::read_input(path)?;
+    parse_rpc3_header(&bytes, &name)
+}
+
+/// The header records of the bytes of an RPC-III file, `(KEY, VALUE)` in file order; `name`
+/// names the file in errors. Only the header is read: the file must hold the `NUM_PARAMS`
+/// records it announces.
+pub fn parse_rpc3_header(bytes: &[u8], name: &str) -> Result<Vec<(String, String)>, FormatError> {
+    let short = || FormatError::Header {
+        file: name.to_string(),
+        offset: bytes.len() as u64,
+        message: "the file ends inside the header".to_string(),
+    };
+    let np_rec = parse_record(bytes, 2).ok_or_else(short)?;
+    if !np_rec.key.eq_ignore_ascii_case("NUM_PARAMS") {
+        return Err(FormatError::Header {
+            file: name.to_string(),
+            offset: np_rec.offset,
+            message: format!("header record 3 has key {:?} where an RPC-III file has NUM_PARAMS", np_rec.key),
+        });
+    }
+    let np = parse_uint(&np_rec.value).ok_or_else(|| bad_value(name, &np_rec, "not a non-negative integer"))?;
+    if np > (bytes.len() / RECORD_BYTES) as u64 {
+        return Err(short());
+    }
+    (0..np as usize).map(|i| parse_record(bytes, i).map(|r| (r.key, r.value)).ok_or_else(short)).collect()
 }
 
 /// One header record: trimmed key and value and the byte offset of the record.
@@ -525,6 +563,12 @@ fn encode_rpc3_named(th: &TimeHistory, options: &Rpc3WriteOptions, file: &str) -
         params.push((format!("UPPER_LIMIT.CHAN_{k}"), format_real(max)));
         params.push((format!("LOWER_LIMIT.CHAN_{k}"), format_real(min)));
         params.push((format!("MAP.CHAN_{k}"), k.to_string()));
+    }
+    for (key, value) in &options.extra_headers {
+        if params.iter().any(|(k, _)| k.eq_ignore_ascii_case(key)) {
+            return Err(FormatError::invalid(file, format!("header key {key} is one the writer sets itself")));
+        }
+        params.push((key.clone(), value.clone()));
     }
     let nhb = params.len().div_ceil(4);
     params[1].1 = nhb.to_string();

@@ -869,3 +869,45 @@ fn files_rigloop_writes_read_back_with_their_exact_reals() {
     let bytes = encode_rpc3(&th, &Default::default()).unwrap();
     assert_eq!(parse_rpc3(&bytes, "x.rsp").unwrap().dt, 0.005);
 }
+
+#[test]
+fn extra_header_records_are_written_read_back_and_ignored_by_the_reader() {
+    use rigloop_formats::rpc3::{parse_rpc3_header, read_rpc3_header};
+    let th = signal(2, 300);
+    let plain =
+        encode_rpc3(&th, &Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Default::default() }).unwrap();
+    let opts = Rpc3WriteOptions {
+        data_type: DataType::FloatingPoint,
+        extra_headers: vec![("RIGLOOP_STATUS".into(), "diverged".into())],
+        ..Default::default()
+    };
+    let bytes = encode_rpc3(&th, &opts).unwrap();
+    // The writer's own record and the extra one, found by an independent reader...
+    let recs = records_of(&bytes);
+    assert_eq!(value_of(&recs, "RIGLOOP_STATUS"), Some("diverged"));
+    assert_eq!(value_of(&records_of(&plain), "RIGLOOP_STATUS"), None);
+    let np: usize = value_of(&recs, "NUM_PARAMS").unwrap().parse().unwrap();
+    let np_plain: usize = value_of(&records_of(&plain), "NUM_PARAMS").unwrap().parse().unwrap();
+    assert_eq!(np, np_plain + 1);
+    // ...and by the header reader, in file order, the extra record after the channels'.
+    let header = parse_rpc3_header(&bytes, "x.drv").unwrap();
+    assert_eq!(header.len(), np);
+    assert_eq!(header.last().unwrap(), &("RIGLOOP_STATUS".to_string(), "diverged".to_string()));
+    // The time-history reader ignores the unknown key: the same history as without it.
+    let a = parse_rpc3(&bytes, "x.drv").unwrap();
+    let b = parse_rpc3(&plain, "y.drv").unwrap();
+    assert_eq!(a, b);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("s.drv");
+    write_rpc3(&p, &th, &opts).unwrap();
+    assert!(read_rpc3_header(&p).unwrap().iter().any(|(k, v)| k == "RIGLOOP_STATUS" && v == "diverged"));
+    assert_eq!(read_rpc3(&p).unwrap(), b);
+    // A key the writer sets itself, or one that does not fit, is refused, naming it.
+    for (key, value) in [("DELTA_T", "1.0"), ("desc.chan_1", "x"), (&*"K".repeat(40), "x")] {
+        let opts = Rpc3WriteOptions { extra_headers: vec![(key.to_string(), value.to_string())], ..Default::default() };
+        let e = encode_rpc3(&th, &opts).unwrap_err().to_string();
+        assert!(e.contains(key), "{key}: {e}");
+    }
+    // A truncated header is an error, not a panic.
+    assert!(parse_rpc3_header(&bytes[..200], "cut.drv").is_err());
+}
