@@ -119,7 +119,20 @@ pub fn summary_text(s: &Summary) -> String {
         out += &acceptance_text(a);
     }
     if let Some(r) = &s.reason {
-        out += &format!("  stopped by {r}\n");
+        // "stopped by acceptance: ..."; other reasons are sentences of their own
+        if r.starts_with("acceptance") {
+            out += &format!("  stopped by {r}\n");
+        } else {
+            out += &format!("  stopped: {r}\n");
+        }
+    }
+    for d in &s.drive {
+        let limit = d.limit.map(|l| format!(" (limit {l} {})", d.unit)).unwrap_or_default();
+        let (peak, rms) = (rigloop_rundir::summary::significant(d.peak), rigloop_rundir::summary::significant(d.rms));
+        out += &format!("  drive '{}': peak {peak} {}, rms {rms} {}{limit}\n", d.name, d.unit, d.unit);
+    }
+    for w in &s.warnings {
+        out += &format!("  warning: {w}\n");
     }
     out += &format!(
         "  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n",

@@ -78,7 +78,8 @@ pub fn solo(args: &ScenarioArgs) -> Result<Summary, CliError> {
         eprintln!("{}: writing the run directory {run_dir}", outcome.prepared.setup.scenario.name);
     }
     let summary = write_run_dir(&dir, &outcome, || {
-        let mut s = record::summary(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir);
+        let p = &outcome.prepared;
+        let mut s = record::summary(&p.setup, &outcome.result, &p.channels, t0.elapsed().as_secs_f64(), 1, &run_dir);
         outcome.prepared.annotate(&mut s);
         s
     })?;

@@ -100,7 +100,14 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
         if let Some(out) = out {
             let dir = RunDir::new(out.join(fig.scenario));
             write_run_dir(&dir, &outcome, || {
-                record::summary(&outcome.prepared.setup, r, wall, 1, &dir.path().display().to_string())
+                record::summary(
+                    &outcome.prepared.setup,
+                    r,
+                    &outcome.prepared.channels,
+                    wall,
+                    1,
+                    &dir.path().display().to_string(),
+                )
             })?;
         }
         let row = ThesisRow {

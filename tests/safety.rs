@@ -128,8 +128,11 @@ fn measured_target_samples_dt_and_noise_are_applied_or_named() {
     expect_bad(&o, &["named.csv", "0.02"]);
     let o = output(&["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--dt", "0.01"]);
     expect_bad(&o, &["--dt"]);
-    // Nothing was asked that was not applied: an empty warnings list.
-    assert_eq!(named_run["warnings"], serde_json::json!([]));
+    // Nothing was asked that was not applied: no warning but the one every campaign without
+    // an iteration.drive_limit gets (issue 23).
+    let w = named_run["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].as_str().unwrap().starts_with("no iteration.drive_limit guarded the drive"), "{w:?}");
 }
 
 /// Text-mode `solo` of thesis-2dof-lin with the one input's drive limit `limit`.

@@ -126,6 +126,46 @@ pub struct CampaignResult {
     pub acceptance: Option<FinalAcceptance>,
     /// Why the acceptance figures are missing for a cycle, the first time it happened.
     pub acceptance_problem: Option<String>,
+    /// The stagnation stop ended the campaign (`iteration.stagnation_cycles`; the status is
+    /// then [`Status::MaxIterations`]).
+    pub stagnated: Option<Stagnation>,
+}
+
+/// A stagnation stop (`iteration.stagnation_cycles`): the criterion error of the last `cycles`
+/// cycles stayed within `margin_pct` percent (largest over smallest at most `1 + margin/100`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stagnation {
+    /// The cycles the error stayed within the margin.
+    pub cycles: u32,
+    /// The relative margin, percent.
+    pub margin_pct: f64,
+}
+
+impl Stagnation {
+    /// The summary's `reason`, e.g. `the error stagnated: within 1 % for 5 cycles`.
+    pub fn reason(&self) -> String {
+        format!("the error stagnated: within {} % for {} cycles", self.margin_pct, self.cycles)
+    }
+}
+
+/// Whether the criterion errors of the last `cycles` records of `history` stayed within
+/// `margin_pct` percent of each other (largest over smallest at most `1 + margin_pct / 100`);
+/// false with fewer records, or with a non-finite or zero error among them.
+pub fn stagnated(history: &[IterationRecord], criterion: Criterion, cycles: u32, margin_pct: f64) -> bool {
+    let n = cycles as usize;
+    if n < 2 || history.len() < n {
+        return false;
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+    for r in &history[history.len() - n..] {
+        let e = criterion_error(criterion, &r.error_pct, r.united_error_pct);
+        if !(e.is_finite() && e > 0.0) {
+            return false;
+        }
+        lo = lo.min(e);
+        hi = hi.max(e);
+    }
+    hi <= lo * (1.0 + margin_pct / 100.0)
 }
 
 impl CampaignResult {
@@ -492,6 +532,11 @@ impl<'s> Campaign<'s> {
                 return Some(Status::Diverged);
             }
             self.last_crit = crit;
+            // The error no longer moves: more cycles would only wear the specimen. The status is
+            // the cycle budget's (the summary's `reason` says it was stagnation).
+            if it.stagnation().is_some_and(|(n, margin)| stagnated(&self.history, it.criterion, n, margin)) {
+                return Some(Status::MaxIterations);
+            }
             (k >= it.max_iterations).then_some(Status::MaxIterations)
         })();
         match status {
@@ -530,6 +575,11 @@ impl<'s> Campaign<'s> {
         let united = united_error_pct(target, &final_response);
         let noise_floor_pct = self.law.as_ref().and_then(|l| l.noise_floor_pct().map(<[f64]>::to_vec));
         let acceptance_problem = self.acceptance_problem;
+        let it = &setup.scenario.iteration;
+        let stagnation = it
+            .stagnation()
+            .filter(|&(n, margin)| status == Status::MaxIterations && stagnated(&self.history, it.criterion, n, margin))
+            .map(|(cycles, margin_pct)| Stagnation { cycles, margin_pct });
         // The final drive is the best cycle's: its figures are already in the history.
         let best = self.history.iter().find(|r| r.iteration == self.best_iteration).and_then(|r| r.acceptance.clone());
         let acceptance = match (&self.judge, best) {
@@ -584,6 +634,7 @@ impl<'s> Campaign<'s> {
             abort: self.abort,
             acceptance,
             acceptance_problem,
+            stagnated: stagnation,
         }
     }
 }

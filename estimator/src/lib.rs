@@ -21,8 +21,8 @@ pub mod signals;
 pub mod spectrum;
 
 pub use campaign::{
-    run_campaign, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance, IterationRecord, NoObserver,
-    Observer, Play, Status,
+    run_campaign, stagnated, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance, IterationRecord,
+    NoObserver, Observer, Play, Stagnation, Status,
 };
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;

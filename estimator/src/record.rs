@@ -8,7 +8,7 @@ use rigloop_durability::{CriterionResult, Limit};
 use rigloop_rundir::acceptance::{
     AcceptanceRow, AcceptanceSummary, AcceptanceTable, ChannelAcceptanceSummary, CriterionOutcome, HeldLastSummary,
 };
-use rigloop_rundir::summary::{AbortSummary, HistoryEntry, Summary, SCHEMA, VERSION};
+use rigloop_rundir::summary::{AbortSummary, DriveChannelSummary, HistoryEntry, Summary, SCHEMA, VERSION};
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
 
 /// `frf` as the run directory writes it, channels named by `outputs` and `inputs`: a view of
@@ -142,19 +142,71 @@ pub fn results<'a>(
         force: truths.force.as_deref(),
         final_response: &result.final_response,
         final_drive: &result.final_drive,
+        unconverged_status: (result.status != Status::Converged).then(|| result.status.as_str().to_string()),
     }
 }
 
-/// The summary of `result` for the campaign `setup`: `wall_s` of the command, `processes` that
-/// ran it, in the run directory `run_dir`.
-pub fn summary(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, processes: u32, run_dir: &str) -> Summary {
+/// The final drive per input (`drive` of the summary): name and unit from `channels`, peak
+/// and RMS, and the input's drive limit when the scenario sets one.
+pub fn drive_summary(setup: &CampaignSetup, result: &CampaignResult, channels: &Channels) -> Vec<DriveChannelSummary> {
+    (0..setup.n_in)
+        .map(|c| {
+            let label = channels.inputs.get(c);
+            let name = label.map_or_else(|| setup.inputs.get(c).cloned().unwrap_or_default(), |l| l.name.clone());
+            let unit = label.map_or("", |l| l.unit.as_str());
+            let limit = setup.drive_limit.as_ref().and_then(|l| l.get(c).copied());
+            DriveChannelSummary::of(&result.final_drive, setup.n_in, c, &name, unit, limit)
+        })
+        .collect()
+}
+
+/// The warnings a summary gives about the final drive itself: no `iteration.drive_limit`
+/// guarded it (naming its largest peak), and a campaign that did not converge left it in
+/// `drive.drv`.
+pub fn drive_warnings(setup: &CampaignSetup, result: &CampaignResult, drive: &[DriveChannelSummary]) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if setup.drive_limit.is_none() {
+        let top = drive.iter().fold(None::<&DriveChannelSummary>, |m, d| match m {
+            Some(m) if m.peak >= d.peak => Some(m),
+            _ => Some(d),
+        });
+        if let Some(d) = top {
+            warnings.push(format!(
+                "no iteration.drive_limit guarded the drive: its peak is {} {} on input '{}'",
+                rigloop_rundir::summary::significant(d.peak),
+                d.unit,
+                d.name
+            ));
+        }
+    }
+    if result.status != Status::Converged {
+        warnings.push(format!(
+            "drive.drv is the best drive of a campaign that did not converge (status {}); check it before you play it",
+            result.status.as_str()
+        ));
+    }
+    warnings
+}
+
+/// The summary of `result` for the campaign `setup` on the rig's `channels`: `wall_s` of the
+/// command, `processes` that ran it, in the run directory `run_dir`.
+pub fn summary(
+    setup: &CampaignSetup,
+    result: &CampaignResult,
+    channels: &Channels,
+    wall_s: f64,
+    processes: u32,
+    run_dir: &str,
+) -> Summary {
     let scenario = &setup.scenario;
     let acceptance = result.acceptance.as_ref().map(|a| acceptance_summary(setup, result, a));
-    let reason = acceptance.as_ref().and_then(acceptance_reason);
+    let reason = acceptance.as_ref().and_then(acceptance_reason).or_else(|| result.stagnated.map(|s| s.reason()));
     let mut warnings = Vec::new();
     if let Some(p) = &result.acceptance_problem {
         warnings.push(format!("durability figures not computed for {p}"));
     }
+    let drive = drive_summary(setup, result, channels);
+    warnings.extend(drive_warnings(setup, result, &drive));
     Summary {
         scenario: scenario.name.clone(),
         rigloop_version: VERSION.to_string(),
@@ -203,6 +255,7 @@ pub fn summary(setup: &CampaignSetup, result: &CampaignResult, wall_s: f64, proc
         remote: None,
         acceptance,
         reason,
+        drive,
     }
 }
 

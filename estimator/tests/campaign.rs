@@ -243,7 +243,14 @@ impl Rig for ScriptedRig {
 }
 
 fn scripted(errors_pct: &[f64]) -> rigloop_estimator::CampaignResult {
-    let s = builtin("thesis-2dof-lin", &[set("iteration.max_iterations", &errors_pct.len().to_string())]);
+    scripted_with(errors_pct, &[])
+}
+
+/// [`scripted`] with more overrides of `thesis-2dof-lin`.
+fn scripted_with(errors_pct: &[f64], overrides: &[Override]) -> rigloop_estimator::CampaignResult {
+    let mut o = vec![set("iteration.max_iterations", &errors_pct.len().to_string())];
+    o.extend_from_slice(overrides);
+    let s = builtin("thesis-2dof-lin", &o);
     let (setup, inner) = common::prepare(&s).unwrap();
     let target = setup.target.values.clone();
     let script = errors_pct.iter().map(|e| e / 100.0).collect();
@@ -282,4 +289,66 @@ fn each_stop_rule_fires_on_its_own_condition() {
     // The budget: max_iterations cycles without meeting any other rule.
     let r = scripted(&[10.0, 9.0, 8.0]);
     assert_eq!((r.status, r.iterations, r.best_iteration), (Status::MaxIterations, 3, 3));
+}
+
+#[test]
+fn the_stagnation_stop_fires_when_the_error_stays_within_its_margin() {
+    use rigloop_estimator::Stagnation;
+    // Cycles 3..5 within 1 % of each other (3.0 / 2.99 = 1.0033): stopped at 5, the cycle
+    // budget's status, the best drive kept, and the stop says it was stagnation.
+    let script = [10.0, 5.0, 3.0, 2.995, 2.99, 2.985, 2.0, 1.5, 0.5];
+    let three = [set("iteration.stagnation_cycles", "3")];
+    let r = scripted_with(&script, &three);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::MaxIterations, 5, 5));
+    assert_eq!(r.stagnated, Some(Stagnation { cycles: 3, margin_pct: 1.0 }));
+    assert_eq!(r.stagnated.unwrap().reason(), "the error stagnated: within 1 % for 3 cycles");
+    assert!((r.united_error_pct - 2.99).abs() < 1e-9, "{}", r.united_error_pct);
+    // Off (the default): the same script goes on and converges at cycle 9.
+    let r = scripted(&script);
+    assert_eq!((r.status, r.iterations, r.stagnated), (Status::Converged, 9, None));
+    // A tighter margin (0.1 %) is not met by 0.33 % steps: converged as without the stop.
+    let tight = [set("iteration.stagnation_cycles", "3"), set("iteration.stagnation_margin_pct", "0.1")];
+    let r = scripted_with(&script, &tight);
+    assert_eq!((r.status, r.iterations, r.stagnated), (Status::Converged, 9, None));
+    // More cycles than stayed within the margin: cycles 3..6 span 3.0 / 2.985 = 1.005, within
+    // 1 %, so four cycles stop at 6.
+    let r = scripted_with(&script, &[set("iteration.stagnation_cycles", "4")]);
+    assert_eq!((r.status, r.iterations), (Status::MaxIterations, 6));
+    // The cycle budget running out on a falling error is not stagnation.
+    let r = scripted_with(&[10.0, 5.0, 3.0, 2.0], &three);
+    assert_eq!((r.status, r.iterations, r.stagnated), (Status::MaxIterations, 4, None));
+    // A blown-up cycle ends as diverged, never as stagnated.
+    let two = [set("iteration.stagnation_cycles", "2"), set("iteration.stagnation_margin_pct", "0.0")];
+    let r = scripted_with(&[10.0, 5.0, f64::NAN, 1.0], &two);
+    assert_eq!((r.status, r.iterations, r.stagnated), (Status::Diverged, 3, None));
+    // A margin of 0 stops on two equal errors.
+    let r = scripted_with(&[10.0, 10.0, 5.0, 1.0], &two);
+    assert_eq!((r.status, r.iterations), (Status::MaxIterations, 2));
+    assert_eq!(r.stagnated, Some(Stagnation { cycles: 2, margin_pct: 0.0 }));
+}
+
+#[test]
+fn a_linear_case_on_its_noise_floor_stops_on_stagnation_and_default_scenarios_do_not() {
+    // Linear quarter car, 12 dB of noise on the target, the plain fixed-FRF law: the error falls
+    // to the noise floor (about 11.7 %) and stays there for the rest of the budget.
+    let noisy = [set("target.noise", "{snr_db = 12.0}"), set("iteration.law", "\"fixed-frf\"")];
+    let plain = run(&builtin("thesis-2dof-lin", &noisy));
+    assert_eq!(plain.status, Status::MaxIterations);
+    assert_eq!(plain.iterations, builtin("thesis-2dof-lin", &[]).iteration.max_iterations);
+    assert_eq!(plain.stagnated, None);
+    let mut o = noisy.to_vec();
+    o.push(set("iteration.stagnation_cycles", "5"));
+    let r = run(&builtin("thesis-2dof-lin", &o));
+    assert_eq!(r.status, Status::MaxIterations);
+    assert_eq!(r.stagnated.map(|s| s.cycles), Some(5));
+    assert!(r.iterations >= 5 && r.iterations < plain.iterations / 2, "{} of {}", r.iterations, plain.iterations);
+    // The same cycles as without the stop, up to where it stopped.
+    let errors = |h: &[rigloop_estimator::IterationRecord]| h.iter().map(|r| r.error_pct.clone()).collect::<Vec<_>>();
+    assert_eq!(errors(&r.history), errors(&plain.history[..r.history.len()]));
+    let last: Vec<f64> = r.history[r.history.len() - 5..].iter().map(|h| h.united_error_pct).collect();
+    let (lo, hi) = last.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
+    assert!(hi <= lo * 1.01 && lo > 5.0, "{last:?}");
+    // A default scenario does not stop on stagnation: its result is as before.
+    let d = run(&builtin("thesis-2dof-lin", &[]));
+    assert_eq!((d.status, d.stagnated), (Status::Converged, None));
 }

@@ -162,7 +162,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     }
     let results = record::results(&setup, &result, &channels, &truths);
     rigloop_runtime::heartbeat::busy(|| dir.write_results(&results, &channels, Convergence::Recorded))?;
-    let summary = record::summary(&setup, &result, 0.0, 3, &args.run_dir.display().to_string());
+    let summary = record::summary(&setup, &result, &channels, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;
     Ok(())
 }

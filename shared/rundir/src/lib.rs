@@ -27,9 +27,11 @@ pub use frf::IdentifiedFrf;
 pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover};
 pub use remote::{RemoteReport, RemoteSummary};
-pub use results::{CampaignResults, Convergence};
+pub use results::{CampaignResults, Convergence, DRIVE_STATUS_KEY};
 pub use rt::{RtGrant, RtSummary};
-pub use summary::{drive_digest, AbortSummary, FaultRecord, HistoryEntry, Summary, TargetChannels};
+pub use summary::{
+    drive_digest, AbortSummary, DriveChannelSummary, FaultRecord, HistoryEntry, Summary, TargetChannels,
+};
 pub use timing::{TimingReport, TimingStats};
 
 use std::path::{Path, PathBuf};

@@ -36,7 +36,16 @@ pub struct CampaignResults<'a> {
     pub final_response: &'a [f64],
     /// The final drive.
     pub final_drive: &'a [f64],
+    /// The campaign's status when it did not converge (`diverged`, `max-iterations`,
+    /// `aborted`, `interrupted`): written into `drive.drv`'s header as
+    /// [`DRIVE_STATUS_KEY`], so the file says it is not a converged drive. `None` for a
+    /// converged campaign (its header has no such record).
+    pub unconverged_status: Option<String>,
 }
+
+/// The RPC-III header key of `drive.drv` that holds the status of a campaign that did not
+/// converge (`docs/run-directory.md`).
+pub const DRIVE_STATUS_KEY: &str = "RIGLOOP_STATUS";
 
 /// Whether `convergence.csv` is written here or streamed by the recorder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,8 +57,19 @@ pub enum Convergence {
 }
 
 fn write_history(path: &Path, dt: f64, channels: Vec<ChannelInfo>, values: &[f64], tt: TimeType) -> Result<()> {
+    write_history_with(path, dt, channels, values, tt, Vec::new())
+}
+
+fn write_history_with(
+    path: &Path,
+    dt: f64,
+    channels: Vec<ChannelInfo>,
+    values: &[f64],
+    tt: TimeType,
+    extra_headers: Vec<(String, String)>,
+) -> Result<()> {
     let th = TimeHistory::from_interleaved(dt, channels, values, tt);
-    let opts = Rpc3WriteOptions { data_type: DataType::FloatingPoint, ..Rpc3WriteOptions::default() };
+    let opts = Rpc3WriteOptions { data_type: DataType::FloatingPoint, extra_headers, ..Rpc3WriteOptions::default() };
     Ok(write_rpc3(path, &th, &opts)?)
 }
 
@@ -69,7 +89,8 @@ impl RunDir {
         let dt = r.dt;
         write_history(&self.target_rsp(), dt, outs.clone(), r.target, TimeType::Response)?;
         write_history(&self.response_rsp(), dt, outs.clone(), r.final_response, TimeType::Response)?;
-        write_history(&self.drive_drv(), dt, ins.clone(), r.final_drive, TimeType::Drive)?;
+        let status = r.unconverged_status.iter().map(|s| (DRIVE_STATUS_KEY.to_string(), s.clone())).collect();
+        write_history_with(&self.drive_drv(), dt, ins.clone(), r.final_drive, TimeType::Drive, status)?;
         if let Some(f) = r.force {
             write_history(&self.force_drv(), dt, ins, f, TimeType::Drive)?;
         }

@@ -115,9 +115,45 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub acceptance: Option<crate::AcceptanceSummary>,
     /// Why the iteration stopped, in words, when it was not the tolerance, the cycle budget or a
-    /// guard (today: `[acceptance] stop` held).
+    /// guard: `[acceptance] stop` held, or the error stagnated (`iteration.stagnation_cycles`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// The final drive per input (`drive.drv`): its peak and RMS, so the summary says what the
+    /// drive asks of the rig before anyone plays it; empty in a summary written before this
+    /// field.
+    #[serde(default)]
+    pub drive: Vec<DriveChannelSummary>,
+}
+
+/// One input of the final drive (`drive` of the summary).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DriveChannelSummary {
+    /// The input (drive channel) name.
+    pub name: String,
+    /// Its physical unit.
+    pub unit: String,
+    /// The largest magnitude of the drive, `max |x|`.
+    pub peak: f64,
+    /// The drive's RMS over the cycle.
+    pub rms: f64,
+    /// The input's `iteration.drive_limit`, when the scenario sets one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<f64>,
+}
+
+impl DriveChannelSummary {
+    /// The peak and RMS of channel `c` of `drive` (`channels` interleaved), named `name` in
+    /// `unit`, under `limit`.
+    pub fn of(drive: &[f64], channels: usize, c: usize, name: &str, unit: &str, limit: Option<f64>) -> Self {
+        let (mut sq, mut peak, mut n) = (0.0, 0.0_f64, 0usize);
+        for x in drive.iter().skip(c).step_by(channels.max(1)) {
+            sq += x * x;
+            peak = peak.max(x.abs());
+            n += 1;
+        }
+        let rms = if n == 0 { 0.0 } else { (sq / n as f64).sqrt() };
+        DriveChannelSummary { name: name.to_string(), unit: unit.to_string(), peak, rms, limit }
+    }
 }
 
 /// One process fault of a `rigloop run` (`faults` of the summary).
@@ -175,6 +211,19 @@ pub fn drive_digest(drive: &[f64]) -> String {
         h.update(x.to_le_bytes());
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A number in words for people: four significant digits (`40411`, `0.01234`), exponent notation
+/// outside `[1e-3, 1e6)`; zero is `0`.
+pub fn significant(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if (1e-3..1e6).contains(&x.abs()) {
+        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.3e}")
+    }
 }
 
 impl Summary {

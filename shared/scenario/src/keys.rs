@@ -45,6 +45,8 @@ pub const KEYS: &[&str] = &[
     "iteration.regularisation",
     "iteration.drive_limit",
     "iteration.structure",
+    "iteration.stagnation_cycles",
+    "iteration.stagnation_margin_pct",
     "acceptance",
     "acceptance.stop",
     "acceptance.slopes",

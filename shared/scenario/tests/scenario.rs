@@ -82,6 +82,8 @@ fn the_unset_key_list_is_the_schema() {
             Override::parse_set("iteration.first_gain=0.5").unwrap(),
             Override::parse_set("iteration.drive_limit=[1.0e5]").unwrap(),
             Override::parse_set("iteration.structure=\"sdof-cubic\"").unwrap(),
+            Override::parse_set("iteration.stagnation_cycles=5").unwrap(),
+            Override::parse_set("iteration.stagnation_margin_pct=2.0").unwrap(),
             Override::parse_set("target.file=\"x.rsp\"").unwrap(),
             Override::parse_set("model.params.ks=1.0").unwrap(),
             Override::parse_set("acceptance.stop=true").unwrap(),
@@ -104,6 +106,45 @@ fn the_unset_key_list_is_the_schema() {
     let mut known: Vec<String> = rigloop_scenario::keys::KEYS.iter().map(|k| k.to_string()).collect();
     known.sort();
     assert_eq!(keys, known);
+}
+
+#[test]
+fn stagnation_keys_are_checked_and_named() {
+    let set = |o: &str| Override::parse_set(o).unwrap();
+    for (o, key) in [
+        (vec![set("iteration.stagnation_cycles=1")], "iteration.stagnation_cycles"),
+        (vec![set("iteration.stagnation_cycles=0")], "iteration.stagnation_cycles"),
+        (vec![set("iteration.stagnation_cycles=-3")], "iteration.stagnation_cycles"),
+        (vec![set("iteration.stagnation_cycles=2.5")], "iteration.stagnation_cycles"),
+        (
+            vec![set("iteration.stagnation_cycles=5"), set("iteration.stagnation_margin_pct=-1.0")],
+            "iteration.stagnation_margin_pct",
+        ),
+        (
+            vec![set("iteration.stagnation_cycles=5"), set("iteration.stagnation_margin_pct=nan")],
+            "iteration.stagnation_margin_pct",
+        ),
+        // a margin without the stop it belongs to would silently do nothing
+        (vec![set("iteration.stagnation_margin_pct=2.0")], "iteration.stagnation_margin_pct"),
+    ] {
+        let e = load_builtin("thesis-2dof-lin", &o).unwrap_err().to_string();
+        assert!(e.contains(key), "{key}: {e}");
+    }
+    // Off by default, and the resolved scenario does not mention it.
+    let s = load_builtin("thesis-2dof-lin", &[]).unwrap();
+    assert_eq!(s.iteration.stagnation(), None);
+    assert!(!s.to_toml().unwrap().contains("stagnation"));
+    // The margin defaults to 1 %; both keys round-trip through the resolved scenario.
+    let s = load_builtin("thesis-2dof-lin", &[set("iteration.stagnation_cycles=4")]).unwrap();
+    assert_eq!(s.iteration.stagnation(), Some((4, 1.0)));
+    let s = load_builtin(
+        "thesis-2dof-lin",
+        &[set("iteration.stagnation_cycles=2"), set("iteration.stagnation_margin_pct=0.5")],
+    )
+    .unwrap();
+    assert_eq!(s.iteration.stagnation(), Some((2, 0.5)));
+    let back = Scenario::from_toml_str(&s.to_toml().unwrap(), "back", &[]).unwrap();
+    assert_eq!(back.iteration.stagnation(), Some((2, 0.5)));
 }
 
 #[test]

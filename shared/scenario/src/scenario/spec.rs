@@ -408,6 +408,25 @@ pub struct IterationSpec {
     /// law: a preset name or a list of term names ([`Structure`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub structure: Option<StructureSpec>,
+    /// Stop when the criterion error has stagnated over this many cycles (at least 2): the
+    /// largest of the last `stagnation_cycles` criterion errors is within
+    /// `stagnation_margin_pct` percent of the smallest. `None`: no such stop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stagnation_cycles: Option<u32>,
+    /// The relative margin of the stagnation stop, percent; default
+    /// [`DEFAULT_STAGNATION_MARGIN_PCT`]. Used only with `stagnation_cycles`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stagnation_margin_pct: Option<f64>,
+}
+
+/// The default `iteration.stagnation_margin_pct`, percent.
+pub const DEFAULT_STAGNATION_MARGIN_PCT: f64 = 1.0;
+
+impl IterationSpec {
+    /// The stagnation stop, when configured: `(cycles, margin_pct)`.
+    pub fn stagnation(&self) -> Option<(u32, f64)> {
+        self.stagnation_cycles.map(|n| (n, self.stagnation_margin_pct.unwrap_or(DEFAULT_STAGNATION_MARGIN_PCT)))
+    }
 }
 
 /// `iteration.structure` as written: a preset name (`"sdof-cubic"`) or a list of term names.
@@ -542,6 +561,8 @@ impl Default for IterationSpec {
             regularisation: default_regularisation(),
             drive_limit: None,
             structure: None,
+            stagnation_cycles: None,
+            stagnation_margin_pct: None,
         }
     }
 }

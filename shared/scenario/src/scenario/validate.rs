@@ -229,6 +229,19 @@ fn iteration(s: &Scenario, bad: &Bad<'_>) -> Result<(), ScenarioError> {
             return bad("iteration.drive_limit", format!("entries must be positive numbers, not {x}"));
         }
     }
+    if let Some(n) = it.stagnation_cycles {
+        if !(2..=100_000).contains(&n) {
+            return bad("iteration.stagnation_cycles", format!("must be between 2 and 100000 cycles, not {n}"));
+        }
+    }
+    if let Some(m) = it.stagnation_margin_pct {
+        if !(m.is_finite() && m >= 0.0) {
+            return bad("iteration.stagnation_margin_pct", format!("must be a non-negative percentage, not {m}"));
+        }
+        if it.stagnation_cycles.is_none() {
+            return bad("iteration.stagnation_margin_pct", "applies only with iteration.stagnation_cycles".into());
+        }
+    }
     match &it.structure {
         Some(spec) => {
             if let Err(m) = Structure::parse(spec) {
