@@ -89,8 +89,15 @@ pub fn summary_text(s: &Summary) -> String {
         Some(ran) if *ran != s.law => format!("{} running {ran}", s.law),
         _ => s.law.clone(),
     };
+    let tolerance = match &s.channel_tolerance_pct {
+        Some(t) => {
+            let t: Vec<String> = t.iter().map(|x| x.to_string()).collect();
+            format!("channel tolerances [{}] %", t.join(", "))
+        }
+        None => format!("tolerance {} %", s.tolerance_pct),
+    };
     let mut out = format!(
-        "{}: {} after {} (best {}, law {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
+        "{}: {} after {} (best {}, law {}), error % [{}], united {:.4} % ({tolerance}, {})\n",
         s.scenario,
         s.status,
         plural(s.iterations as u64, "iteration"),
@@ -98,7 +105,6 @@ pub fn summary_text(s: &Summary) -> String {
         law,
         errs.join(", "),
         s.united_error_pct,
-        s.tolerance_pct,
         s.criterion
     );
     if let Some(a) = &s.abort {

@@ -2,7 +2,8 @@
 //! summaries say what the final drive asks of the rig (peak and RMS per input) and whether a
 //! drive limit guarded it; a campaign that did not converge marks its `drive.drv` as such, in
 //! the file's header and in the summary; the stagnation stop ends a campaign that no longer
-//! improves and says so; its keys are checked like every other.
+//! improves and says so; per-channel tolerances decide convergence; the new keys are checked
+//! like every other.
 
 use rigloop_formats::rpc3::{read_rpc3, read_rpc3_header};
 use std::path::Path;
@@ -170,5 +171,28 @@ fn bad_stagnation_keys_exit_2_naming_the_key() {
         assert_eq!(o.status.code(), Some(2));
         let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert!(j["message"].as_str().unwrap().contains(key), "{j}");
+    }
+}
+
+#[test]
+fn channel_tolerances_reach_the_summary_and_a_wrong_count_exits_2() {
+    let d = tmp("channel-tolerance");
+    let plain = solo(&["--scenario", "thesis-2dof-lin"], &d.join("plain"));
+    assert!(plain.get("channel_tolerance_pct").is_none(), "{plain}");
+    // Looser than the scenario's tolerance on both channels: converged, in fewer cycles, with
+    // every channel within its own tolerance.
+    let loose = ["--scenario", "thesis-2dof-lin", "--set", "iteration.channel_tolerance_pct=[5.0, 4.0]"];
+    let j = solo(&loose, &d.join("loose"));
+    assert_eq!(j["status"], "converged");
+    assert_eq!(j["channel_tolerance_pct"], serde_json::json!([5.0, 4.0]));
+    assert!(j["iterations"].as_u64() < plain["iterations"].as_u64(), "{} vs {}", j["iterations"], plain["iterations"]);
+    let e: Vec<f64> = j["error_pct"].as_array().unwrap().iter().map(|e| e.as_f64().unwrap()).collect();
+    assert!(e[0] <= 5.0 && e[1] <= 4.0, "{e:?}");
+    let text = solo_text(&loose, &d.join("text"));
+    assert!(text.lines().next().unwrap().contains("(channel tolerances [5, 4] %, united)"), "{text}");
+    // One per output, or exit 2 naming the key.
+    for bad in ["iteration.channel_tolerance_pct=[1.0]", "iteration.channel_tolerance_pct=[1.0, -1.0]"] {
+        let o = output(&["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--set", bad]);
+        expect_bad(&o, &["iteration.channel_tolerance_pct"]);
     }
 }

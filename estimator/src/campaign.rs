@@ -494,7 +494,20 @@ impl<'s> Campaign<'s> {
                 self.best_drive.copy_from_slice(&self.drive);
                 self.best_response.copy_from_slice(&self.response);
             }
-            if crit <= it.tolerance_pct {
+            let met = match &it.channel_tolerance_pct {
+                // every channel within its own tolerance (the setup checked one per output)
+                Some(tolerances) => record.error_pct.iter().zip(tolerances).all(|(e, t)| e <= t),
+                None => crit <= it.tolerance_pct,
+            };
+            if met {
+                if it.channel_tolerance_pct.is_some() && self.best_iteration != k {
+                    // An earlier cycle had a lower criterion error but missed some channel's
+                    // tolerance: the converged drive is this one.
+                    self.best_crit = crit;
+                    self.best_iteration = k;
+                    self.best_drive.copy_from_slice(&self.drive);
+                    self.best_response.copy_from_slice(&self.response);
+                }
                 return Some(Status::Converged);
             }
             if accepted {

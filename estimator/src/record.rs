@@ -217,6 +217,7 @@ pub fn summary(
         converged: result.status == Status::Converged,
         iterations: result.iterations,
         tolerance_pct: scenario.iteration.tolerance_pct,
+        channel_tolerance_pct: scenario.iteration.channel_tolerance_pct.clone(),
         criterion: scenario.iteration.criterion.as_str().to_string(),
         best_iteration: result.best_iteration,
         error_pct: result.error_pct.clone(),

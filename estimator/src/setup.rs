@@ -132,6 +132,12 @@ impl CampaignSetup {
                 ))
             }
         };
+        if let Some(t) = scenario.iteration.channel_tolerance_pct.as_ref().filter(|t| t.len() != n_out) {
+            return Err(invalid(
+                "iteration.channel_tolerance_pct",
+                format!("has {} entries for {n_out} outputs (give one tolerance per output)", t.len()),
+            ));
+        }
         if let Some(limit) = &drive_limit {
             check_identification_limit(scenario, &inputs, limit, n, dt)?;
         }

@@ -224,7 +224,8 @@ fn full_car_nl_converges_with_mimo_identification() {
 struct ScriptedRig {
     inner: rigloop_plant::SimulatedRig,
     target: Vec<f64>,
-    script: Vec<f64>,
+    /// Per cycle, per output: the error (a fraction) of that channel.
+    script: Vec<Vec<f64>>,
     cycle: usize,
 }
 
@@ -233,10 +234,10 @@ impl Rig for ScriptedRig {
         if request.phase == Phase::Identification {
             return self.inner.play(request, drive, response);
         }
-        let a = self.script[self.cycle];
+        let a = &self.script[self.cycle];
         self.cycle += 1;
-        for (y, t) in response.iter_mut().zip(&self.target) {
-            *y = t * (1.0 - a);
+        for (i, (y, t)) in response.iter_mut().zip(&self.target).enumerate() {
+            *y = t * (1.0 - a[i % a.len()]);
         }
         Ok(())
     }
@@ -248,12 +249,24 @@ fn scripted(errors_pct: &[f64]) -> rigloop_estimator::CampaignResult {
 
 /// [`scripted`] with more overrides of `thesis-2dof-lin`.
 fn scripted_with(errors_pct: &[f64], overrides: &[Override]) -> rigloop_estimator::CampaignResult {
+    scripted_weighted(errors_pct, &[1.0, 1.0], overrides)
+}
+
+/// [`scripted_with`], output `c` of the quarter car (z, zu) getting `weights[c]` times the
+/// scripted error.
+fn scripted_weighted(errors_pct: &[f64], weights: &[f64], overrides: &[Override]) -> rigloop_estimator::CampaignResult {
+    let script: Vec<Vec<f64>> = errors_pct.iter().map(|e| weights.iter().map(|w| e * w).collect()).collect();
+    scripted_channels(&script, overrides)
+}
+
+/// [`scripted_with`], every cycle's error given per output (z, zu), percent.
+fn scripted_channels(errors_pct: &[Vec<f64>], overrides: &[Override]) -> rigloop_estimator::CampaignResult {
     let mut o = vec![set("iteration.max_iterations", &errors_pct.len().to_string())];
     o.extend_from_slice(overrides);
     let s = builtin("thesis-2dof-lin", &o);
     let (setup, inner) = common::prepare(&s).unwrap();
     let target = setup.target.values.clone();
-    let script = errors_pct.iter().map(|e| e / 100.0).collect();
+    let script = errors_pct.iter().map(|c| c.iter().map(|e| e / 100.0).collect()).collect();
     let mut rig = ScriptedRig { inner, target, script, cycle: 0 };
     rigloop_estimator::run_campaign(
         &setup,
@@ -351,4 +364,38 @@ fn a_linear_case_on_its_noise_floor_stops_on_stagnation_and_default_scenarios_do
     // A default scenario does not stop on stagnation: its result is as before.
     let d = run(&builtin("thesis-2dof-lin", &[]));
     assert_eq!((d.status, d.stagnated), (Status::Converged, None));
+}
+
+#[test]
+fn channel_tolerances_converge_only_when_every_channel_meets_its_own() {
+    // z gets the scripted error, zu half of it.
+    let script = [10.0, 5.0, 2.5, 1.2, 0.8];
+    let (w, tol) = ([1.0, 0.5], |t: &str| set("iteration.channel_tolerance_pct", t));
+    // The scenario's tolerance (1 %) on every channel: met when z is, at cycle 5.
+    let r = scripted_weighted(&script, &w, &[set("iteration.criterion", "\"per-channel\"")]);
+    assert_eq!((r.status, r.iterations), (Status::Converged, 5));
+    assert!((r.error_pct[1] - 0.4).abs() < 1e-9, "{:?}", r.error_pct);
+    // z within 3 %, zu within 1 %: cycle 3 has zu at 1.25 %, cycle 4 both within.
+    let r = scripted_weighted(&script, &w, &[tol("[3.0, 1.0]")]);
+    assert_eq!((r.status, r.iterations), (Status::Converged, 4));
+    // The other way round: z must reach 1 %, at cycle 5, though zu is within 3 % from cycle 2.
+    let r = scripted_weighted(&script, &w, &[tol("[1.0, 3.0]")]);
+    assert_eq!((r.status, r.iterations), (Status::Converged, 5));
+    // Looser than tolerance_pct on both: converged earlier than the scenario's 1 %.
+    let r = scripted_weighted(&script, &w, &[tol("[3.0, 3.0]")]);
+    assert_eq!((r.status, r.iterations), (Status::Converged, 3));
+    // One channel never meets its own: not converged, whatever the other does.
+    let r = scripted_weighted(&script, &w, &[tol("[0.5, 3.0]")]);
+    assert_eq!((r.status, r.iterations), (Status::MaxIterations, 5));
+    // The converged drive is the cycle that met every tolerance, even when an earlier cycle had
+    // the lower criterion (united) error: cycle 2 misses zu's tolerance.
+    let script = [vec![10.0, 10.0], vec![0.1, 2.6], vec![2.4, 2.4]];
+    let r = scripted_channels(&script, &[tol("[2.5, 2.5]")]);
+    assert!(r.history[1].united_error_pct < r.history[2].united_error_pct, "{:?}", r.history);
+    assert_eq!((r.status, r.iterations, r.best_iteration), (Status::Converged, 3, 3));
+    assert!(r.error_pct.iter().all(|e| (e - 2.4).abs() < 1e-9), "{:?}", r.error_pct);
+    // One entry per output: the setup refuses any other count, naming the key.
+    let s = builtin("thesis-2dof-lin", &[tol("[1.0, 2.0, 3.0]")]);
+    let Err(e) = common::prepare(&s) else { panic!("3 tolerances for 2 outputs were accepted") };
+    assert!(e.contains("iteration.channel_tolerance_pct") && e.contains("3 entries for 2 outputs"), "{e}");
 }

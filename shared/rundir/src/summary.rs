@@ -48,6 +48,10 @@ pub struct Summary {
     pub iterations: u32,
     /// Tolerance, percent.
     pub tolerance_pct: f64,
+    /// The tolerance per output channel, percent (`iteration.channel_tolerance_pct`), which
+    /// decides convergence in place of `tolerance_pct` when the scenario sets it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel_tolerance_pct: Option<Vec<f64>>,
     /// per-channel | united.
     pub criterion: String,
     /// Iteration of the final drive.

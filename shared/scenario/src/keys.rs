@@ -47,6 +47,7 @@ pub const KEYS: &[&str] = &[
     "iteration.structure",
     "iteration.stagnation_cycles",
     "iteration.stagnation_margin_pct",
+    "iteration.channel_tolerance_pct",
     "acceptance",
     "acceptance.stop",
     "acceptance.slopes",

@@ -84,6 +84,7 @@ fn the_unset_key_list_is_the_schema() {
             Override::parse_set("iteration.structure=\"sdof-cubic\"").unwrap(),
             Override::parse_set("iteration.stagnation_cycles=5").unwrap(),
             Override::parse_set("iteration.stagnation_margin_pct=2.0").unwrap(),
+            Override::parse_set("iteration.channel_tolerance_pct=[1.0, 2.0]").unwrap(),
             Override::parse_set("target.file=\"x.rsp\"").unwrap(),
             Override::parse_set("model.params.ks=1.0").unwrap(),
             Override::parse_set("acceptance.stop=true").unwrap(),
@@ -126,6 +127,10 @@ fn stagnation_keys_are_checked_and_named() {
         ),
         // a margin without the stop it belongs to would silently do nothing
         (vec![set("iteration.stagnation_margin_pct=2.0")], "iteration.stagnation_margin_pct"),
+        (vec![set("iteration.channel_tolerance_pct=[]")], "iteration.channel_tolerance_pct"),
+        (vec![set("iteration.channel_tolerance_pct=[1.0, 0.0]")], "iteration.channel_tolerance_pct"),
+        (vec![set("iteration.channel_tolerance_pct=[1.0, -2.0]")], "iteration.channel_tolerance_pct"),
+        (vec![set("iteration.channel_tolerance_pct=1.0")], "iteration.channel_tolerance_pct"),
     ] {
         let e = load_builtin("thesis-2dof-lin", &o).unwrap_err().to_string();
         assert!(e.contains(key), "{key}: {e}");

@@ -417,6 +417,11 @@ pub struct IterationSpec {
     /// [`DEFAULT_STAGNATION_MARGIN_PCT`]. Used only with `stagnation_cycles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stagnation_margin_pct: Option<f64>,
+    /// A tolerance per output channel, percent, in model output order: when set, a cycle
+    /// converges only when every channel's error is at or under its own tolerance (in place of
+    /// `tolerance_pct`). `None`: `tolerance_pct` and `criterion` decide.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel_tolerance_pct: Option<Vec<f64>>,
 }
 
 /// The default `iteration.stagnation_margin_pct`, percent.
@@ -563,6 +568,7 @@ impl Default for IterationSpec {
             structure: None,
             stagnation_cycles: None,
             stagnation_margin_pct: None,
+            channel_tolerance_pct: None,
         }
     }
 }

@@ -229,6 +229,14 @@ fn iteration(s: &Scenario, bad: &Bad<'_>) -> Result<(), ScenarioError> {
             return bad("iteration.drive_limit", format!("entries must be positive numbers, not {x}"));
         }
     }
+    if let Some(t) = &it.channel_tolerance_pct {
+        if t.is_empty() {
+            return bad("iteration.channel_tolerance_pct", "needs one tolerance per output, not an empty list".into());
+        }
+        if let Some(x) = t.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return bad("iteration.channel_tolerance_pct", format!("entries must be positive percentages, not {x}"));
+        }
+    }
     if let Some(n) = it.stagnation_cycles {
         if !(2..=100_000).contains(&n) {
             return bad("iteration.stagnation_cycles", format!("must be between 2 and 100000 cycles, not {n}"));
