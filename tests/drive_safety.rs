@@ -9,7 +9,10 @@ use rigloop_formats::rpc3::{read_rpc3, read_rpc3_header};
 use std::path::Path;
 
 mod support;
-use support::{expect_bad, output, solo, solo_output, tmp};
+use support::{default_ipc_root, expect_bad, leftovers, output, rigloop, run_id, solo, solo_output, tmp};
+
+/// This file's tag in the run ids of its `rigloop run`s.
+const RUN_ID_TAG: u16 = 0x5afe;
 
 /// The `RIGLOOP_STATUS` record of a run directory's `drive.drv`, if any.
 fn drive_status(dir: &Path) -> Option<String> {
@@ -195,4 +198,27 @@ fn channel_tolerances_reach_the_summary_and_a_wrong_count_exits_2() {
         let o = output(&["solo", "--quiet", "--scenario", "thesis-2dof-lin", "--set", bad]);
         expect_bad(&o, &["iteration.channel_tolerance_pct"]);
     }
+}
+
+#[test]
+fn run_reports_the_drive_and_marks_it_as_solo_does() {
+    let d = tmp("run-drive");
+    let args = ["--scenario", "thesis-2dof-lin", "--set", "iteration.max_iterations=2"];
+    let solo_j = solo(&args, &d.join("solo"));
+    let id = run_id(RUN_ID_TAG);
+    let out = d.join("run");
+    let o = std::process::Command::new(rigloop())
+        .args(["run", "--json", "--quiet", "--wait", "event", "--run-id", &format!("{id:016x}"), "--out"])
+        .arg(&out)
+        .args(args)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(leftovers(id, &default_ipc_root()), Vec::<String>::new());
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((&j["status"], j["processes"].as_u64()), (&serde_json::json!("max-iterations"), Some(3)));
+    assert_eq!(j["drive_digest"], solo_j["drive_digest"]);
+    assert_eq!(j["drive"], solo_j["drive"]);
+    assert_eq!(j["warnings"], solo_j["warnings"]);
+    assert_eq!(drive_status(&out).as_deref(), Some("max-iterations"));
 }

@@ -263,3 +263,30 @@ pub(crate) mod nan {
         Ok(Option::<Vec<Option<f64>>>::deserialize(d)?.map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drive_figures_are_the_peak_magnitude_and_rms_of_one_channel() {
+        // two channels interleaved: a = [3, -4, 0, 0], b = [1, 1, 1, -1]
+        let drive = [3.0, 1.0, -4.0, 1.0, 0.0, 1.0, 0.0, -1.0];
+        let a = DriveChannelSummary::of(&drive, 2, 0, "fa", "N", Some(10.0));
+        assert_eq!((a.peak, a.rms, a.limit), (4.0, 2.5, Some(10.0)));
+        let b = DriveChannelSummary::of(&drive, 2, 1, "fb", "N", None);
+        assert_eq!((b.name.as_str(), b.unit.as_str(), b.peak, b.rms), ("fb", "N", 1.0, 1.0));
+        assert_eq!(DriveChannelSummary::of(&[], 2, 0, "x", "N", None).rms, 0.0);
+    }
+
+    #[test]
+    fn numbers_for_people_have_four_significant_digits() {
+        assert_eq!(significant(40411.017668552064), "40411");
+        assert_eq!(significant(2790.783177920608), "2791");
+        assert_eq!(significant(12.3456), "12.35");
+        assert_eq!(significant(0.0123456), "0.01235");
+        assert_eq!(significant(0.0), "0");
+        assert_eq!(significant(-1.5), "-1.500");
+        assert_eq!(significant(1.5e7), "1.500e7");
+    }
+}
