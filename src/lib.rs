@@ -92,8 +92,15 @@ pub fn summary_text(s: &Summary) -> String {
         Some(ran) if *ran != s.law => format!("{} running {ran}", s.law),
         _ => s.law.clone(),
     };
+    let tolerance = match &s.channel_tolerance_pct {
+        Some(t) => {
+            let t: Vec<String> = t.iter().map(|x| x.to_string()).collect();
+            format!("channel tolerances [{}] %", t.join(", "))
+        }
+        None => format!("tolerance {} %", s.tolerance_pct),
+    };
     let mut out = format!(
-        "{}: {} after {} (best {}, law {}), error % [{}], united {:.4} % (tolerance {} %, {})\n",
+        "{}: {} after {} (best {}, law {}), error % [{}], united {:.4} % ({tolerance}, {})\n",
         s.scenario,
         s.status,
         plural(s.iterations as u64, "iteration"),
@@ -101,7 +108,6 @@ pub fn summary_text(s: &Summary) -> String {
         law,
         errs.join(", "),
         s.united_error_pct,
-        s.tolerance_pct,
         s.criterion
     );
     if let Some(a) = &s.abort {
@@ -122,7 +128,20 @@ pub fn summary_text(s: &Summary) -> String {
         out += &acceptance_text(a);
     }
     if let Some(r) = &s.reason {
-        out += &format!("  stopped by {r}\n");
+        // "stopped by acceptance: ..."; other reasons are sentences of their own
+        if r.starts_with("acceptance") {
+            out += &format!("  stopped by {r}\n");
+        } else {
+            out += &format!("  stopped: {r}\n");
+        }
+    }
+    for d in &s.drive {
+        let limit = d.limit.map(|l| format!(" (limit {l} {})", d.unit)).unwrap_or_default();
+        let (peak, rms) = (rigloop_rundir::summary::significant(d.peak), rigloop_rundir::summary::significant(d.rms));
+        out += &format!("  drive '{}': peak {peak} {}, rms {rms} {}{limit}\n", d.name, d.unit, d.unit);
+    }
+    for w in &s.warnings {
+        out += &format!("  warning: {w}\n");
     }
     out += &format!(
         "  drive digest {}\n  run directory {}\n  wall {:.3} s, {} process(es)\n",

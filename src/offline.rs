@@ -633,7 +633,8 @@ fn advance<'s>(
             let results = record::results(setup, &result, &loaded.channels, &loaded.truths);
             run.write_results(&results, &loaded.channels, Convergence::Write).map_err(CliError::runtime)?;
             let shown = run.path().display().to_string();
-            let summary: Summary = record::summary(setup, &result, t0.elapsed().as_secs_f64(), 1, &shown);
+            let summary: Summary =
+                record::summary(setup, &result, &loaded.channels, t0.elapsed().as_secs_f64(), 1, &shown);
             run.write_summary(&summary).map_err(CliError::runtime)?;
             crate::report::render_or_warn(run.path());
             report["status"] = serde_json::json!(summary.status);

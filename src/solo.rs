@@ -80,7 +80,8 @@ pub fn solo(args: &ScenarioArgs, from: &crate::from::FromArgs) -> Result<Summary
         eprintln!("{}: writing the run directory {run_dir}", outcome.prepared.setup.scenario.name);
     }
     let summary = write_run_dir(&dir, &outcome, || {
-        let mut s = record::summary(&outcome.prepared.setup, &outcome.result, t0.elapsed().as_secs_f64(), 1, &run_dir);
+        let p = &outcome.prepared;
+        let mut s = record::summary(&p.setup, &outcome.result, &p.channels, t0.elapsed().as_secs_f64(), 1, &run_dir);
         outcome.prepared.annotate(&mut s);
         s
     })?;

@@ -48,6 +48,10 @@ pub struct Summary {
     pub iterations: u32,
     /// Tolerance, percent.
     pub tolerance_pct: f64,
+    /// The tolerance per output channel, percent (`iteration.channel_tolerance_pct`), which
+    /// decides convergence in place of `tolerance_pct` when the scenario sets it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel_tolerance_pct: Option<Vec<f64>>,
     /// per-channel | united.
     pub criterion: String,
     /// Iteration of the final drive.
@@ -115,9 +119,45 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub acceptance: Option<crate::AcceptanceSummary>,
     /// Why the iteration stopped, in words, when it was not the tolerance, the cycle budget or a
-    /// guard (today: `[acceptance] stop` held).
+    /// guard: `[acceptance] stop` held, or the error stagnated (`iteration.stagnation_cycles`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// The final drive per input (`drive.drv`): its peak and RMS, so the summary says what the
+    /// drive asks of the rig before anyone plays it; empty in a summary written before this
+    /// field.
+    #[serde(default)]
+    pub drive: Vec<DriveChannelSummary>,
+}
+
+/// One input of the final drive (`drive` of the summary).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DriveChannelSummary {
+    /// The input (drive channel) name.
+    pub name: String,
+    /// Its physical unit.
+    pub unit: String,
+    /// The largest magnitude of the drive, `max |x|`.
+    pub peak: f64,
+    /// The drive's RMS over the cycle.
+    pub rms: f64,
+    /// The input's `iteration.drive_limit`, when the scenario sets one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<f64>,
+}
+
+impl DriveChannelSummary {
+    /// The peak and RMS of channel `c` of `drive` (`channels` interleaved), named `name` in
+    /// `unit`, under `limit`.
+    pub fn of(drive: &[f64], channels: usize, c: usize, name: &str, unit: &str, limit: Option<f64>) -> Self {
+        let (mut sq, mut peak, mut n) = (0.0, 0.0_f64, 0usize);
+        for x in drive.iter().skip(c).step_by(channels.max(1)) {
+            sq += x * x;
+            peak = peak.max(x.abs());
+            n += 1;
+        }
+        let rms = if n == 0 { 0.0 } else { (sq / n as f64).sqrt() };
+        DriveChannelSummary { name: name.to_string(), unit: unit.to_string(), peak, rms, limit }
+    }
 }
 
 /// One process fault of a `rigloop run` (`faults` of the summary).
@@ -177,6 +217,19 @@ pub fn drive_digest(drive: &[f64]) -> String {
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// A number in words for people: four significant digits (`40411`, `0.01234`), exponent notation
+/// outside `[1e-3, 1e6)`; zero is `0`.
+pub fn significant(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if (1e-3..1e6).contains(&x.abs()) {
+        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
 impl Summary {
     /// The exit code (`docs/cli.md`): 0 converged, 1 finished without converging.
     pub fn exit_code(&self) -> u8 {
@@ -208,5 +261,32 @@ pub(crate) mod nan {
 
     pub fn opt_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
         Ok(Option::<Vec<Option<f64>>>::deserialize(d)?.map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drive_figures_are_the_peak_magnitude_and_rms_of_one_channel() {
+        // two channels interleaved: a = [3, -4, 0, 0], b = [1, 1, 1, -1]
+        let drive = [3.0, 1.0, -4.0, 1.0, 0.0, 1.0, 0.0, -1.0];
+        let a = DriveChannelSummary::of(&drive, 2, 0, "fa", "N", Some(10.0));
+        assert_eq!((a.peak, a.rms, a.limit), (4.0, 2.5, Some(10.0)));
+        let b = DriveChannelSummary::of(&drive, 2, 1, "fb", "N", None);
+        assert_eq!((b.name.as_str(), b.unit.as_str(), b.peak, b.rms), ("fb", "N", 1.0, 1.0));
+        assert_eq!(DriveChannelSummary::of(&[], 2, 0, "x", "N", None).rms, 0.0);
+    }
+
+    #[test]
+    fn numbers_for_people_have_four_significant_digits() {
+        assert_eq!(significant(40411.017668552064), "40411");
+        assert_eq!(significant(2790.783177920608), "2791");
+        assert_eq!(significant(12.3456), "12.35");
+        assert_eq!(significant(0.0123456), "0.01235");
+        assert_eq!(significant(0.0), "0");
+        assert_eq!(significant(-1.5), "-1.500");
+        assert_eq!(significant(1.5e7), "1.500e7");
     }
 }
