@@ -168,13 +168,14 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 /// The rows as a plain-text table.
 pub fn table(scenario: &str, rows: &[LawRow]) -> String {
     let mut out = format!("{scenario}\n");
+    let w = rows.iter().map(|r| r.law.len()).max().unwrap_or(0).max(10);
     out += &format!(
-        "{:<10} {:<15} {:>6} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+        "{:<w$} {:<15} {:>6} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
         "law", "status", "cycles", "error %", "force %", "peak x", "clean %", "floor %"
     );
     for r in rows {
         out += &format!(
-            "{:<10} {:<15} {:>6} {:>10.4} {:>10} {:>10} {:>10} {:>10}\n",
+            "{:<w$} {:<15} {:>6} {:>10.4} {:>10} {:>10} {:>10} {:>10}\n",
             r.law,
             r.status,
             r.iterations,

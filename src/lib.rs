@@ -87,7 +87,19 @@ fn acceptance_text(a: &rigloop_rundir::AcceptanceSummary) -> String {
 
 /// A short human-readable summary (what `run`/`solo` print without `--json`).
 pub fn summary_text(s: &Summary) -> String {
-    let errs: Vec<String> = s.error_pct.iter().map(|e| format!("{e:.4}")).collect();
+    // per-channel figures by name where the summary knows the outputs' names
+    let names: Vec<&str> =
+        s.acceptance.as_ref().map(|a| a.channels.iter().map(|c| c.channel.as_str()).collect()).unwrap_or_default();
+    let named = |v: &[f64]| -> Vec<String> {
+        v.iter()
+            .enumerate()
+            .map(|(i, e)| match names.get(i).filter(|_| names.len() == v.len()) {
+                Some(n) => format!("{n} {e:.4}"),
+                None => format!("{e:.4}"),
+            })
+            .collect()
+    };
+    let errs = named(&s.error_pct);
     let law = match &s.law_ran {
         Some(ran) if *ran != s.law => format!("{} running {ran}", s.law),
         _ => s.law.clone(),
@@ -117,12 +129,20 @@ pub fn summary_text(s: &Summary) -> String {
         );
     }
     if let Some(c) = &s.clean_error_pct {
-        let v: Vec<String> = c.iter().map(|e| format!("{e:.4}")).collect();
-        out += &format!("  against the clean target: [{}] %\n", v.join(", "));
+        out += &format!("  against the clean target: [{}] %\n", named(c).join(", "));
     }
     if let Some(f) = &s.force_error_pct {
         let v: Vec<String> = f.iter().map(|e| format!("{e:.4}")).collect();
         out += &format!("  drive against the true force: [{}] %\n", v.join(", "));
+    }
+    if let Some(floor) = s.noise_floor_pct.as_ref().filter(|_| s.converged && s.reason.is_none()) {
+        let worst = s.error_pct.iter().copied().fold(0.0_f64, f64::max);
+        if worst > s.tolerance_pct || s.united_error_pct > s.tolerance_pct {
+            out += &format!(
+                "  stopped at the target's noise floor: the error cannot fall much below [{}] % with this target's noise, so it was accepted above the tolerance\n",
+                named(floor).join(", ")
+            );
+        }
     }
     if let Some(a) = &s.acceptance {
         out += &acceptance_text(a);

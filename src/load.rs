@@ -122,12 +122,12 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
     }
     let (mut scenario, base_dir) = match &args.config {
         Some(path) => {
-            let s = Scenario::from_file(path, &overrides).map_err(CliError::input)?;
+            let s = Scenario::from_file(path, &overrides).map_err(|e| blame_override(e, args))?;
             (s, path.parent().map(Path::to_path_buf).unwrap_or_default())
         }
         None => {
             let name = args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO);
-            (load_builtin(name, &overrides).map_err(CliError::input)?, PathBuf::new())
+            (load_builtin(name, &overrides).map_err(|e| blame_override(e, args))?, PathBuf::new())
         }
     };
     let mut warn = |w: String| {
@@ -149,7 +149,10 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
         for (what, dt) in [("the scenario sets dt =", scenario.dt), ("--dt is", args.dt)] {
             if let Some(dt) = dt {
                 if (dt - th.dt).abs() > 1e-9 * dt.abs() {
-                    return Err(CliError::input(format!("{name}: DELTA_T is {} s but {what} {dt} s", th.dt)));
+                    // RPC-III names it DELTA_T; a CSV has it from its time column (or --dt)
+                    let csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+                    let interval = if csv { "its sample interval" } else { "DELTA_T" };
+                    return Err(CliError::input(format!("{name}: {interval} is {} s but {what} {dt} s", th.dt)));
                 }
             }
         }
@@ -200,6 +203,22 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
     let model = Model::from_spec(&scenario.model).map_err(|e| CliError::input(format!("{label}: {e}")))?;
     rigloop_stability::check_step(&model, scenario.dt()).map_err(|e| CliError::input(format!("{label}: {e}")))?;
     Ok(Loaded { scenario, measured, target_channels, warnings })
+}
+
+/// A scenario error about a key that a `--set` gave: the sentence says so, since the file does
+/// not hold the value at fault.
+fn blame_override(e: rigloop_scenario::scenario::ScenarioError, args: &ScenarioArgs) -> CliError {
+    use rigloop_scenario::scenario::ScenarioError;
+    if let ScenarioError::Invalid { key, .. } = &e {
+        let from_set = args.set.iter().rev().find(|s| {
+            let k = s.split('=').next().unwrap_or("").trim();
+            !k.is_empty() && (k == key || key.starts_with(&format!("{k}.")) || k.starts_with(&format!("{key}.")))
+        });
+        if let Some(set) = from_set {
+            return CliError::input(format!("{e} (set by --set {set})"));
+        }
+    }
+    CliError::input(e)
 }
 
 /// The file's channels in the model's output order (`crate::channels` says how they are

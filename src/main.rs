@@ -358,6 +358,9 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
         }
         Command::Compare { scenario, laws, keep_gains, markdown, header, durability } => {
             let laws = rigloop::compare::parse_laws(&laws)?;
+            if let Some(dir) = scenario.out.as_deref().filter(|_| !scenario.force) {
+                rigloop::outdir::require_empty("--out", dir)?;
+            }
             let (name, tol, rows) = rigloop::compare::compare(&scenario, &laws, keep_gains)?;
             if let Some(dir) = &scenario.out {
                 let p = rigloop::compare::plot(dir, &name, tol, &rows)?;

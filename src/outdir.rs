@@ -64,6 +64,28 @@ fn claim(dir: &Path) -> Result<(), CliError> {
     .map_err(|e| fail("write into it", e))
 }
 
+/// Refuses an output directory `dir` (given as option `flag`) that already holds anything: a
+/// command that writes several run directories below it (`thesis --out`) or a plot into it
+/// (`compare --out`) never mixes its files with others.
+pub fn require_empty(flag: &str, dir: &Path) -> Result<(), CliError> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(CliError::input(format!("{flag} {}: exists and is not a directory", dir.display())));
+    }
+    let found = entries(dir)?;
+    if let Some(first) = found.first() {
+        return Err(CliError::input(format!(
+            "{flag} {}: is not empty ({} entries, e.g. {}); choose a new directory",
+            dir.display(),
+            found.len(),
+            first.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+        )));
+    }
+    Ok(())
+}
+
 /// The files a run reads: its scenario file, its target file (`--target` or `target.file`).
 pub fn inputs_of<'a>(args: &'a crate::load::ScenarioArgs, scenario: &'a rigloop_scenario::Scenario) -> Vec<&'a Path> {
     [args.config.as_deref(), args.target.as_deref(), scenario.target.file.as_deref()].into_iter().flatten().collect()

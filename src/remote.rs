@@ -36,7 +36,10 @@ impl PlantSide {
                     Some(a) if !a.is_file() => {
                         return Err(CliError::input(format!("--auth {}: no such file", a.display())))
                     }
-                    Some(a) => Some(std::fs::canonicalize(a).unwrap_or_else(|_| a.to_path_buf())),
+                    Some(a) => {
+                        warn_if_readable_by_others(a);
+                        Some(std::fs::canonicalize(a).unwrap_or_else(|_| a.to_path_buf()))
+                    }
                     None => None,
                 };
                 Ok(PlantSide::Remote { rig: rig.to_string(), auth })
@@ -100,8 +103,45 @@ pub fn rig_host(listen: &str, auth: Option<&Path>) -> Result<u8, CliError> {
     let mut c = std::process::Command::new(&bin);
     c.args(["host", "--listen", listen]);
     if let Some(a) = auth {
+        warn_if_readable_by_others(a);
         c.arg("--auth").arg(a);
     }
     let e = c.exec();
     Err(CliError::runtime(format!("cannot start {}: {e}", bin.display())))
+}
+
+/// An auth file holds a password: a warning on stderr when users other than its owner may read
+/// it (group or others bits), with the command that fixes it.
+pub fn warn_if_readable_by_others(path: &Path) {
+    if let Some(mode) = readable_by_others(path) {
+        eprintln!(
+            "warning: --auth {}: holds a password but is readable by other users (mode {mode:o}); chmod 600 {}",
+            path.display(),
+            path.display()
+        );
+    }
+}
+
+/// The file's permission bits when group or others may read it.
+pub fn readable_by_others(path: &Path) -> Option<u32> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let mode = std::fs::metadata(path).ok()?.permissions().mode() & 0o777;
+    (mode & 0o044 != 0).then_some(mode)
+}
+
+#[cfg(test)]
+mod auth_mode_tests {
+    use super::readable_by_others;
+    use std::os::unix::fs::PermissionsExt as _;
+
+    #[test]
+    fn a_world_readable_auth_file_is_noticed_and_a_private_one_is_not() {
+        let p = std::env::temp_dir().join(format!("rigloop-auth-mode-{}.toml", std::process::id()));
+        std::fs::write(&p, "user = \"u\"\npassword = \"p\"\n").unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o644)).unwrap();
+        assert_eq!(readable_by_others(&p), Some(0o644));
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+        assert_eq!(readable_by_others(&p), None);
+        std::fs::remove_file(&p).unwrap();
+    }
 }

@@ -17,6 +17,12 @@ pub fn check(run_dir: &Path) -> Result<RunDir, CliError> {
     // absolute, so the resumed summary's run_dir names the directory from anywhere
     let dir = RunDir::new(std::path::absolute(run_dir).unwrap_or_else(|_| run_dir.to_path_buf()));
     let shown = run_dir.display();
+    if dir.summary_json().is_file() {
+        let status = dir.read_summary().ok().flatten().map(|s| format!(" (status {})", s.status)).unwrap_or_default();
+        return Err(CliError::input(format!(
+            "{shown}: the campaign has finished already{status}: its summary.json is written; there is nothing to resume"
+        )));
+    }
     if !dir.scenario_toml().is_file() || !dir.pipeline_dir().join("channels.json").is_file() {
         return Err(CliError::input(format!(
             "{shown}: not the run directory of an unfinished `rigloop run` (no scenario.toml or pipeline/channels.json)"

@@ -88,6 +88,9 @@ pub struct ThesisRow {
 
 /// Runs every thesis case; with `out`, each gets a run directory below it.
 pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliError> {
+    if let Some(out) = out {
+        crate::outdir::require_empty("--out", out)?;
+    }
     let mut rows = Vec::new();
     for fig in THESIS {
         let t0 = std::time::Instant::now();

@@ -542,3 +542,106 @@ fn json_promises_one_object_on_command_line_errors_too() {
     let o = output(&["solo", "--help", "--json"]);
     assert_eq!(o.status.code(), Some(0));
 }
+
+#[test]
+fn first_day_papercuts_are_gone() {
+    let d = tmp("papercuts");
+    // --set errors say the value came from --set; a top-level unknown key is named once
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--set",
+        "iteration.gain=5",
+        "--out",
+        d.join("a").to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("iteration.gain: must be in (0, 2], not 5 (set by --set iteration.gain=5)"), "{err}");
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--set",
+        "unknown.key=1",
+        "--out",
+        d.join("a").to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(err.contains(": unknown: unknown field") && !err.contains("unknown.unknown"), "{err}");
+    // thesis --out and compare --out do not write into a directory that holds something
+    let full = d.join("full");
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::write(full.join("thesis.docx"), "mine").unwrap();
+    for args in [
+        &["thesis", "--quiet", "--out", full.to_str().unwrap()][..],
+        &["compare", "--scenario", "thesis-2dof-lin", "--laws", "fixed-frf", "--out", full.to_str().unwrap()],
+    ] {
+        let o = output(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("is not empty"), "{err}");
+    }
+    assert_eq!(std::fs::read_dir(&full).unwrap().count(), 1);
+    // the compare table keeps its columns for long law names
+    let o = output(&[
+        "compare",
+        "--scenario",
+        "thesis-1dof-nl-cosine",
+        "--laws",
+        "fixed-frf,restoring-force",
+        "--set",
+        "iteration.structure=\"sdof-cubic\"",
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let lines: Vec<&str> = text.lines().skip(1).collect();
+    let col = |l: &str| {
+        l.find(|c: char| c.is_whitespace()).unwrap()
+            + l[l.find(' ').unwrap()..].find(|c: char| !c.is_whitespace()).unwrap()
+    };
+    let starts: Vec<usize> = lines.iter().map(|l| col(l)).collect();
+    assert!(starts.windows(2).all(|w| w[0] == w[1]), "the status column moves: {text}");
+    // a noise-aware law that stops at the noise floor says so
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-nl-snr30",
+        "--set",
+        "iteration.law=\"auto\"",
+        "--unset",
+        "iteration.gain",
+        "--unset",
+        "iteration.first_gain",
+        "--quiet",
+        "--out",
+        d.join("floor").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("error % [z ") && text.contains("stopped at the target's noise floor"), "{text}");
+    // resuming a finished campaign says it has finished
+    let done = d.join("done");
+    solo(&["--scenario", "thesis-2dof-lin"], &done);
+    let o = output(&["run", "--resume", done.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("has finished already (status converged)"), "{err}");
+    // --rt-priority without --rt is not silently dropped
+    let o = output(&[
+        "run",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--rt-priority",
+        "50",
+        "--json",
+        "--quiet",
+        "--out",
+        d.join("rt").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j = json(&o);
+    assert!(j["warnings"].to_string().contains("--rt-priority 50 is ignored"), "{j}");
+}

@@ -117,6 +117,12 @@ pub fn run(
     }
     launch.write(&dir)?;
     let rt_priority = (pipeline.rt || realtime.enabled).then(|| pipeline.rt_priority.unwrap_or(realtime.priority));
+    if let Some(p) = pipeline.rt_priority.filter(|_| !(pipeline.rt || realtime.enabled)) {
+        warn(
+            &mut warnings,
+            format!("--rt-priority {p} is ignored: it applies only with --rt (or realtime.enabled in the scenario)"),
+        );
+    }
     if pipeline.mode == Mode::Free && pipeline.pace != 1.0 {
         warn(&mut warnings, format!("--pace {} is ignored: it applies only with --mode paced", pipeline.pace));
     }

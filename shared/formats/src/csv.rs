@@ -139,7 +139,14 @@ pub fn parse_csv(text: &str, name: &str, dt: Option<f64>) -> Result<TimeHistory,
         }
         for (i, cell) in cells.iter().enumerate() {
             let v: f64 =
-                cell.trim().parse().map_err(|_| line_err(line, Some(i + 1), format!("{cell:?} is not a number")))?;
+                cell.trim().parse().map_err(|_| {
+                    let hint = if cell.contains(';') || cell.contains('\t') {
+                        " (the file looks separated by semicolons or tabs; rigloop reads comma-separated CSV with '.' as the decimal point)"
+                    } else {
+                        ""
+                    };
+                    line_err(line, Some(i + 1), format!("{cell:?} is not a number{hint}"))
+                })?;
             if !v.is_finite() {
                 return Err(line_err(line, Some(i + 1), format!("{cell:?} is not a finite number")));
             }

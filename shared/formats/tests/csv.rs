@@ -64,6 +64,12 @@ fn nan_and_inf_rejected_naming_line_and_column() {
 fn non_numeric_ragged_empty() {
     let e = err_text(parse_csv("a,b\n1,2\n3,x4\n", "q.csv", Some(1.0)));
     assert_eq!(e, "q.csv: line 3, column 2: \"x4\" is not a number");
+    // a semicolon-separated file is one column of text: the sentence says what to do
+    let e = err_text(parse_csv("time;a;b\n0;0;0\n0.01;1;1\n", "semi.csv", None));
+    assert!(
+        e.starts_with("semi.csv: line 2, column 1: \"0;0;0\" is not a number (the file looks separated by semicolons"),
+        "{e}"
+    );
     let e = err_text(parse_csv("a,b\n1,2\n3\n", "q.csv", Some(1.0)));
     assert_eq!(e, "q.csv: line 3: the row has 1 cells but the header has 2");
     let e = err_text(parse_csv("a,b\n1,2\n3,4,5\n", "q.csv", Some(1.0)));

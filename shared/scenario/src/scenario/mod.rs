@@ -72,7 +72,7 @@ impl Scenario {
             if let Some(field) = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next()) {
                 if key == "scenario" {
                     key = field.to_string();
-                } else if !key.ends_with(&format!(".{field}")) {
+                } else if key != field && !key.ends_with(&format!(".{field}")) {
                     key = format!("{key}.{field}");
                 }
             }
