@@ -222,3 +222,53 @@ fn run_reports_the_drive_and_marks_it_as_solo_does() {
     assert_eq!(j["warnings"], solo_j["warnings"]);
     assert_eq!(drive_status(&out).as_deref(), Some("max-iterations"));
 }
+
+#[test]
+fn a_tapered_drive_starts_and_ends_at_rest_and_loses_the_inverses_end_spike() {
+    let d = tmp("taper");
+    let plain = solo(&["--scenario", "thesis-4dof-nl"], &d.join("plain"));
+    let tapered = solo(&["--scenario", "thesis-4dof-nl", "--set", "iteration.taper_s=0.2"], &d.join("tapered"));
+    // the untapered drive ends with a spike several times the true force's peak
+    let ratio = |j: &serde_json::Value| -> f64 {
+        j["drive_peak_ratio"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).fold(0.0, f64::max)
+    };
+    assert!(ratio(&plain) > 2.0, "{plain}");
+    assert!(ratio(&tapered) < 1.1, "the taper left a spike: {tapered}");
+    // ... and the tapered one is nearer the true force, although its response error is larger
+    let force = |j: &serde_json::Value| -> f64 {
+        j["force_error_pct"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).fold(0.0, f64::max)
+    };
+    assert!(force(&tapered) < force(&plain), "plain {plain}\ntapered {tapered}");
+    // every input starts and ends at exactly zero, and is faded over 0.2 s = 20 samples
+    let drv = read_rpc3(&d.join("tapered/drive.drv")).unwrap();
+    for ch in &drv.data {
+        let n = ch.len();
+        assert_eq!((ch[0], ch[n - 1]), (0.0, 0.0));
+        assert!(ch[1].abs() < ch[..40].iter().fold(0.0_f64, |m, x| m.max(x.abs())), "no fade-in");
+    }
+    // the weights: 0 at the ends, 1 in the middle, symmetric, rising
+    let w = rigloop_estimator::taper_weights(100, 0.01, 0.2);
+    assert_eq!((w[0], w[99], w[20], w[50], w[79]), (0.0, 0.0, 1.0, 1.0, 1.0));
+    assert!(w[..20].windows(2).all(|p| p[0] < p[1]) && (0..100).all(|i| w[i] == w[99 - i]));
+    // periodic cycles have no ends, and a taper longer than half the cycle does not fit
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-1dof-lin-cosine",
+        "--set",
+        "iteration.taper_s=0.2",
+        "--out",
+        d.join("p").to_str().unwrap(),
+    ]);
+    expect_bad(&o, &["iteration.taper_s", "transient cycles only"]);
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-4dof-nl",
+        "--set",
+        "iteration.taper_s=1e6",
+        "--out",
+        d.join("q").to_str().unwrap(),
+    ]);
+    expect_bad(&o, &["iteration.taper_s", "does not fit"]);
+}

@@ -271,6 +271,22 @@ pub struct Campaign<'s> {
     accepted: bool,
     /// The drive the first cycle plays instead of the first correction (`--from`).
     start_drive: Option<Vec<f64>>,
+    /// Per-sample weights every drive cycle is multiplied by before it is played
+    /// (`iteration.taper_s`).
+    taper: Option<Vec<f64>>,
+}
+
+/// The weights of `iteration.taper_s` for a cycle of `n` samples every `dt` s: a half-cosine
+/// from 0 to 1 over the first `taper_s` seconds, its mirror over the last, 1 between.
+pub fn taper_weights(n: usize, dt: f64, taper_s: f64) -> Vec<f64> {
+    let m = ((taper_s / dt).round() as usize).min(n / 2);
+    let mut w = vec![1.0; n];
+    for i in 0..m {
+        let x = 0.5 * (1.0 - (std::f64::consts::PI * i as f64 / m as f64).cos());
+        w[i] = x;
+        w[n - 1 - i] = x;
+    }
+    w
 }
 
 /// What a campaign may start from instead of nothing (`--from RUN_DIR`).
@@ -333,6 +349,7 @@ impl<'s> Campaign<'s> {
             acceptance_problem,
             accepted: false,
             start_drive: None,
+            taper: scn.iteration.taper_s.map(|t| taper_weights(n, setup.dt, t)),
         }
     }
 
@@ -399,6 +416,7 @@ impl<'s> Campaign<'s> {
                         &self.step,
                         self.gain,
                         limit,
+                        self.taper.as_deref(),
                         self.setup.n_in,
                         &mut self.candidate,
                     ) {
@@ -767,13 +785,15 @@ pub fn run_campaign(
     Ok(campaign.finish())
 }
 
-/// Writes `drive + g * step` into `out` for the first `g` in gain, gain/2, gain/4, gain/8 that
-/// respects the limit; when none does, the worst sample of the gain/8 candidate.
+/// Writes `drive + g * step` (times the `taper` weights, per sample) into `out` for the first
+/// `g` in gain, gain/2, gain/4, gain/8 that respects the limit; when none does, the worst sample
+/// of the gain/8 candidate.
 fn limited_candidate(
     drive: &[f64],
     step: &[f64],
     gain: f64,
     limit: Option<&[f64]>,
+    taper: Option<&[f64]>,
     n_in: usize,
     out: &mut [f64],
 ) -> Result<f64, DriveAbort> {
@@ -782,6 +802,11 @@ fn limited_candidate(
     for _ in 0..4 {
         for ((o, d), s) in out.iter_mut().zip(drive).zip(step) {
             *o = d + g * s;
+        }
+        if let Some(w) = taper {
+            for (frame, w) in out.chunks_exact_mut(n_in).zip(w) {
+                frame.iter_mut().for_each(|x| *x *= w);
+            }
         }
         worst = limit.and_then(|l| limit_excess(out, l, n_in)).map(|a| DriveAbort { gain: g, ..a });
         if worst.is_none() {

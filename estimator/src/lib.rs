@@ -21,8 +21,8 @@ pub mod signals;
 pub mod spectrum;
 
 pub use campaign::{
-    run_campaign, stagnated, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance, IterationRecord,
-    NoObserver, Observer, Play, Stagnation, Start, StartError, Status,
+    run_campaign, stagnated, taper_weights, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance,
+    IterationRecord, NoObserver, Observer, Play, Stagnation, Start, StartError, Status,
 };
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;

@@ -48,6 +48,7 @@ pub const KEYS: &[&str] = &[
     "iteration.stagnation_cycles",
     "iteration.stagnation_margin_pct",
     "iteration.channel_tolerance_pct",
+    "iteration.taper_s",
     "acceptance",
     "acceptance.stop",
     "acceptance.slopes",

@@ -422,6 +422,11 @@ pub struct IterationSpec {
     /// `tolerance_pct`). `None`: `tolerance_pct` and `criterion` decide.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub channel_tolerance_pct: Option<Vec<f64>>,
+    /// Transient cycles: every drive played is faded in over its first and out over its last
+    /// `taper_s` seconds (a half-cosine), so the rig starts and ends at rest instead of being
+    /// kicked by the inverse's end spikes. `None`: played as computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub taper_s: Option<f64>,
 }
 
 /// The default `iteration.stagnation_margin_pct`, percent.
@@ -569,6 +574,7 @@ impl Default for IterationSpec {
             stagnation_cycles: None,
             stagnation_margin_pct: None,
             channel_tolerance_pct: None,
+            taper_s: None,
         }
     }
 }

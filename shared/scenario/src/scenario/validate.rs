@@ -237,6 +237,24 @@ fn iteration(s: &Scenario, bad: &Bad<'_>) -> Result<(), ScenarioError> {
             return bad("iteration.channel_tolerance_pct", format!("entries must be positive percentages, not {x}"));
         }
     }
+    if let Some(t) = it.taper_s {
+        let cycle_s = s.samples() as f64 * s.dt();
+        if !(t.is_finite() && t > 0.0) {
+            return bad("iteration.taper_s", format!("must be a positive number of seconds, not {t}"));
+        }
+        if 2.0 * t > cycle_s {
+            return bad(
+                "iteration.taper_s",
+                format!("{t} s at both ends does not fit in the {cycle_s} s cycle (at most half of it)"),
+            );
+        }
+        if s.cycle == super::CycleKind::Periodic {
+            return bad(
+                "iteration.taper_s",
+                "applies to transient cycles only: a periodic cycle is played back to back, it has no ends".into(),
+            );
+        }
+    }
     if let Some(n) = it.stagnation_cycles {
         if !(2..=100_000).contains(&n) {
             return bad("iteration.stagnation_cycles", format!("must be between 2 and 100000 cycles, not {n}"));
