@@ -406,3 +406,12 @@ fn a_killed_rig_host_ends_the_run_with_exit_3_and_resume_finishes_it() {
     assert_eq!(leftovers(id2, root.path()), Vec::<String>::new());
     host.stop();
 }
+
+#[test]
+fn rig_host_errors_speak_as_rigloop() {
+    let o =
+        Command::new(rigloop_with(&["rigloop-bridge"])).args(["rig-host", "--listen", "tcp/bogus"]).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("rigloop: ") && err.contains("tcp/bogus"), "{err}");
+}

@@ -84,10 +84,12 @@ fn main() -> ExitCode {
         }
         other => Err(RemoteError::Usage(format!("unknown command {other:?}; {USAGE}"))),
     };
+    // `rigloop rig-host` replaces itself with `rigloop-bridge host`: its user typed `rigloop`
+    let name = if command == "host" { "rigloop" } else { "rigloop-bridge" };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("rigloop-bridge: {e}");
+            eprintln!("{name}: {e}");
             ExitCode::from(e.exit_code())
         }
     }
