@@ -125,7 +125,11 @@ pub fn summary_text(s: &Summary) -> String {
     if let Some(a) = &s.abort {
         out += &format!(
             "  aborted by the drive limit: input '{}' would reach {} at sample {} (limit {}) even at gain {}\n",
-            a.input, a.peak, a.sample, a.limit, a.gain
+            a.input,
+            rigloop_rundir::summary::significant(a.peak),
+            a.sample,
+            a.limit,
+            rigloop_rundir::summary::significant(a.gain)
         );
     }
     if let Some(c) = &s.clean_error_pct {
@@ -156,7 +160,8 @@ pub fn summary_text(s: &Summary) -> String {
         }
     }
     for d in &s.drive {
-        let limit = d.limit.map(|l| format!(" (limit {l} {})", d.unit)).unwrap_or_default();
+        let clipped = d.clipped.map(|c| format!(", {c} samples clipped")).unwrap_or_default();
+        let limit = d.limit.map(|l| format!(" (limit {l} {}{clipped})", d.unit)).unwrap_or_default();
         let (peak, rms) = (rigloop_rundir::summary::significant(d.peak), rigloop_rundir::summary::significant(d.rms));
         out += &format!("  drive '{}': peak {peak} {}, rms {rms} {}{limit}\n", d.name, d.unit, d.unit);
     }

@@ -272,3 +272,55 @@ fn a_tapered_drive_starts_and_ends_at_rest_and_loses_the_inverses_end_spike() {
     ]);
     expect_bad(&o, &["iteration.taper_s", "does not fit"]);
 }
+
+#[test]
+fn clipping_to_the_drive_limit_goes_on_where_reducing_the_gain_aborts() {
+    let d = tmp("clip");
+    let limit = ["--scenario", "thesis-4dof-nl", "--set", "iteration.drive_limit=[20000.0, 20000.0]"];
+    let reduced = solo(&limit, &d.join("reduce"));
+    assert_eq!(reduced["status"], "aborted", "{reduced}");
+    let mut args = limit.to_vec();
+    args.extend(["--set", "iteration.limit_action=\"clip\""]);
+    let clipped = solo(&args, &d.join("clip"));
+    assert_ne!(clipped["status"], "aborted", "{clipped}");
+    assert!(clipped["abort"].is_null());
+    // the drive never leaves the limit, and the summary counts what sits at it
+    let drv = read_rpc3(&d.join("clip/drive.drv")).unwrap();
+    for ch in &drv.data {
+        assert!(ch.iter().all(|x| x.abs() <= 20000.0 * (1.0 + 1e-6)), "a sample beyond the limit");
+    }
+    for entry in clipped["drive"].as_array().unwrap() {
+        assert_eq!(entry["limit"], 20000.0);
+        assert!(entry["clipped"].is_u64(), "{entry}");
+    }
+    // the key needs a limit, and names its values
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-4dof-nl",
+        "--set",
+        "iteration.limit_action=\"clip\"",
+        "--out",
+        d.join("x").to_str().unwrap(),
+    ]);
+    expect_bad(&o, &["iteration.limit_action", "drive_limit"]);
+    let mut bad = limit.to_vec();
+    bad.extend(["--set", "iteration.limit_action=\"chop\"", "--out"]);
+    let y = d.join("y");
+    bad.push(y.to_str().unwrap());
+    let mut a = vec!["solo"];
+    a.extend(bad);
+    expect_bad(&output(&a), &["iteration.limit_action"]);
+    // a limit the identification breaks is refused with readable numbers
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-lin",
+        "--set",
+        "iteration.drive_limit=[1.0]",
+        "--out",
+        d.join("z").to_str().unwrap(),
+    ]);
+    let err = expect_bad(&o, &["iteration.drive_limit"]);
+    assert!(err.contains("driven to 1050 at"), "{err}");
+}

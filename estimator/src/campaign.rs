@@ -18,7 +18,7 @@ use crate::metrics::{channel_errors_pct, criterion_error, united_error_pct};
 use crate::setup::{limit_excess, CampaignSetup, DriveAbort, Truths};
 use crate::spectrum::{CycleFft, FftPlanner};
 use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
-use rigloop_scenario::scenario::{Criterion, LawKind};
+use rigloop_scenario::scenario::{Criterion, LawKind, LimitAction};
 
 /// How a campaign ended (contract spelling via [`Status::as_str`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -411,11 +411,13 @@ impl<'s> Campaign<'s> {
             Stage::Iterate => {
                 if self.pending.is_none() {
                     let limit = self.setup.drive_limit.as_deref();
+                    let clip = self.setup.scenario.iteration.limit_action == Some(LimitAction::Clip);
                     let used = match limited_candidate(
                         &self.drive,
                         &self.step,
                         self.gain,
                         limit,
+                        clip,
                         self.taper.as_deref(),
                         self.setup.n_in,
                         &mut self.candidate,
@@ -788,11 +790,14 @@ pub fn run_campaign(
 /// Writes `drive + g * step` (times the `taper` weights, per sample) into `out` for the first
 /// `g` in gain, gain/2, gain/4, gain/8 that respects the limit; when none does, the worst sample
 /// of the gain/8 candidate.
+/// With `clip`, the full-gain candidate's samples beyond the limit are clipped to it instead.
+#[allow(clippy::too_many_arguments)]
 fn limited_candidate(
     drive: &[f64],
     step: &[f64],
     gain: f64,
     limit: Option<&[f64]>,
+    clip: bool,
     taper: Option<&[f64]>,
     n_in: usize,
     out: &mut [f64],
@@ -807,6 +812,14 @@ fn limited_candidate(
             for (frame, w) in out.chunks_exact_mut(n_in).zip(w) {
                 frame.iter_mut().for_each(|x| *x *= w);
             }
+        }
+        if let (true, Some(l)) = (clip, limit) {
+            for frame in out.chunks_exact_mut(n_in) {
+                for (x, l) in frame.iter_mut().zip(l) {
+                    *x = x.clamp(-l, *l);
+                }
+            }
+            return Ok(g);
         }
         worst = limit.and_then(|l| limit_excess(out, l, n_in)).map(|a| DriveAbort { gain: g, ..a });
         if worst.is_none() {

@@ -10,6 +10,7 @@ use rigloop_rundir::acceptance::{
 };
 use rigloop_rundir::summary::{AbortSummary, DriveChannelSummary, HistoryEntry, Summary, SCHEMA, VERSION};
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
+use rigloop_scenario::scenario::LimitAction;
 
 /// `frf` as the run directory writes it, channels named by `outputs` and `inputs`: a view of
 /// its own storage, nothing copied.
@@ -155,7 +156,13 @@ pub fn drive_summary(setup: &CampaignSetup, result: &CampaignResult, channels: &
             let name = label.map_or_else(|| setup.inputs.get(c).cloned().unwrap_or_default(), |l| l.name.clone());
             let unit = label.map_or("", |l| l.unit.as_str());
             let limit = setup.drive_limit.as_ref().and_then(|l| l.get(c).copied());
-            DriveChannelSummary::of(&result.final_drive, setup.n_in, c, &name, unit, limit)
+            let mut d = DriveChannelSummary::of(&result.final_drive, setup.n_in, c, &name, unit, limit);
+            if let (Some(l), Some(LimitAction::Clip)) = (limit, setup.scenario.iteration.limit_action) {
+                // the final drive's samples held at the limit: those the clip cut
+                let at = result.final_drive.iter().skip(c).step_by(setup.n_in).filter(|x| x.abs() >= l).count();
+                d.clipped = Some(at as u64);
+            }
+            d
         })
         .collect()
 }
@@ -178,6 +185,18 @@ pub fn drive_warnings(setup: &CampaignSetup, result: &CampaignResult, drive: &[D
                 d.name
             ));
         }
+    }
+    let clipped: u64 = drive.iter().filter_map(|d| d.clipped).sum();
+    if clipped > 0 {
+        let per: Vec<String> = drive
+            .iter()
+            .filter(|d| d.clipped.unwrap_or(0) > 0)
+            .map(|d| format!("'{}' {}", d.name, d.clipped.unwrap_or(0)))
+            .collect();
+        warnings.push(format!(
+            "{clipped} samples of the final drive are clipped to iteration.drive_limit ({}): the rig is asked for less than the correction wanted there",
+            per.join(", ")
+        ));
     }
     if result.status != Status::Converged {
         warnings.push(format!(

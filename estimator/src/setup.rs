@@ -242,7 +242,12 @@ fn check_identification_limit(
                 "iteration.drive_limit",
                 format!(
                     "input '{}' would be driven to {} at sample {} by identification play {} (identification.amplitude = {}), over its drive limit {}; nothing was played: lower identification.amplitude or raise the limit",
-                    inputs[a.input], a.peak, a.sample, index + 1, id.amplitude, a.limit
+                    inputs[a.input],
+                    rigloop_rundir::summary::significant(a.peak),
+                    a.sample,
+                    index + 1,
+                    id.amplitude,
+                    a.limit
                 ),
             ));
         }

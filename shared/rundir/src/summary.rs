@@ -143,6 +143,9 @@ pub struct DriveChannelSummary {
     /// The input's `iteration.drive_limit`, when the scenario sets one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit: Option<f64>,
+    /// Samples of the drive held at the limit (`iteration.limit_action = "clip"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clipped: Option<u64>,
 }
 
 impl DriveChannelSummary {
@@ -156,7 +159,7 @@ impl DriveChannelSummary {
             n += 1;
         }
         let rms = if n == 0 { 0.0 } else { (sq / n as f64).sqrt() };
-        DriveChannelSummary { name: name.to_string(), unit: unit.to_string(), peak, rms, limit }
+        DriveChannelSummary { name: name.to_string(), unit: unit.to_string(), peak, rms, limit, clipped: None }
     }
 }
 

@@ -49,6 +49,7 @@ pub const KEYS: &[&str] = &[
     "iteration.stagnation_margin_pct",
     "iteration.channel_tolerance_pct",
     "iteration.taper_s",
+    "iteration.limit_action",
     "acceptance",
     "acceptance.stop",
     "acceptance.slopes",

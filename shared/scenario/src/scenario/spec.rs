@@ -321,6 +321,18 @@ fn default_periods() -> u32 {
     2
 }
 
+/// What a drive cycle over `iteration.drive_limit` becomes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LimitAction {
+    /// The step's gain is halved (up to three times) until the drive fits; when it never does,
+    /// the campaign aborts.
+    #[default]
+    ReduceGain,
+    /// Every sample beyond the limit is clipped to it (counted in the summary); never aborts.
+    Clip,
+}
+
 /// Convergence criterion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -427,6 +439,9 @@ pub struct IterationSpec {
     /// kicked by the inverse's end spikes. `None`: played as computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub taper_s: Option<f64>,
+    /// What a drive cycle over `drive_limit` becomes (`reduce-gain` when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_action: Option<LimitAction>,
 }
 
 /// The default `iteration.stagnation_margin_pct`, percent.
@@ -575,6 +590,7 @@ impl Default for IterationSpec {
             stagnation_margin_pct: None,
             channel_tolerance_pct: None,
             taper_s: None,
+            limit_action: None,
         }
     }
 }

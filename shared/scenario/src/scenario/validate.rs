@@ -237,6 +237,9 @@ fn iteration(s: &Scenario, bad: &Bad<'_>) -> Result<(), ScenarioError> {
             return bad("iteration.channel_tolerance_pct", format!("entries must be positive percentages, not {x}"));
         }
     }
+    if it.limit_action.is_some() && it.drive_limit.is_none() {
+        return bad("iteration.limit_action", "applies only with iteration.drive_limit".into());
+    }
     if let Some(t) = it.taper_s {
         let cycle_s = s.samples() as f64 * s.dt();
         if !(t.is_finite() && t > 0.0) {
