@@ -101,6 +101,31 @@ pub fn check_unit(
     )))
 }
 
+/// Samples `range` of a file's columns `order` (one column per rig channel, in the rig's order),
+/// interleaved as the campaign holds them; a non-finite sample is refused naming the file, the
+/// column and the sample.
+pub fn interleave(
+    th: &rigloop_formats::TimeHistory,
+    order: &[usize],
+    range: std::ops::Range<usize>,
+    file: &str,
+) -> Result<Vec<f64>, MappingError> {
+    let mut out = Vec::with_capacity(range.len() * order.len());
+    for i in range {
+        for &c in order {
+            let v = th.data[c][i];
+            if !v.is_finite() {
+                return Err(MappingError(format!(
+                    "{file}: channel '{}' sample {i} is not a finite number",
+                    th.channels[c].name
+                )));
+            }
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

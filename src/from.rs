@@ -75,19 +75,7 @@ pub fn load_start(args: &FromArgs, setup: &CampaignSetup, channels: &Channels) -
         let inputs: Vec<&str> = channels.inputs.iter().map(|c| c.name.as_str()).collect();
         let columns: Vec<&str> = th.channels.iter().map(|c| c.name.as_str()).collect();
         let (order, _) = crate::channels::map_channels(&inputs, &columns, &name).map_err(CliError::input)?;
-        let mut values = Vec::with_capacity(setup.n * order.len());
-        for i in 0..setup.n {
-            for &c in &order {
-                let v = th.data[c][i];
-                if !v.is_finite() {
-                    return Err(CliError::input(format!(
-                        "{name}: channel '{}' sample {i} is not a finite number",
-                        th.channels[c].name
-                    )));
-                }
-                values.push(v);
-            }
-        }
+        let values = crate::channels::interleave(&th, &order, 0..setup.n, &name).map_err(CliError::input)?;
         start.drive = Some(values);
     }
     Ok(start)

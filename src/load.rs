@@ -236,18 +236,6 @@ fn match_channels(
         crate::channels::check_unit(file, &th.channels[c], &model.outputs[o].name, &model.outputs[o].unit)
             .map_err(CliError::input)?;
     }
-    let mut out = Vec::with_capacity(samples * names.len());
-    for i in 0..samples {
-        for &c in &order {
-            let v = th.data[c][i];
-            if !v.is_finite() {
-                return Err(CliError::input(format!(
-                    "{file}: channel '{}' sample {i} is not a finite number",
-                    th.channels[c].name
-                )));
-            }
-            out.push(v);
-        }
-    }
+    let out = crate::channels::interleave(th, &order, 0..samples, file).map_err(CliError::input)?;
     Ok((out, map))
 }

@@ -405,19 +405,7 @@ fn read_response(
             )))
         }
     };
-    let mut out = Vec::with_capacity(measured * order.len());
-    for i in skip..skip + measured {
-        for &c in &order {
-            let v = th.data[c][i];
-            if !v.is_finite() {
-                return Err(CliError::input(format!(
-                    "{shown}: channel '{}' sample {i} is not a finite number",
-                    th.channels[c].name
-                )));
-            }
-            out.push(v);
-        }
-    }
+    let out = crate::channels::interleave(&th, &order, skip..skip + measured, &shown).map_err(CliError::input)?;
     Ok(out)
 }
 

@@ -75,19 +75,7 @@ pub fn play(args: &PlayArgs) -> Result<u8, CliError> {
         crate::channels::check_unit(&shown, &th.channels[c], &model.inputs[i].name, "N").map_err(CliError::input)?;
     }
     let samples = th.samples();
-    let mut drive = Vec::with_capacity(samples * order.len());
-    for i in 0..samples {
-        for &c in &order {
-            let v = th.data[c][i];
-            if !v.is_finite() {
-                return Err(CliError::input(format!(
-                    "{shown}: channel '{}' sample {i} is not a finite number",
-                    th.channels[c].name
-                )));
-            }
-            drive.push(v);
-        }
-    }
+    let drive = crate::channels::interleave(&th, &order, 0..samples, &shown).map_err(CliError::input)?;
     let mut rig = SimulatedRig::new(Simulator::new(&model, dt), None);
     rig.begin(&PlayRequest { phase: Phase::Iteration, cycle: 0, lead_in: 0, measured: 1 });
     let mut response = vec![0.0; samples * model.n_outputs()];
