@@ -274,6 +274,48 @@ pub struct Campaign<'s> {
     /// Per-sample weights every drive cycle is multiplied by before it is played
     /// (`iteration.taper_s`).
     taper: Option<Vec<f64>>,
+    /// `iteration.channel_weights` as the law sees them.
+    weighting: Option<Weighting>,
+}
+
+/// `iteration.channel_weights` as the law and the united error see them: every output scaled by
+/// the square root of its weight, so that the law's least-squares inverse and the united error
+/// are the weighted ones, whatever the law.
+struct Weighting {
+    /// `sqrt(weight)` per output.
+    scale: Vec<f64>,
+    /// The target, scaled.
+    target: Vec<f64>,
+    /// The last response, scaled (filled per cycle).
+    response: Vec<f64>,
+}
+
+impl Weighting {
+    fn new(weights: &[f64], target: &[f64]) -> Weighting {
+        let scale: Vec<f64> = weights.iter().map(|w| w.sqrt()).collect();
+        let mut t = target.to_vec();
+        scale_outputs(&mut t, &scale);
+        Weighting { response: vec![0.0; t.len()], target: t, scale }
+    }
+
+    /// The weighted copy of `frf`: each output's row scaled.
+    fn frf(&self, frf: &FrfMatrix) -> FrfMatrix {
+        let mut w = frf.clone();
+        let (n_out, n_in) = (frf.n_out, frf.n_in);
+        for (idx, h) in w.h.iter_mut().enumerate() {
+            *h *= self.scale[(idx / n_in) % n_out];
+        }
+        w
+    }
+}
+
+/// Multiplies each output of `x` (outputs interleaved) by its `scale`.
+fn scale_outputs(x: &mut [f64], scale: &[f64]) {
+    for frame in x.chunks_exact_mut(scale.len()) {
+        for (v, s) in frame.iter_mut().zip(scale) {
+            *v *= s;
+        }
+    }
 }
 
 /// The weights of `iteration.taper_s` for a cycle of `n` samples every `dt` s: a half-cosine
@@ -350,6 +392,7 @@ impl<'s> Campaign<'s> {
             accepted: false,
             start_drive: None,
             taper: scn.iteration.taper_s.map(|t| taper_weights(n, setup.dt, t)),
+            weighting: scn.iteration.channel_weights.as_ref().map(|w| Weighting::new(w, &setup.target.values)),
         }
     }
 
@@ -485,9 +528,11 @@ impl<'s> Campaign<'s> {
     /// From an FRF to the first drive cycle: the law is built (and shown the identification
     /// plays), and the first step computed, or the start drive taken as the first cycle's drive.
     fn begin_iteration(&mut self, frf: FrfMatrix) {
-        let mut law = self.planner.plan(&frf, self.setup.scenario.cycle, &mut self.fft_planner);
-        law.prepare(&self.setup.target.values);
-        for (drive, response) in std::mem::take(&mut self.ident_plays) {
+        let mut law = self.plan_law(&frf);
+        for (drive, mut response) in std::mem::take(&mut self.ident_plays) {
+            if let Some(w) = &self.weighting {
+                scale_outputs(&mut response, &w.scale);
+            }
             law.observe_identification(&drive, &response);
         }
         self.frf = Some(frf);
@@ -500,13 +545,32 @@ impl<'s> Campaign<'s> {
             }
             None => {
                 let t0 = std::time::Instant::now();
-                let first = PlayedCycle { target: &self.setup.target.values, drive: &self.drive, response: None };
+                let target = self.weighting.as_ref().map_or(self.setup.target.values.as_slice(), |w| &w.target);
+                let first = PlayedCycle { target, drive: &self.drive, response: None };
                 law.step(&first, &mut self.step);
                 self.correction_ns = t0.elapsed().as_nanos() as u64;
             }
         }
         self.law = Some(law);
         self.stage = Stage::Iterate;
+    }
+
+    /// The law for `frf`, planned and shown the target (both weighted when the scenario weighs
+    /// its channels).
+    pub(crate) fn plan_law(&mut self, frf: &FrfMatrix) -> Box<dyn CorrectionLaw> {
+        let cycle = self.setup.scenario.cycle;
+        match &self.weighting {
+            Some(w) => {
+                let mut law = self.planner.plan(&w.frf(frf), cycle, &mut self.fft_planner);
+                law.prepare(&w.target);
+                law
+            }
+            None => {
+                let mut law = self.planner.plan(frf, cycle, &mut self.fft_planner);
+                law.prepare(&self.setup.target.values);
+                law
+            }
+        }
     }
 
     /// A campaign on `setup` that starts from what an earlier campaign on the same rig and
@@ -569,7 +633,15 @@ impl<'s> Campaign<'s> {
         let n_out = setup.n_out;
         let finite = !diverged && self.response.iter().all(|x| x.is_finite());
         let (errors, united) = if finite {
-            (channel_errors_pct(target, &self.response, n_out), united_error_pct(target, &self.response))
+            let united = match self.weighting.as_mut() {
+                Some(w) => {
+                    w.response.copy_from_slice(&self.response);
+                    scale_outputs(&mut w.response, &w.scale);
+                    united_error_pct(&w.target, &w.response)
+                }
+                None => united_error_pct(target, &self.response),
+            };
+            (channel_errors_pct(target, &self.response, n_out), united)
         } else {
             (vec![f64::NAN; n_out], f64::NAN)
         };
@@ -670,7 +742,10 @@ impl<'s> Campaign<'s> {
             Some(s) => self.stage = Stage::Done(s),
             None => {
                 let t0 = std::time::Instant::now();
-                let cycle = PlayedCycle { target, drive: &self.drive, response: Some(&self.response) };
+                let cycle = match &self.weighting {
+                    Some(w) => PlayedCycle { target: &w.target, drive: &self.drive, response: Some(&w.response) },
+                    None => PlayedCycle { target, drive: &self.drive, response: Some(&self.response) },
+                };
                 self.law.as_mut().expect("iteration has a law").step(&cycle, &mut self.step);
                 self.correction_ns = t0.elapsed().as_nanos() as u64;
                 self.gain = it.gain;
@@ -699,7 +774,14 @@ impl<'s> Campaign<'s> {
             .unwrap_or_else(|| H1Accumulator::new(&self.plan, setup.n_out, &mut fft_planner).finish(&self.plan));
         let target = &setup.target.values;
         let error_pct = channel_errors_pct(target, &final_response, setup.n_out);
-        let united = united_error_pct(target, &final_response);
+        let united = match &self.weighting {
+            Some(w) => {
+                let mut r = final_response.clone();
+                scale_outputs(&mut r, &w.scale);
+                united_error_pct(&w.target, &r)
+            }
+            None => united_error_pct(target, &final_response),
+        };
         let noise_floor_pct = self.law.as_ref().and_then(|l| l.noise_floor_pct().map(<[f64]>::to_vec));
         let acceptance_problem = self.acceptance_problem;
         let it = &setup.scenario.iteration;

@@ -138,6 +138,12 @@ impl CampaignSetup {
                 format!("has {} entries for {n_out} outputs (give one tolerance per output)", t.len()),
             ));
         }
+        if let Some(w) = scenario.iteration.channel_weights.as_ref().filter(|w| w.len() != n_out) {
+            return Err(invalid(
+                "iteration.channel_weights",
+                format!("has {} entries for {n_out} outputs (give one weight per output)", w.len()),
+            ));
+        }
         if let Some(limit) = &drive_limit {
             check_identification_limit(scenario, &inputs, limit, n, dt)?;
         }

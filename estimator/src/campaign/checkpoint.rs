@@ -334,8 +334,7 @@ impl<'s> Campaign<'s> {
         if r.at != body.len() {
             return Err(CheckpointError(format!("{} unexpected bytes at the end", body.len() - r.at)));
         }
-        let mut law = c.planner.plan(&frf, c.setup.scenario.cycle, &mut c.fft_planner);
-        law.prepare(&c.setup.target.values);
+        let mut law = c.plan_law(&frf);
         law.restore_state(law_state).map_err(|e| CheckpointError(e.to_string()))?;
         c.law = Some(law);
         c.frf = Some(frf);

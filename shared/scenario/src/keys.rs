@@ -50,6 +50,7 @@ pub const KEYS: &[&str] = &[
     "iteration.channel_tolerance_pct",
     "iteration.taper_s",
     "iteration.limit_action",
+    "iteration.channel_weights",
     "acceptance",
     "acceptance.stop",
     "acceptance.slopes",

@@ -87,6 +87,7 @@ fn the_unset_key_list_is_the_schema() {
             Override::parse_set("iteration.channel_tolerance_pct=[1.0, 2.0]").unwrap(),
             Override::parse_set("iteration.taper_s=0.1").unwrap(),
             Override::parse_set("iteration.limit_action=\"clip\"").unwrap(),
+            Override::parse_set("iteration.channel_weights=[1.0, 2.0]").unwrap(),
             Override::parse_set("target.file=\"x.rsp\"").unwrap(),
             Override::parse_set("model.params.ks=1.0").unwrap(),
             Override::parse_set("acceptance.stop=true").unwrap(),

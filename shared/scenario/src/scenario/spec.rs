@@ -439,6 +439,11 @@ pub struct IterationSpec {
     /// kicked by the inverse's end spikes. `None`: played as computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub taper_s: Option<f64>,
+    /// A weight per output channel, in model output order: the correction solves the weighted
+    /// least-squares problem (a heavier channel is matched more closely where the rig cannot
+    /// match all) and the united error is weighted alike. `None`: every channel weighs 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel_weights: Option<Vec<f64>>,
     /// What a drive cycle over `drive_limit` becomes (`reduce-gain` when absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit_action: Option<LimitAction>,
@@ -591,6 +596,7 @@ impl Default for IterationSpec {
             channel_tolerance_pct: None,
             taper_s: None,
             limit_action: None,
+            channel_weights: None,
         }
     }
 }

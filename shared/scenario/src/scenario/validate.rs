@@ -237,6 +237,14 @@ fn iteration(s: &Scenario, bad: &Bad<'_>) -> Result<(), ScenarioError> {
             return bad("iteration.channel_tolerance_pct", format!("entries must be positive percentages, not {x}"));
         }
     }
+    if let Some(w) = &it.channel_weights {
+        if w.is_empty() {
+            return bad("iteration.channel_weights", "needs one weight per output, not an empty list".into());
+        }
+        if let Some(x) = w.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return bad("iteration.channel_weights", format!("entries must be positive numbers, not {x}"));
+        }
+    }
     if it.limit_action.is_some() && it.drive_limit.is_none() {
         return bad("iteration.limit_action", "applies only with iteration.drive_limit".into());
     }
