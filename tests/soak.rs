@@ -120,9 +120,13 @@ fn short_soak_passes_and_reports_every_field() {
     assert_eq!(r["scenarios"], serde_json::json!(["thesis-2dof-nl"]));
     assert_eq!(r["reference_digests"]["thesis-2dof-nl"].as_str().map(str::len), Some(64));
     assert!(r["drive_latency"]["count"].as_u64().unwrap() > 0, "{r}");
-    // the soak and, with 100 ms samples over two campaigns, at least one campaign's processes were sampled
+    // the soak itself is sampled; the campaigns' processes only when a 100 ms sample falls
+    // within their life (two campaigns of this case can end in 0.2 s), and then with a peak
     assert!(r["peak_rss_kib"]["soak"].as_u64().unwrap() > 0, "{r}");
-    assert!(r["peak_rss_kib"].as_object().unwrap().keys().any(|k| k.starts_with("rigloop-")), "{r}");
+    for (process, peak) in r["peak_rss_kib"].as_object().unwrap() {
+        assert!(peak.is_u64(), "{process}: {r}");
+        assert!(r["rss_samples"][process].as_u64().unwrap_or(0) > 0, "{process} has a peak but no sample: {r}");
+    }
     let samples = std::fs::read_to_string(dir.join("soak.csv")).unwrap();
     assert!(samples.starts_with("t_s,campaign,process,pid,rss_kib,hwm_kib,open_files\n"));
     assert!(samples.lines().any(|l| l.contains(",soak,")));
