@@ -466,17 +466,7 @@ fn identify(dir: &Path, responses: &[PathBuf]) -> Result<serde_json::Value, CliE
     };
     let mut campaign = Campaign::starting_from(setup, planner(setup), begin).map_err(CliError::input)?;
     for (file, expected) in responses.iter().zip(&state.identification) {
-        let measured = read_response(file, expected, setup, &loaded.channels)?;
-        let play = campaign.next_play().ok_or_else(|| CliError::runtime("identification ended early"))?;
-        if drive_digest(play.drive) != expected.digest {
-            return Err(CliError::input(format!(
-                "{}: {} is not the drive this campaign computes (was the directory's scenario changed?)",
-                dir.display(),
-                expected.file
-            )));
-        }
-        play.response.copy_from_slice(&measured);
-        campaign.complete(Ok(())).map_err(CliError::runtime)?;
+        take_play(&mut campaign, setup, file, expected, dir, &loaded.channels)?;
     }
     let frf = campaign.frf().ok_or_else(|| CliError::runtime("identification did not end"))?;
     // the FRF and its coherence, for the lab's records
@@ -503,6 +493,29 @@ fn identify(dir: &Path, responses: &[PathBuf]) -> Result<serde_json::Value, CliE
     });
     advance(&run, &mut state, campaign, &loaded, Some(taken), &mut report)?;
     Ok(report)
+}
+
+/// Gives the campaign the recording `file` of the play `expected` names: the recording checked,
+/// the campaign's own next drive checked to be the file's (by digest), then the play completed.
+fn take_play(
+    campaign: &mut Campaign<'_>,
+    setup: &CampaignSetup,
+    file: &Path,
+    expected: &PlayFile,
+    dir: &Path,
+    channels: &Channels,
+) -> Result<Option<Event>, CliError> {
+    let measured = read_response(file, expected, setup, channels)?;
+    let play = campaign.next_play().ok_or_else(|| CliError::runtime("the campaign has no drive to play"))?;
+    if drive_digest(play.drive) != expected.digest {
+        return Err(CliError::input(format!(
+            "{}: {} is not the drive this campaign computes (was the directory's checkpoint or scenario changed?)",
+            dir.display(),
+            expected.file
+        )));
+    }
+    play.response.copy_from_slice(&measured);
+    campaign.complete(Ok(())).map_err(CliError::runtime)
 }
 
 fn finite_or_null(x: f64) -> serde_json::Value {
@@ -540,17 +553,7 @@ fn next(dir: &Path, response: &Path) -> Result<(serde_json::Value, u8), CliError
     let bytes = std::fs::read(&ckpt).map_err(|e| CliError::input(format!("{}: cannot read: {e}", ckpt.display())))?;
     let mut campaign = Campaign::resume(setup, planner(setup), &bytes)
         .map_err(|e| CliError::input(format!("{}: {e}", ckpt.display())))?;
-    let measured = read_response(response, &pending, setup, &loaded.channels)?;
-    let play = campaign.next_play().ok_or_else(|| CliError::runtime("the campaign has no drive to play"))?;
-    if drive_digest(play.drive) != pending.digest {
-        return Err(CliError::input(format!(
-            "{}: {} is not the drive this campaign computes (was the checkpoint or scenario changed?)",
-            dir.display(),
-            pending.file
-        )));
-    }
-    play.response.copy_from_slice(&measured);
-    let record = match campaign.complete(Ok(())).map_err(CliError::runtime)? {
+    let record = match take_play(&mut campaign, setup, response, &pending, dir, &loaded.channels)? {
         Some(Event::Iteration(r)) => r,
         _ => return Err(CliError::runtime("the response did not complete a drive cycle")),
     };
