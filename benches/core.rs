@@ -41,20 +41,20 @@ fn campaign(c: &mut Criterion) {
     g.bench_function("thesis-4dof-nl in-process (target simulation included)", |b| {
         b.iter(|| {
             let p = prepare(loaded.clone()).unwrap();
-            let planner = LawPlanner::from_spec(&p.setup.scenario.iteration);
+            let planner = LawPlanner::from_spec(&p.setup.spec.iteration);
             black_box(run_campaign(&p.setup, planner, &mut p.rig(), &mut NoObserver).unwrap().iterations)
         })
     });
     let p = prepare(loaded.clone()).unwrap();
     let setup = &p.setup;
-    let planner = LawPlanner::from_spec(&setup.scenario.iteration);
+    let planner = LawPlanner::from_spec(&setup.spec.iteration);
     let result = run_campaign(setup, planner, &mut p.rig(), &mut NoObserver).unwrap();
     g.bench_function("inverse 4x2 on 4097 lines (faer SVD)", |b| {
         b.iter(|| black_box(rigloop_estimator::InverseFrf::new(&result.frf, 1e-3)))
     });
     let mut law = FixedFrfLaw::new(
         &result.frf,
-        setup.scenario.iteration.regularisation,
+        setup.spec.iteration.regularisation,
         &mut rigloop_estimator::spectrum::FftPlanner::new(),
     );
     let mut step = vec![0.0; setup.n * 2];

@@ -147,10 +147,10 @@ pub fn compare(
         }
         let t0 = Instant::now();
         let prepared = prepare(load(&a)?)?;
-        let criterion = prepared.setup.scenario.iteration.criterion;
+        let criterion = prepared.setup.spec.iteration.criterion;
         let slopes = prepared.setup.acceptance.settings.slopes.clone();
-        name = prepared.setup.scenario.name.clone();
-        tol = prepared.setup.scenario.iteration.tolerance_pct;
+        name = prepared.setup.spec.name.clone();
+        tol = prepared.setup.spec.iteration.tolerance_pct;
         let outcome = run_prepared(prepared, &mut NoObserver)?;
         let r = row(law, &outcome.result, criterion, &slopes, t0.elapsed().as_secs_f64());
         if !args.quiet {

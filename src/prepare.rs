@@ -8,12 +8,14 @@ use rigloop_estimator::{road_force, CampaignSetup, Start, Target, Truths};
 use rigloop_plant::target::simulate_target;
 use rigloop_plant::{Model, SensorNoise, SimulatedRig, Simulator};
 use rigloop_rundir::{ChannelLabel, Channels, Handover, TargetChannels};
-use rigloop_scenario::scenario::TargetSource;
+use rigloop_scenario::scenario::{Scenario, TargetSource};
 
 /// A campaign ready to run, with the rig model it runs on.
 #[derive(Debug, Clone)]
 pub struct Prepared {
-    /// The checked campaign.
+    /// The whole scenario as resolved (`dt` and `samples` set): the rig's and the report's.
+    pub scenario: Scenario,
+    /// The checked campaign (the scenario's campaign part: no model).
     pub setup: CampaignSetup,
     /// A simulated target's truths, for the final report only.
     pub truths: Truths,
@@ -103,5 +105,15 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)
         .map_err(CliError::input)?;
     truths.check(&setup).map_err(CliError::input)?;
-    Ok(Prepared { setup, truths, model, channels, sensor_noise, target_channels, warnings, start: Start::default() })
+    Ok(Prepared {
+        scenario,
+        setup,
+        truths,
+        model,
+        channels,
+        sensor_noise,
+        target_channels,
+        warnings,
+        start: Start::default(),
+    })
 }

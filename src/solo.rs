@@ -23,7 +23,7 @@ pub struct SoloOutcome {
 /// and everything finished so far in the result.
 pub fn run_prepared(mut prepared: Prepared, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
     let mut rig = prepared.rig();
-    let planner = LawPlanner::from_spec(&prepared.setup.scenario.iteration);
+    let planner = LawPlanner::from_spec(&prepared.setup.spec.iteration);
     let start = std::mem::take(&mut prepared.start);
     let mut campaign = Campaign::starting_from(&prepared.setup, planner, start).map_err(CliError::input)?;
     let hint = campaign.plays_hint();
@@ -53,7 +53,7 @@ pub fn write_run_dir(
 ) -> Result<Summary, CliError> {
     dir.create().map_err(CliError::runtime)?;
     let p = &outcome.prepared;
-    let results = record::results(&p.setup, &outcome.result, &p.channels, &p.truths);
+    let results = record::results(&p.scenario, &p.setup, &outcome.result, &p.channels, &p.truths);
     dir.write_results(&results, &p.channels, Convergence::Write).map_err(CliError::runtime)?;
     let _ = std::fs::remove_dir(dir.pipeline_dir());
     let summary = summary();
@@ -68,7 +68,7 @@ pub fn solo(args: &ScenarioArgs, from: &crate::from::FromArgs) -> Result<Summary
     rigloop_runtime::stop::install();
     let mut prepared = prepare(load(args)?)?;
     prepared.start_from(from)?;
-    let scenario = &prepared.setup.scenario;
+    let scenario = &prepared.scenario;
     let mut progress = Progress::new(&scenario.name, scenario.iteration.tolerance_pct, args.quiet);
     let inputs = crate::outdir::inputs_of(args, scenario);
     let dir = crate::outdir::choose(args.out.as_deref(), args.force, &scenario.name, &inputs)?;
@@ -77,7 +77,7 @@ pub fn solo(args: &ScenarioArgs, from: &crate::from::FromArgs) -> Result<Summary
     let run_dir = dir.path().display().to_string();
     if !args.quiet {
         // long cycles take seconds to write: say what is going on
-        eprintln!("{}: writing the run directory {run_dir}", outcome.prepared.setup.scenario.name);
+        eprintln!("{}: writing the run directory {run_dir}", outcome.prepared.setup.spec.name);
     }
     let summary = write_run_dir(&dir, &outcome, || {
         let p = &outcome.prepared;

@@ -96,7 +96,7 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
         let t0 = std::time::Instant::now();
         let args = ScenarioArgs { scenario: Some(fig.scenario.to_string()), quiet: true, ..Default::default() };
         let prepared = prepare(load(&args)?)?;
-        let mut progress = Progress::new(fig.scenario, prepared.setup.scenario.iteration.tolerance_pct, true);
+        let mut progress = Progress::new(fig.scenario, prepared.setup.spec.iteration.tolerance_pct, true);
         let outcome = run_prepared(prepared, &mut progress)?;
         let wall = t0.elapsed().as_secs_f64();
         let r = &outcome.result;

@@ -348,7 +348,7 @@ pub struct StartError(pub String);
 impl<'s> Campaign<'s> {
     /// A campaign on `setup` whose law `planner` builds once the FRF is identified.
     pub fn new(setup: &'s CampaignSetup, planner: LawPlanner) -> Campaign<'s> {
-        let scn = &setup.scenario;
+        let scn = &setup.spec;
         let plan = plan_identification(&scn.identification, setup.n, setup.dt, setup.n_in, scn.settle_cycles, scn.seed);
         let stage = if plan.requests.is_empty() { Stage::Done(Status::Diverged) } else { Stage::Identify(0) };
         let (n, n_in, n_out) = (setup.n, setup.n_in, setup.n_out);
@@ -398,7 +398,7 @@ impl<'s> Campaign<'s> {
 
     /// The most plays this campaign may take (identification plus the cycle budget).
     pub fn plays_hint(&self) -> u32 {
-        self.plan.requests.len() as u32 + self.setup.scenario.iteration.max_iterations
+        self.plan.requests.len() as u32 + self.setup.spec.iteration.max_iterations
     }
 
     /// The identified FRF, once identification is over.
@@ -454,7 +454,7 @@ impl<'s> Campaign<'s> {
             Stage::Iterate => {
                 if self.pending.is_none() {
                     let limit = self.setup.drive_limit.as_deref();
-                    let clip = self.setup.scenario.iteration.limit_action == Some(LimitAction::Clip);
+                    let clip = self.setup.spec.iteration.limit_action == Some(LimitAction::Clip);
                     let used = match limited_candidate(
                         &self.drive,
                         &self.step,
@@ -558,7 +558,7 @@ impl<'s> Campaign<'s> {
     /// The law for `frf`, planned and shown the target (both weighted when the scenario weighs
     /// its channels).
     pub(crate) fn plan_law(&mut self, frf: &FrfMatrix) -> Box<dyn CorrectionLaw> {
-        let cycle = self.setup.scenario.cycle;
+        let cycle = self.setup.spec.cycle;
         match &self.weighting {
             Some(w) => {
                 let mut law = self.planner.plan(&w.frf(frf), cycle, &mut self.fft_planner);
@@ -628,7 +628,7 @@ impl<'s> Campaign<'s> {
     /// computes the next step.
     fn evaluate(&mut self, diverged: bool) -> IterationRecord {
         let setup = self.setup;
-        let it = &setup.scenario.iteration;
+        let it = &setup.spec.iteration;
         let target = &setup.target.values;
         let n_out = setup.n_out;
         let finite = !diverged && self.response.iter().all(|x| x.is_finite());
@@ -784,7 +784,7 @@ impl<'s> Campaign<'s> {
         };
         let noise_floor_pct = self.law.as_ref().and_then(|l| l.noise_floor_pct().map(<[f64]>::to_vec));
         let acceptance_problem = self.acceptance_problem;
-        let it = &setup.scenario.iteration;
+        let it = &setup.spec.iteration;
         let stagnation = it
             .stagnation()
             .filter(|&(n, margin)| status == Status::MaxIterations && stagnated(&self.history, it.criterion, n, margin))

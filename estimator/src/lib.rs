@@ -27,7 +27,7 @@ pub use campaign::{
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;
 pub use law::{CorrectionLaw, FixedFrfLaw, LawPlanner, PlayedCycle};
-pub use setup::{limit_excess, road_force, CampaignSetup, DriveAbort, SetupError, Target, Truths};
+pub use setup::{limit_excess, road_force, CampaignSetup, CampaignSpec, DriveAbort, SetupError, Target, Truths};
 
 /// Largest input or output count of the per-line algebra.
 pub const MAX_CHANNELS: usize = 16;

@@ -10,7 +10,7 @@ use rigloop_rundir::acceptance::{
 };
 use rigloop_rundir::summary::{AbortSummary, DriveChannelSummary, HistoryEntry, Summary, SCHEMA, VERSION};
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
-use rigloop_scenario::scenario::LimitAction;
+use rigloop_scenario::scenario::{LimitAction, Scenario};
 
 /// `frf` as the run directory writes it, channels named by `outputs` and `inputs`: a view of
 /// its own storage, nothing copied.
@@ -124,15 +124,17 @@ pub fn acceptance_reason(summary: &AcceptanceSummary) -> Option<String> {
 }
 
 /// Everything of a finished campaign the run directory keeps but the summary, channels
-/// labelled by `channels`; a simulated target's `truths` are written beside it.
+/// labelled by `channels`: the whole `scenario` (model included, which the campaign never saw)
+/// and a simulated target's `truths` are written beside it.
 pub fn results<'a>(
+    scenario: &'a Scenario,
     setup: &'a CampaignSetup,
     result: &'a CampaignResult,
     channels: &Channels,
     truths: &'a Truths,
 ) -> CampaignResults<'a> {
     CampaignResults {
-        scenario: &setup.scenario,
+        scenario,
         dt: setup.dt,
         // the setup's channel names are the rig's (`CampaignSetup::new` got them from `channels`)
         frf: identified_frf(&result.frf, &setup.outputs, &setup.inputs),
@@ -157,7 +159,7 @@ pub fn drive_summary(setup: &CampaignSetup, result: &CampaignResult, channels: &
             let unit = label.map_or("", |l| l.unit.as_str());
             let limit = setup.drive_limit.as_ref().and_then(|l| l.get(c).copied());
             let mut d = DriveChannelSummary::of(&result.final_drive, setup.n_in, c, &name, unit, limit);
-            if let (Some(l), Some(LimitAction::Clip)) = (limit, setup.scenario.iteration.limit_action) {
+            if let (Some(l), Some(LimitAction::Clip)) = (limit, setup.spec.iteration.limit_action) {
                 // the final drive's samples held at the limit: those the clip cut
                 let at = result.final_drive.iter().skip(c).step_by(setup.n_in).filter(|x| x.abs() >= l).count();
                 d.clipped = Some(at as u64);
@@ -217,7 +219,7 @@ pub fn summary(
     processes: u32,
     run_dir: &str,
 ) -> Summary {
-    let scenario = &setup.scenario;
+    let scenario = &setup.spec;
     let acceptance = result.acceptance.as_ref().map(|a| acceptance_summary(setup, result, a));
     let reason = acceptance.as_ref().and_then(acceptance_reason).or_else(|| result.stagnated.map(|s| s.reason()));
     let mut warnings = Vec::new();

@@ -7,7 +7,7 @@ use crate::signals::{band_lines, Chirp, Cosine, Multisine};
 use crate::spectrum::CycleFft;
 use crate::MAX_CHANNELS;
 use rigloop_scenario::rng::{stream, Purpose};
-use rigloop_scenario::scenario::{CycleKind, ForceKind, IdentMode, Scenario};
+use rigloop_scenario::scenario::{CycleKind, ForceKind, IdentMode, IdentificationSpec, IterationSpec, Scenario};
 
 /// Why a campaign cannot be set up: one sentence naming the key.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -59,11 +59,51 @@ impl Truths {
     }
 }
 
+/// The scenario as a campaign runs by it: its name, seed, cycle convention and its
+/// `[identification]` and `[iteration]` sections. The model, the road and how the target was
+/// made are not here: they belong to the rig and to the final report ([`Truths`]), so no part
+/// of the iteration can read the plant's true values:
+///
+/// ```compile_fail
+/// fn law_peeks(setup: &rigloop_estimator::CampaignSetup) -> usize {
+///     setup.spec.model.params.len() // the model is not part of a campaign
+/// }
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignSpec {
+    /// Scenario name (summaries, run directory names).
+    pub name: String,
+    /// Seed of every random choice the campaign makes (identification signals).
+    pub seed: u64,
+    /// Transient or periodic drive cycles.
+    pub cycle: CycleKind,
+    /// Lead-in periods before identification and (periodic cycles) before every measured cycle.
+    pub settle_cycles: u32,
+    /// How the FRF is identified.
+    pub identification: IdentificationSpec,
+    /// The drive iteration.
+    pub iteration: IterationSpec,
+}
+
+impl CampaignSpec {
+    /// The campaign's part of `scenario`.
+    pub fn of(scenario: &Scenario) -> CampaignSpec {
+        CampaignSpec {
+            name: scenario.name.clone(),
+            seed: scenario.seed,
+            cycle: scenario.cycle,
+            settle_cycles: scenario.settle_cycles,
+            identification: scenario.identification.clone(),
+            iteration: scenario.iteration.clone(),
+        }
+    }
+}
+
 /// Everything a campaign needs, checked.
 #[derive(Debug, Clone)]
 pub struct CampaignSetup {
-    /// The scenario (as resolved: `dt` and `samples` set).
-    pub scenario: Scenario,
+    /// The scenario's campaign part (no model, no road).
+    pub spec: CampaignSpec,
     /// Names of the rig's drive channels (labels only).
     pub inputs: Vec<String>,
     /// Names of the rig's response channels (labels only).
@@ -172,7 +212,7 @@ impl CampaignSetup {
         let acceptance = AcceptancePlan::new(scenario.acceptance.as_ref(), &outputs, n, dt)
             .map_err(|e| invalid(&e.key, e.message))?;
         Ok(CampaignSetup {
-            scenario: scenario.clone(),
+            spec: CampaignSpec::of(scenario),
             inputs,
             outputs,
             n_in,
@@ -187,9 +227,9 @@ impl CampaignSetup {
 
     /// Lead-in repetitions of every drive cycle.
     pub fn cycle_lead_in(&self) -> u32 {
-        match self.scenario.cycle {
+        match self.spec.cycle {
             CycleKind::Transient => 0,
-            CycleKind::Periodic => self.scenario.settle_cycles,
+            CycleKind::Periodic => self.spec.settle_cycles,
         }
     }
 }

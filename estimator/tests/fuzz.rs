@@ -51,8 +51,8 @@ fn odd_scenarios_are_refused_or_run() {
                 return Ok(());
             };
             accepted.set(accepted.get() + 1);
-            let r = run_campaign(&setup, LawPlanner::from_spec(&setup.scenario.iteration), &mut rig, &mut NoObserver)
-                .unwrap();
+            let r =
+                run_campaign(&setup, LawPlanner::from_spec(&setup.spec.iteration), &mut rig, &mut NoObserver).unwrap();
             prop_assert!(r.iterations <= 3);
             prop_assert_eq!(r.final_drive.len(), setup.n * setup.n_in);
             if r.iterations >= 1 {

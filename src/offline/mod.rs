@@ -213,6 +213,7 @@ fn write_state(dir: &RunDir, state: &State) -> Result<(), CliError> {
 
 /// The campaign as `start` left it: scenario, hand-over files, setup.
 struct Loaded {
+    scenario: rigloop_scenario::scenario::Scenario,
     setup: CampaignSetup,
     truths: Truths,
     channels: Channels,
@@ -225,12 +226,12 @@ fn load_campaign(dir: &RunDir) -> Result<Loaded, CliError> {
     let (target, truths) = record::target(handover);
     let setup = CampaignSetup::new(&scenario, channels.input_names(), channels.output_names(), target)
         .map_err(CliError::input)?;
-    Ok(Loaded { setup, truths, channels })
+    Ok(Loaded { scenario, setup, truths, channels })
 }
 
 fn start(args: &ScenarioArgs, format: FileFormat, from: &crate::from::FromArgs) -> Result<serde_json::Value, CliError> {
     let prepared = prepare(load(args)?)?;
-    let sc = &prepared.setup.scenario;
+    let sc = &prepared.scenario;
     let inputs = crate::outdir::inputs_of(args, sc);
     let begin = crate::from::load_start(from, &prepared.setup, &prepared.channels)?;
     let dir = crate::outdir::choose(args.out.as_deref(), args.force, &sc.name, &inputs)?;
@@ -244,7 +245,7 @@ fn start(args: &ScenarioArgs, format: FileFormat, from: &crate::from::FromArgs) 
     write_history(&dir.target_rsp(), FileFormat::Rpc3, loaded.setup.dt, outs, &loaded.setup.target.values)?;
     let setup = &loaded.setup;
     let mut state = State {
-        scenario: setup.scenario.name.clone(),
+        scenario: setup.spec.name.clone(),
         format,
         stage: Stage::Identify,
         identification: Vec::new(),
@@ -304,7 +305,7 @@ fn start_drive_path(dir: &RunDir) -> PathBuf {
 }
 
 fn planner(setup: &CampaignSetup) -> LawPlanner {
-    LawPlanner::from_spec(&setup.scenario.iteration)
+    LawPlanner::from_spec(&setup.spec.iteration)
 }
 
 fn labels(v: &[rigloop_rundir::ChannelLabel]) -> Vec<ChannelInfo> {
@@ -624,7 +625,7 @@ fn advance<'s>(
         None => {
             let mut result = campaign.finish();
             result.judge(setup, &loaded.truths);
-            let results = record::results(setup, &result, &loaded.channels, &loaded.truths);
+            let results = record::results(&loaded.scenario, setup, &result, &loaded.channels, &loaded.truths);
             run.write_results(&results, &loaded.channels, Convergence::Write).map_err(CliError::runtime)?;
             let shown = run.path().display().to_string();
             let summary: Summary =

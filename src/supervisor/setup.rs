@@ -52,7 +52,7 @@ fn fresh(scenario: &ScenarioArgs, from: &crate::from::FromArgs) -> Result<Campai
     let mut prepared = prepare(load(scenario)?)?;
     // checked here, before anything is written; the estimator reads it from pipeline/
     prepared.start_from(from)?;
-    let sc = &prepared.setup.scenario;
+    let sc = &prepared.scenario;
     let inputs = crate::outdir::inputs_of(scenario, sc);
     let dir = crate::outdir::choose(scenario.out.as_deref(), scenario.force, &sc.name, &inputs)?;
     dir.create().map_err(CliError::runtime)?;

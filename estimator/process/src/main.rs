@@ -175,7 +175,7 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
     if !args.quiet {
         eprintln!("{name}: writing the results to {}", args.run_dir.display());
     }
-    let results = record::results(&setup, &result, &channels, &truths);
+    let results = record::results(&scenario, &setup, &result, &channels, &truths);
     rigloop_runtime::heartbeat::busy(|| dir.write_results(&results, &channels, Convergence::Recorded))?;
     let summary = record::summary(&setup, &result, &channels, 0.0, 3, &args.run_dir.display().to_string());
     rigloop_rundir::write_json(&dir.estimator_summary(), &summary)?;

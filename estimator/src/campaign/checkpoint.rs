@@ -262,7 +262,7 @@ impl<'s> Campaign<'s> {
         };
         let mut c = Campaign::new(setup, planner);
         c.release_identification();
-        let max_it = setup.scenario.iteration.max_iterations;
+        let max_it = setup.spec.iteration.max_iterations;
         let small = |x: u64, what: &str| -> Result<u32, CheckpointError> {
             u32::try_from(x)
                 .ok()
