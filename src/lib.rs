@@ -139,6 +139,14 @@ pub fn summary_text(s: &Summary) -> String {
         let v: Vec<String> = f.iter().map(|e| format!("{e:.4}")).collect();
         out += &format!("  drive against the true force: [{}] %\n", v.join(", "));
     }
+    if let Some(t) = &s.rig_time {
+        let phases = if t.identification_s > 0.0 {
+            format!("identification {:.0} s, drive cycles {:.0} s", t.identification_s, t.cycles_s)
+        } else {
+            format!("no identification played, drive cycles {:.0} s", t.cycles_s)
+        };
+        out += &format!("  rig time: {:.0} s played ({phases})\n", t.total_s);
+    }
     if let Some(floor) = s.noise_floor_pct.as_ref().filter(|_| s.converged && s.reason.is_none()) {
         let worst = s.error_pct.iter().copied().fold(0.0_f64, f64::max);
         if worst > s.tolerance_pct || s.united_error_pct > s.tolerance_pct {

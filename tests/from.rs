@@ -34,6 +34,13 @@ fn a_campaign_starts_from_an_earlier_runs_frf_and_drive() {
     assert_eq!(frf["status"], "converged");
     let it = frf["iterations"].as_u64().unwrap();
     assert!(it.abs_diff(a_iterations) <= 1, "{it} cycles from the stored FRF vs {a_iterations}");
+    // the rig time it saves: no identification played, the cycles as many as played
+    let secs = |r: &serde_json::Value, k: &str| r["rig_time"][k].as_f64().unwrap();
+    assert!(secs(&a, "identification_s") > 0.0, "{}", a["rig_time"]);
+    assert_eq!(secs(&frf, "identification_s"), 0.0, "{}", frf["rig_time"]);
+    let per_cycle = secs(&a, "cycles_s") / a_iterations as f64;
+    assert!((secs(&frf, "cycles_s") - per_cycle * it as f64).abs() < 1e-6 * per_cycle, "{}", frf["rig_time"]);
+    assert!(secs(&frf, "total_s") < secs(&a, "total_s"));
 
     // the drive only: identified again, the stored drive played first
     let drive = solo(&["--scenario", "thesis-4dof-nl", "--from", s(&first), "--from-parts", "drive"], &tmp("from-drv"));
@@ -49,6 +56,7 @@ fn a_campaign_starts_from_an_earlier_runs_frf_and_drive() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let r = json(&o);
     assert_eq!(r["drive_digest"], frf["drive_digest"], "run --from and solo --from differ");
+    assert_eq!(r["rig_time"], frf["rig_time"], "run --from and solo --from played for different times");
 }
 
 #[test]

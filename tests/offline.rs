@@ -84,6 +84,8 @@ fn the_loop_through_csv_files_gives_solos_drive_bit_for_bit() {
             assert!(dir.join(f).is_file(), "{scenario}: {f} missing");
         }
         assert!(last["rig_time_s"].as_f64().unwrap() > 0.0);
+        // the rig time survives the checkpoints between steps
+        assert_eq!(summary["rig_time"], reference["rig_time"], "{scenario}");
         let o = output(&["report", s(&dir)]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     }

@@ -129,6 +129,25 @@ pub struct CampaignResult {
     /// The stagnation stop ended the campaign (`iteration.stagnation_cycles`; the status is
     /// then [`Status::MaxIterations`]).
     pub stagnated: Option<Stagnation>,
+    /// The rig time the campaign used: what a lab pays for.
+    pub rig_time: RigTime,
+}
+
+/// Seconds the rig played for a campaign (lead-in repetitions included), identification and
+/// drive cycles apart; a play that blew up counts in full, an interrupted one not at all.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RigTime {
+    /// Identification plays, s (zero when the FRF came from an earlier run).
+    pub identification_s: f64,
+    /// Drive cycles, s.
+    pub cycles_s: f64,
+}
+
+impl RigTime {
+    /// Both phases, s.
+    pub fn total_s(&self) -> f64 {
+        self.identification_s + self.cycles_s
+    }
 }
 
 /// A stagnation stop (`iteration.stagnation_cycles`): the criterion error of the last `cycles`
@@ -276,6 +295,8 @@ pub struct Campaign<'s> {
     taper: Option<Vec<f64>>,
     /// `iteration.channel_weights` as the law sees them.
     weighting: Option<Weighting>,
+    /// Samples the rig played (lead-in included): identification, drive cycles.
+    pub(crate) played: [u64; 2],
 }
 
 /// `iteration.channel_weights` as the law and the united error see them: every output scaled by
@@ -393,6 +414,7 @@ impl<'s> Campaign<'s> {
             start_drive: None,
             taper: scn.iteration.taper_s.map(|t| taper_weights(n, setup.dt, t)),
             weighting: scn.iteration.channel_weights.as_ref().map(|w| Weighting::new(w, &setup.target.values)),
+            played: [0, 0],
         }
     }
 
@@ -495,6 +517,12 @@ impl<'s> Campaign<'s> {
             Err(e) => return Err(e),
         };
         self.pending = None;
+        let samples = u64::from(request.repetitions()) * self.setup.n as u64;
+        match self.stage {
+            Stage::Identify(_) => self.played[0] += samples,
+            Stage::Iterate => self.played[1] += samples,
+            Stage::Done(_) => {}
+        }
         match self.stage {
             Stage::Done(_) => Ok(None),
             Stage::Identify(index) => {
@@ -844,6 +872,10 @@ impl<'s> Campaign<'s> {
             acceptance,
             acceptance_problem,
             stagnated: stagnation,
+            rig_time: RigTime {
+                identification_s: self.played[0] as f64 * setup.dt,
+                cycles_s: self.played[1] as f64 * setup.dt,
+            },
         }
     }
 }

@@ -22,7 +22,7 @@ pub mod spectrum;
 
 pub use campaign::{
     run_campaign, stagnated, taper_weights, Campaign, CampaignResult, CheckpointError, Event, FinalAcceptance,
-    IterationRecord, NoObserver, Observer, Play, Stagnation, Start, StartError, Status,
+    IterationRecord, NoObserver, Observer, Play, RigTime, Stagnation, Start, StartError, Status,
 };
 pub use frf::FrfMatrix;
 pub use inverse::InverseFrf;

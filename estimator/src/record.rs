@@ -8,7 +8,9 @@ use rigloop_durability::{CriterionResult, Limit};
 use rigloop_rundir::acceptance::{
     AcceptanceRow, AcceptanceSummary, AcceptanceTable, ChannelAcceptanceSummary, CriterionOutcome, HeldLastSummary,
 };
-use rigloop_rundir::summary::{AbortSummary, DriveChannelSummary, HistoryEntry, Summary, SCHEMA, VERSION};
+use rigloop_rundir::summary::{
+    AbortSummary, DriveChannelSummary, HistoryEntry, RigTimeSummary, Summary, SCHEMA, VERSION,
+};
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
 use rigloop_scenario::scenario::{LimitAction, Scenario};
 
@@ -278,6 +280,11 @@ pub fn summary(
         acceptance,
         reason,
         drive,
+        rig_time: Some(RigTimeSummary {
+            identification_s: result.rig_time.identification_s,
+            cycles_s: result.rig_time.cycles_s,
+            total_s: result.rig_time.total_s(),
+        }),
     }
 }
 

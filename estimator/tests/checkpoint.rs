@@ -66,7 +66,30 @@ fn resumed_campaigns_play_the_same_drives() {
                 .collect::<Vec<_>>()
         };
         assert_eq!(errors(&resumed), errors(&whole), "stop after event {stop}");
+        // the rig time played before the restart is carried by the checkpoint
+        assert_eq!(resumed.rig_time, whole.rig_time, "stop after event {stop}");
     }
+}
+
+/// The rig time is what the plays cost: every identification play and every cycle in full,
+/// lead-in repetitions included.
+#[test]
+fn the_rig_time_counts_every_play_in_full() {
+    let (whole, _) = run_with_restart("thesis-2dof-nl", None);
+    let scenario = rigloop_scenario::builtin::load_builtin("thesis-2dof-nl", &[]).unwrap();
+    let cycle_s = scenario.samples() as f64 * scenario.dt();
+    let lead_in = match scenario.cycle {
+        rigloop_scenario::scenario::CycleKind::Transient => 0,
+        rigloop_scenario::scenario::CycleKind::Periodic => scenario.settle_cycles,
+    };
+    let expect_cycles = whole.iterations as f64 * f64::from(lead_in + 1) * cycle_s;
+    assert!((whole.rig_time.cycles_s - expect_cycles).abs() < 1e-9 * expect_cycles, "{:?}", whole.rig_time);
+    let id = &scenario.identification;
+    let realisations = f64::from(id.realisations.unwrap_or(1).max(1));
+    let per_play = f64::from(scenario.settle_cycles + id.periods) * cycle_s;
+    let plays = whole.rig_time.identification_s / per_play;
+    assert!(plays >= realisations - 1e-9 && (plays - plays.round()).abs() < 1e-9, "{:?} {plays}", whole.rig_time);
+    assert!((whole.rig_time.total_s() - whole.rig_time.identification_s - whole.rig_time.cycles_s).abs() < 1e-12);
 }
 
 /// The product's default law (auto: padded step, noise floor, line search) carries state across

@@ -15,7 +15,7 @@ use crate::setup::CampaignSetup;
 use num_complex::Complex64;
 use rigloop_scenario::rng::Fnv1a;
 
-const MAGIC: &[u8; 8] = b"RLCKPT02";
+const MAGIC: &[u8; 8] = b"RLCKPT03";
 
 /// A checkpoint that cannot be restored: one sentence saying why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -173,6 +173,8 @@ impl<'s> Campaign<'s> {
         w.u64(self.best_iteration as u64);
         w.u64(self.growth_streak as u64);
         w.u64(self.correction_ns);
+        w.u64(self.played[0]);
+        w.u64(self.played[1]);
         for x in [self.best_crit, self.last_crit, self.gain, self.gain_used, frf.dt] {
             w.f64(x);
         }
@@ -278,6 +280,7 @@ impl<'s> Campaign<'s> {
         c.best_iteration = small(r.u64("best iteration")?, "best iteration")?;
         c.growth_streak = small(r.u64("growth streak")?, "growth streak")?;
         c.correction_ns = r.u64("correction time")?;
+        c.played = [r.u64("identification samples played")?, r.u64("cycle samples played")?];
         c.best_crit = r.f64("best error")?;
         c.last_crit = r.f64("last error")?;
         c.gain = r.f64("gain")?;

@@ -127,6 +127,21 @@ pub struct Summary {
     /// field.
     #[serde(default)]
     pub drive: Vec<DriveChannelSummary>,
+    /// The rig time the campaign used (seconds played, lead-in included): the cost a lab pays;
+    /// absent in a summary written before this field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig_time: Option<RigTimeSummary>,
+}
+
+/// Seconds the rig played for a campaign, identification and drive cycles apart.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct RigTimeSummary {
+    /// Identification plays, s (zero when the FRF came from an earlier run).
+    pub identification_s: f64,
+    /// Drive cycles, s.
+    pub cycles_s: f64,
+    /// Both, s.
+    pub total_s: f64,
 }
 
 /// One input of the final drive (`drive` of the summary).
