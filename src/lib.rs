@@ -137,7 +137,14 @@ pub fn summary_text(s: &Summary) -> String {
     }
     if let Some(f) = &s.force_error_pct {
         let v: Vec<String> = f.iter().map(|e| format!("{e:.4}")).collect();
-        out += &format!("  drive against the true force: [{}] %\n", v.join(", "));
+        let peak = match &s.drive_peak_ratio {
+            Some(p) => {
+                let p: Vec<String> = p.iter().map(|x| format!("{x:.2}")).collect();
+                format!(", peak [{}] x the true force's", p.join(", "))
+            }
+            None => String::new(),
+        };
+        out += &format!("  drive against the true force: [{}] %{peak}\n", v.join(", "));
     }
     if let Some(t) = &s.rig_time {
         let phases = if t.identification_s > 0.0 {

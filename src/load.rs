@@ -12,7 +12,9 @@ use std::path::{Path, PathBuf};
 /// The scenario options (`docs/cli.md`).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ScenarioArgs {
-    /// Built-in scenario to run (see `rigloop scenarios`); default thesis-4dof-nl.
+    /// Built-in scenario to run (see `rigloop scenarios`). Without it (and without --config):
+    /// thesis-4dof-nl under the product default law (its law and gains unset); name it,
+    /// --scenario thesis-4dof-nl, to run the thesis' own loop.
     #[arg(long, value_name = "NAME", conflicts_with = "config")]
     pub scenario: Option<String>,
     /// Scenario file (TOML) to run instead of a built-in one.
@@ -97,6 +99,11 @@ pub struct Loaded {
     pub warnings: Vec<String>,
 }
 
+/// The keys removed so the product default law applies (`auto`, its own gains): what
+/// `rigloop run` and `solo` do to the default scenario when none is named, and what the
+/// product column of `rigloop thesis` does to every thesis case.
+pub const PRODUCT_DEFAULT_UNSETS: [&str; 3] = ["iteration.law", "iteration.gain", "iteration.first_gain"];
+
 /// Loads the scenario the options name and, for a file target, its data. Warnings are printed
 /// on stderr as they are found (and kept in [`Loaded::warnings`]); the channel mapping is
 /// printed unless `--quiet`.
@@ -113,6 +120,11 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
         overrides.push(Override::Set("dt".into(), toml::Value::Float(th.dt)));
         overrides.push(Override::Set("samples".into(), toml::Value::Integer(th.samples() as i64)));
         target_th = Some(th);
+    }
+    if args.scenario.is_none() && args.config.is_none() {
+        // No scenario named: the default case under the product default law; the thesis' own
+        // loop is `--scenario thesis-4dof-nl` (docs/cli.md). The user's own overrides follow.
+        overrides.extend(PRODUCT_DEFAULT_UNSETS.iter().map(|k| Override::Unset(k.to_string())));
     }
     for o in args.overrides() {
         overrides.push(match o {

@@ -78,12 +78,96 @@ pub struct ThesisRow {
     pub clean_error_pct: Option<Vec<f64>>,
     /// Drive against the true force.
     pub force_error_pct: Option<Vec<f64>>,
+    /// Drive peak against the true force's, per input.
+    pub drive_peak_ratio: Option<Vec<f64>>,
     /// Our status.
     pub status: String,
     /// Our converged flag.
     pub converged: bool,
     /// Wall time of this row, seconds.
     pub wall_s: f64,
+    /// The same case under the product default (no law or gain set; the 1-DOF rows with their
+    /// model structure declared, as a user who knows the rig would).
+    pub product: ProductResult,
+}
+
+/// One case under the product default (`product` of a [`ThesisRow`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct ProductResult {
+    /// The law asked for (the product default).
+    pub law: String,
+    /// The law that ran (e.g. `restoring-force` under `auto` with a declared structure).
+    pub law_ran: Option<String>,
+    /// The declared model structure, when one is.
+    pub structure: Option<String>,
+    /// Drive cycles played.
+    pub iterations: u32,
+    /// Final errors per channel.
+    pub error_pct: Vec<f64>,
+    /// United error.
+    pub united_error_pct: f64,
+    /// Against the clean target.
+    pub clean_error_pct: Option<Vec<f64>>,
+    /// Drive against the true force.
+    pub force_error_pct: Option<Vec<f64>>,
+    /// Drive peak against the true force's, per input.
+    pub drive_peak_ratio: Option<Vec<f64>>,
+    /// Status.
+    pub status: String,
+    /// Converged flag.
+    pub converged: bool,
+}
+
+/// The model structure a user who knows the rig would declare for a thesis case: the 1-DOF
+/// cases are one lumped mass on a (linear or cubic) spring and a damper, which the thesis
+/// states; the quarter and half cars have more coordinates than a declared structure covers.
+pub fn declared_structure(scenario: &str) -> Option<&'static str> {
+    if scenario.starts_with("thesis-1dof-lin") {
+        Some("sdof-linear")
+    } else if scenario.starts_with("thesis-1dof-nl") {
+        Some("sdof-cubic")
+    } else {
+        None
+    }
+}
+
+/// The product default's overrides for a thesis case: its law and gains removed, its
+/// structure declared where [`declared_structure`] knows it.
+fn product_overrides(scenario: &str) -> (Vec<String>, Vec<String>) {
+    let set = declared_structure(scenario).map(|s| format!("iteration.structure=\"{s}\"")).into_iter().collect();
+    let unset = crate::load::PRODUCT_DEFAULT_UNSETS.map(String::from).to_vec();
+    (set, unset)
+}
+
+/// One campaign of a thesis case: `set`/`unset` applied, its run directory written below
+/// `out` as `dir_name` when `out` is given.
+fn run_case(
+    scenario: &str,
+    set: Vec<String>,
+    unset: Vec<String>,
+    out: Option<&Path>,
+    dir_name: &str,
+) -> Result<(rigloop_estimator::CampaignResult, f64), CliError> {
+    let t0 = std::time::Instant::now();
+    let args = ScenarioArgs { scenario: Some(scenario.to_string()), quiet: true, set, unset, ..Default::default() };
+    let prepared = prepare(load(&args)?)?;
+    let mut progress = Progress::new(scenario, prepared.setup.spec.iteration.tolerance_pct, true);
+    let outcome = run_prepared(prepared, &mut progress)?;
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(out) = out {
+        let dir = RunDir::new(out.join(dir_name));
+        write_run_dir(&dir, &outcome, || {
+            record::summary(
+                &outcome.prepared.setup,
+                &outcome.result,
+                &outcome.prepared.channels,
+                wall,
+                1,
+                &dir.path().display().to_string(),
+            )
+        })?;
+    }
+    Ok((outcome.result, wall))
 }
 
 /// Runs every thesis case; with `out`, each gets a run directory below it.
@@ -93,26 +177,10 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
     }
     let mut rows = Vec::new();
     for fig in THESIS {
-        let t0 = std::time::Instant::now();
-        let args = ScenarioArgs { scenario: Some(fig.scenario.to_string()), quiet: true, ..Default::default() };
-        let prepared = prepare(load(&args)?)?;
-        let mut progress = Progress::new(fig.scenario, prepared.setup.spec.iteration.tolerance_pct, true);
-        let outcome = run_prepared(prepared, &mut progress)?;
-        let wall = t0.elapsed().as_secs_f64();
-        let r = &outcome.result;
-        if let Some(out) = out {
-            let dir = RunDir::new(out.join(fig.scenario));
-            write_run_dir(&dir, &outcome, || {
-                record::summary(
-                    &outcome.prepared.setup,
-                    r,
-                    &outcome.prepared.channels,
-                    wall,
-                    1,
-                    &dir.path().display().to_string(),
-                )
-            })?;
-        }
+        let (r, wall) = run_case(fig.scenario, Vec::new(), Vec::new(), out, fig.scenario)?;
+        let (set, unset) = product_overrides(fig.scenario);
+        let (p, p_wall) = run_case(fig.scenario, set, unset, out, &format!("{}-product", fig.scenario))?;
+        let converged = |r: &rigloop_estimator::CampaignResult| r.status == rigloop_estimator::Status::Converged;
         let row = ThesisRow {
             scenario: fig.scenario.to_string(),
             thesis_iterations: fig.iterations,
@@ -123,16 +191,33 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
             united_error_pct: r.united_error_pct,
             clean_error_pct: r.clean_error_pct.clone(),
             force_error_pct: r.force_error_pct.clone(),
+            drive_peak_ratio: r.drive_peak_ratio.clone(),
             status: r.status.as_str().to_string(),
-            converged: r.status == rigloop_estimator::Status::Converged,
+            converged: converged(&r),
             wall_s: wall,
+            product: ProductResult {
+                law: p.law.as_str().to_string(),
+                law_ran: p.law_ran.map(|l| l.as_str().to_string()),
+                structure: declared_structure(fig.scenario).map(String::from),
+                iterations: p.iterations,
+                error_pct: p.error_pct.clone(),
+                united_error_pct: p.united_error_pct,
+                clean_error_pct: p.clean_error_pct.clone(),
+                force_error_pct: p.force_error_pct.clone(),
+                drive_peak_ratio: p.drive_peak_ratio.clone(),
+                status: p.status.as_str().to_string(),
+                converged: converged(&p),
+            },
         };
+        let wall = wall + p_wall;
         if !quiet {
             eprintln!(
-                "{}: {} after {} ({:.2} s)",
+                "{}: thesis law {} after {}, product default {} after {} ({:.2} s)",
                 row.scenario,
                 row.status,
                 crate::plural(row.iterations as u64, "iteration"),
+                row.product.status,
+                crate::plural(row.product.iterations as u64, "iteration"),
                 wall
             );
         }
@@ -149,30 +234,52 @@ fn fmt_list(v: &[f64]) -> String {
 pub const README_MARKERS: (&str, &str) =
     ("<!-- thesis-table: generated by `rigloop thesis --markdown` -->", "<!-- thesis-table end -->");
 
-/// The thesis table as Markdown: thesis beside ours. United rows give the united error, the
-/// 4-DOF rows one error per channel.
+/// The thesis table as Markdown: the thesis' figures, ours under the thesis' law and gains,
+/// ours under the product default. United rows give the united error, the 4-DOF rows one error
+/// per channel; `peak x` is the drive's peak over the true force's.
 pub fn table(rows: &[ThesisRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| scenario | thesis iter | ours iter | thesis error % | our error % | clean error % | force error % | thesis | ours |"
+        "| scenario | thesis iter | ours iter | thesis error % | our error % | clean error % | force error % | peak x | thesis | ours | product law | product iter | product error % | product clean % | product force % | product peak x | product |"
     );
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(s, "|{}", " --- |".repeat(17));
+    let opt = |v: &Option<Vec<f64>>| v.as_deref().map(fmt_list).unwrap_or_else(|| "-".into());
+    let peak = |v: &Option<Vec<f64>>| {
+        v.as_deref()
+            .map(|v| v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", "))
+            .unwrap_or_else(|| "-".into())
+    };
     for r in rows {
-        let ours =
-            if r.thesis_error_pct.len() == 1 { format!("{:.4}", r.united_error_pct) } else { fmt_list(&r.error_pct) };
+        let united = r.thesis_error_pct.len() == 1;
+        let err = |u: f64, e: &[f64]| if united { format!("{u:.4}") } else { fmt_list(e) };
+        let p = &r.product;
+        let law = match (&p.law_ran, &p.structure) {
+            (Some(ran), Some(st)) if *ran != p.law => format!("{} ({ran}, {st})", p.law),
+            (Some(ran), None) if *ran != p.law => format!("{} ({ran})", p.law),
+            (_, Some(st)) => format!("{} ({st})", p.law),
+            _ => p.law.clone(),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.scenario,
             r.thesis_iterations,
             r.iterations,
             fmt_list(&r.thesis_error_pct),
-            ours,
-            r.clean_error_pct.as_deref().map(fmt_list).unwrap_or_else(|| "-".into()),
-            r.force_error_pct.as_deref().map(fmt_list).unwrap_or_else(|| "-".into()),
+            err(r.united_error_pct, &r.error_pct),
+            opt(&r.clean_error_pct),
+            opt(&r.force_error_pct),
+            peak(&r.drive_peak_ratio),
             if r.thesis_converged { "converged" } else { "not converged" },
-            r.status
+            r.status,
+            law,
+            p.iterations,
+            err(p.united_error_pct, &p.error_pct),
+            opt(&p.clean_error_pct),
+            opt(&p.force_error_pct),
+            peak(&p.drive_peak_ratio),
+            p.status,
         );
     }
     s
@@ -190,9 +297,13 @@ pub fn markdown(rows: &[ThesisRow]) -> String {
     )
 }
 
-/// The `(scenario, iterations, status)` of every row of a Markdown thesis table between the
-/// README markers in `text`; `None` when the markers are missing.
-pub fn parse_markdown(text: &str) -> Option<Vec<(String, u32, String)>> {
+/// One row of a Markdown thesis table as [`parse_markdown`] reads it: the scenario, then
+/// iterations and status under the thesis' law and under the product default.
+pub type TableRow = (String, u32, String, u32, String);
+
+/// The [`TableRow`] of every row of a Markdown thesis table between the README markers in
+/// `text`; `None` when the markers are missing.
+pub fn parse_markdown(text: &str) -> Option<Vec<TableRow>> {
     let start = text.find(README_MARKERS.0)? + README_MARKERS.0.len();
     let end = start + text[start..].find(README_MARKERS.1)?;
     Some(
@@ -201,7 +312,13 @@ pub fn parse_markdown(text: &str) -> Option<Vec<(String, u32, String)>> {
             .filter(|l| l.starts_with("| thesis-"))
             .filter_map(|l| {
                 let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
-                Some((cells.first()?.to_string(), cells.get(2)?.parse().ok()?, cells.last()?.to_string()))
+                Some((
+                    cells.first()?.to_string(),
+                    cells.get(2)?.parse().ok()?,
+                    cells.get(9)?.to_string(),
+                    cells.get(11)?.parse().ok()?,
+                    cells.get(16)?.to_string(),
+                ))
             })
             .collect(),
     )

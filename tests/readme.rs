@@ -10,6 +10,6 @@ fn readme_thesis_table_matches_the_command() {
     assert_eq!(measured.len(), 14);
     assert_eq!(
         committed, measured,
-        "README.md's thesis table is stale: regenerate it with `rigloop thesis --markdown` (scenario, iterations, status)"
+        "README.md's thesis table is stale: regenerate it with `rigloop thesis --markdown` (scenario, iterations and status under both laws)"
     );
 }

@@ -20,7 +20,14 @@ const DOF2_NL: &str = "params = { ks = 10500.0, ks_3 = 31500.0, kt = 80000.0, kt
 const DOF4_NL: &str =
     "params = { k1 = 4600.0, k2 = 5000.0, k3 = 55000.0, k4 = 55000.0, k1_3 = 27600.0, k2_3 = 30000.0, k3_3 = 330000.0, k4_3 = 330000.0 }";
 
+/// A 1-DOF thesis case. The linear cases play periodically (5 settle cycles), the cubic ones
+/// from rest: the convention each row's thesis result implies (`docs/thesis-cases.md`);
+/// `periodic` forces periodic play on a cubic case.
 fn dof1(name: &str, desc: &str, nl: bool, force: &str, gain: f64) -> String {
+    dof1_played(name, desc, nl, force, gain, !nl)
+}
+
+fn dof1_played(name: &str, desc: &str, nl: bool, force: &str, gain: f64, periodic: bool) -> String {
     format!(
         r#"name = "{name}"
 description = "{desc}"
@@ -28,7 +35,7 @@ dt = 0.01
 samples = 1000
 block = 250
 seed = 1
-cycle = "periodic"
+cycle = "{cycle}"
 settle_cycles = 5
 
 [model]
@@ -54,6 +61,7 @@ criterion = "united"
 max_iterations = 50
 "#,
         params = if nl { DOF1_NL } else { DOF1_LIN },
+        cycle = if periodic { "periodic" } else { "transient" },
     )
 }
 
@@ -189,10 +197,10 @@ pub fn builtins() -> Vec<Builtin> {
         ),
         b(
             "thesis-1dof-nl-random",
-            "Thesis 6.1: cubic 1-DOF, random force 45 kN, periodic",
+            "Thesis 6.1: cubic 1-DOF, random force 45 kN, from rest",
             dof1(
                 "thesis-1dof-nl-random",
-                "Thesis 6.1: cubic 1-DOF, random force 45 kN, periodic",
+                "Thesis 6.1: cubic 1-DOF, random force 45 kN, from rest",
                 true,
                 RANDOM_45K,
                 1.0,
@@ -211,10 +219,10 @@ pub fn builtins() -> Vec<Builtin> {
         ),
         b(
             "thesis-1dof-nl-chirp",
-            "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6",
+            "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6, from rest",
             dof1(
                 "thesis-1dof-nl-chirp",
-                "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6",
+                "Thesis 6.1: cubic 1-DOF, chirp 22 kN 0.1-10 Hz, gain 0.6, from rest",
                 true,
                 CHIRP_22K,
                 0.6,
@@ -233,10 +241,10 @@ pub fn builtins() -> Vec<Builtin> {
         ),
         b(
             "thesis-1dof-nl-cosine",
-            "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, periodic",
+            "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, from rest",
             dof1(
                 "thesis-1dof-nl-cosine",
-                "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, periodic",
+                "Thesis 6.1: cubic 1-DOF, cosine 45 kN at 1 Hz, from rest",
                 true,
                 COSINE_45K,
                 1.0,
@@ -329,6 +337,18 @@ pub fn builtins() -> Vec<Builtin> {
             "thesis-4dof-nl",
             "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)",
             dof4("thesis-4dof-nl", "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)", true),
+        ),
+        b(
+            "sdof-cubic-random-periodic",
+            "thesis-1dof-nl-random played periodically: a response no periodic drive reaches",
+            dof1_played(
+                "sdof-cubic-random-periodic",
+                "thesis-1dof-nl-random played periodically: a response no periodic drive reaches",
+                true,
+                RANDOM_45K,
+                1.0,
+                true,
+            ),
         ),
         b("full-car-nl", "Four-poster full vehicle, cubic suspension and tyres, MIMO identification", full_car()),
     ]
