@@ -17,6 +17,14 @@ done
 for s in thesis-1dof-nl-random thesis-1dof-nl-chirp thesis-1dof-nl-cosine; do
     row "$s, structure sdof-cubic" --scenario "$s" --set 'iteration.structure="sdof-cubic"'
 done
+# The cubic random row played periodically (the thesis rows play from rest): what no periodic
+# drive reaches.
+row "sdof-cubic-random-periodic, structure sdof-cubic" --scenario sdof-cubic-random-periodic \
+    --set 'iteration.structure="sdof-cubic"'
+# The linear 1-DOF rows with their structure declared (rigloop thesis' product column).
+for s in thesis-1dof-lin-random thesis-1dof-lin-chirp thesis-1dof-lin-cosine; do
+    row "$s, structure sdof-linear" --scenario "$s" --set 'iteration.structure="sdof-linear"'
+done
 for seed in 1 2 3; do
     for band in 20 30; do
         row "halfcar-3x seed $seed 0-$band Hz" --config benches/laws/halfcar-3x.toml --set "seed=$seed" \
