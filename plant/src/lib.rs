@@ -5,9 +5,11 @@
 //! the simulated road target (`target`). Pure library code: no IPC, no files; the plant process
 //! (`plant/process`) runs it behind shared memory.
 
+pub mod elements;
 mod general;
 pub mod model;
 pub mod noise;
+mod nonsmooth;
 pub mod pattern;
 pub mod presets;
 pub mod rig;

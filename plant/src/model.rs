@@ -18,6 +18,8 @@ impl ModelError {
     }
 }
 
+use crate::elements::{Law, NonSmooth};
+
 /// A spring-damper element: deflection `a . q`, force `k d + k_cubic d^3 + c (a . qdot)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Element {
@@ -69,7 +71,15 @@ pub struct Model {
     pub inputs: Vec<Input>,
     /// Measured outputs.
     pub outputs: Vec<Output>,
+    /// Non-smooth elements (`elements.rs`); a model with any runs on the non-smooth kernel.
+    pub nonsmooth: Vec<NonSmooth>,
 }
+
+/// The check that a vector has one finite entry per coordinate, naming its key.
+type FiniteVec<'a> = dyn Fn(String, &[f64]) -> Result<(), ModelError> + 'a;
+
+/// Most Bouc-Wen elements (internal states) a model may hold.
+pub const MAX_HYSTERETIC: usize = 8;
 
 /// The longest channel name or unit, in bytes: an RPC-III header value holds 96 bytes with its
 /// terminating NUL.
@@ -94,6 +104,11 @@ impl Model {
     /// True when some element has a cubic term.
     pub fn is_nonlinear(&self) -> bool {
         self.elements.iter().any(|e| e.k_cubic != 0.0)
+    }
+
+    /// True when the model has non-smooth elements.
+    pub fn is_nonsmooth(&self) -> bool {
+        !self.nonsmooth.is_empty()
     }
 
     /// Checks shapes and values, naming the scenario key of the first problem.
@@ -134,6 +149,7 @@ impl Model {
                 ));
             }
         }
+        self.validate_nonsmooth(&finite_vec)?;
         // Between 1 and MAX_CHANNELS input or output vectors, every one finite.
         let channels = |what: &str, vectors: Vec<&[f64]>| -> Result<(), ModelError> {
             if vectors.is_empty() || vectors.len() > MAX_CHANNELS {
@@ -175,6 +191,9 @@ impl Model {
             label(format!("model.output[{i}].name"), "name", &c.name, false)?;
             label(format!("model.output[{i}].unit"), "unit", &c.unit, true)?;
         }
+        for (i, e) in self.nonsmooth.iter().enumerate() {
+            label(format!("model.nonsmooth[{i}].name"), "name", &e.name, false)?;
+        }
         let mut names: Vec<&str> = self.inputs.iter().map(|o| o.name.as_str()).collect();
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
@@ -188,24 +207,123 @@ impl Model {
         Ok(())
     }
 
-    /// Linear stiffness matrix `K = sum k_e a_e a_e^T` (row-major n x n).
+    /// The values of every non-smooth element: ranges, a table increasing in velocity, at most
+    /// [`MAX_HYSTERETIC`] Bouc-Wen elements; each problem names `model.nonsmooth[i].<key>`.
+    fn validate_nonsmooth(&self, finite_vec: &FiniteVec<'_>) -> Result<(), ModelError> {
+        let mut hysteretic = 0;
+        for (i, e) in self.nonsmooth.iter().enumerate() {
+            let key = |what: &str| format!("model.nonsmooth[{i}].{what}");
+            finite_vec(key("coupling"), &e.coupling)?;
+            if e.coupling.iter().all(|a| *a == 0.0) {
+                return Err(ModelError::new(key("coupling"), "is all zeros: the element would act on nothing"));
+            }
+            // A value that must be finite and at least `min` (strictly above it when `strict`).
+            let at_least = |what: &str, x: f64, min: f64, strict: bool| -> Result<(), ModelError> {
+                let ok = x.is_finite() && if strict { x > min } else { x >= min };
+                if ok {
+                    return Ok(());
+                }
+                let bound = if strict { format!("greater than {min}") } else { format!("at least {min}") };
+                Err(ModelError::new(key(what), format!("must be a finite number {bound}, not {x}")))
+            };
+            match &e.law {
+                Law::Damper { c_compression, c_rebound } => {
+                    at_least("c_compression", *c_compression, 0.0, false)?;
+                    at_least("c_rebound", *c_rebound, 0.0, false)?;
+                }
+                Law::DamperTable { velocity, force } => {
+                    if velocity.len() < 2 || velocity.len() != force.len() {
+                        return Err(ModelError::new(
+                            key("table"),
+                            format!("must hold at least two [velocity, force] points, not {}", velocity.len()),
+                        ));
+                    }
+                    if let Some(j) = velocity.iter().zip(force).position(|(v, f)| !(v.is_finite() && f.is_finite())) {
+                        return Err(ModelError::new(
+                            key("table"),
+                            format!("point {j} [{}, {}] is not finite", velocity[j], force[j]),
+                        ));
+                    }
+                    if let Some(j) = velocity.windows(2).position(|w| w[1] <= w[0]) {
+                        return Err(ModelError::new(
+                            key("table"),
+                            format!(
+                                "must be strictly increasing in velocity, but point {} ({}) does not exceed point {j} ({})",
+                                j + 1,
+                                velocity[j + 1],
+                                velocity[j]
+                            ),
+                        ));
+                    }
+                }
+                Law::BumpStop { k, gap_compression, gap_rebound } => {
+                    at_least("k", *k, 0.0, false)?;
+                    if gap_compression.is_none() && gap_rebound.is_none() {
+                        return Err(ModelError::new(
+                            key("gap_compression"),
+                            "or gap_rebound is required: a bump stop without a gap on either side stops nothing",
+                        ));
+                    }
+                    if let Some(g) = gap_compression {
+                        at_least("gap_compression", *g, 0.0, false)?;
+                    }
+                    if let Some(g) = gap_rebound {
+                        at_least("gap_rebound", *g, 0.0, false)?;
+                    }
+                }
+                Law::Contact { k, c, preload } => {
+                    at_least("k", *k, 0.0, true)?;
+                    at_least("c", *c, 0.0, false)?;
+                    at_least("preload", *preload, 0.0, false)?;
+                }
+                Law::BoucWen { k, alpha, a, beta, gamma, n } => {
+                    hysteretic += 1;
+                    if hysteretic > MAX_HYSTERETIC {
+                        return Err(ModelError::new(
+                            key("kind"),
+                            format!("is one Bouc-Wen element too many: a model holds at most {MAX_HYSTERETIC}"),
+                        ));
+                    }
+                    at_least("k", *k, 0.0, false)?;
+                    if !(alpha.is_finite() && (0.0..=1.0).contains(alpha)) {
+                        return Err(ModelError::new(key("alpha"), format!("must be between 0 and 1, not {alpha}")));
+                    }
+                    at_least("a", *a, 0.0, true)?;
+                    at_least("beta", *beta, 0.0, true)?;
+                    if !(gamma.is_finite() && -beta < *gamma && gamma <= beta) {
+                        return Err(ModelError::new(
+                            key("gamma"),
+                            format!("must satisfy -beta < gamma <= beta (beta = {beta}) so that z stays bounded and the loop dissipates, not {gamma}"),
+                        ));
+                    }
+                    at_least("n", *n, 1.0, false)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Linear stiffness matrix `K = sum k_e a_e a_e^T` (row-major n x n), with every non-smooth
+    /// element at its stiffest tangent ([`Law::stiffest`]): the linearisation the step check
+    /// needs (a smooth model's is its stiffness matrix).
     pub fn stiffness_matrix(&self) -> Vec<f64> {
-        self.outer_sum(|e| e.k)
+        self.outer_sum(|e| e.k, |l| l.stiffest().0)
     }
 
-    /// Damping matrix `C = sum c_e a_e a_e^T` (row-major n x n).
+    /// Damping matrix `C = sum c_e a_e a_e^T` (row-major n x n), non-smooth elements at their
+    /// largest tangent damping.
     pub fn damping_matrix(&self) -> Vec<f64> {
-        self.outer_sum(|e| e.c)
+        self.outer_sum(|e| e.c, |l| l.stiffest().1)
     }
 
-    fn outer_sum(&self, f: impl Fn(&Element) -> f64) -> Vec<f64> {
+    fn outer_sum(&self, f: impl Fn(&Element) -> f64, g: impl Fn(&Law) -> f64) -> Vec<f64> {
         let n = self.n_dofs();
         let mut m = vec![0.0; n * n];
-        for e in &self.elements {
-            let w = f(e);
+        let smooth = self.elements.iter().map(|e| (f(e), &e.coupling));
+        for (w, a) in smooth.chain(self.nonsmooth.iter().map(|e| (g(&e.law), &e.coupling))) {
             for r in 0..n {
                 for c in 0..n {
-                    m[r * n + c] += w * e.coupling[r] * e.coupling[c];
+                    m[r * n + c] += w * a[r] * a[c];
                 }
             }
         }

@@ -1,11 +1,12 @@
 //! Preset models (`docs/thesis-cases.md` and beyond): each is a [`Model`] of the generic form, built from
 //! a named parameter set whose defaults are the thesis' linear values.
 
+use crate::elements::{Law, NonSmooth};
 use crate::model::{Element, Input, Model, ModelError, Output};
 use std::collections::BTreeMap;
 
 /// Names of the preset models.
-pub const PRESETS: &[&str] = &["sdof", "quarter-car", "half-car", "full-car"];
+pub const PRESETS: &[&str] = &["sdof", "quarter-car", "half-car", "full-car", "quarter-car-ns"];
 
 /// Default (linear) parameter set of a preset, in a stable order.
 pub fn default_params(preset: &str) -> Option<Vec<(&'static str, f64)>> {
@@ -62,9 +63,30 @@ pub fn default_params(preset: &str) -> Option<Vec<(&'static str, f64)>> {
             ("ct", 31.69),
             ("kt_3", 0.0),
         ],
+        // The thesis quarter car with non-smooth elements (`docs/scenario.md`): an asymmetric
+        // suspension damper, a compression bump stop (and optionally a rebound stop), a tyre
+        // that lifts off once its static load (M + mu) g is relieved.
+        "quarter-car-ns" => vec![
+            ("M", 240.0),
+            ("mu", 36.0),
+            ("ks", 42_000.0),
+            ("ks_3", 0.0),
+            ("cs_c", 600.0),
+            ("cs_r", 1_400.0),
+            ("kb", 420_000.0),
+            ("gb", 0.015),
+            ("kr", 0.0),
+            ("gr", 0.05),
+            ("kt", 320_000.0),
+            ("ct", 0.0),
+            ("g", 9.81),
+        ],
         _ => return None,
     })
 }
+
+/// The parameters of `quarter-car-ns` that must not be negative (`kt` must be positive).
+const NS_NON_NEGATIVE: &[&str] = &["cs_c", "cs_r", "kb", "gb", "kr", "gr", "ct", "g"];
 
 /// Builds preset `name` with `overrides` applied to its default parameters.
 pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, ModelError> {
@@ -89,6 +111,15 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
             }
         }
     }
+    if name == "quarter-car-ns" {
+        for (k, v) in &p {
+            let positive = *k == "kt";
+            if (NS_NON_NEGATIVE.contains(k) && *v < 0.0) || (positive && *v <= 0.0) {
+                let bound = if positive { "positive" } else { "at least 0" };
+                return Err(ModelError::new(format!("model.params.{k}"), format!("must be {bound}, not {v}")));
+            }
+        }
+    }
     let g = |k: &str| p[k];
     let el = |name: &str, coupling: Vec<f64>, k: &str, c: Option<&str>| Element {
         name: name.to_string(),
@@ -106,6 +137,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
             elements: vec![el("k", vec![1.0], "k", Some("c"))],
             inputs: vec![inp("f", vec![1.0])],
             outputs: vec![out("y", vec![1.0], "m")],
+            nonsmooth: Vec::new(),
         },
         "quarter-car" => Model {
             dofs: vec!["z".into(), "zu".into()],
@@ -113,7 +145,36 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
             elements: vec![el("ks", vec![1.0, -1.0], "ks", Some("cs")), el("kt", vec![0.0, 1.0], "kt", None)],
             inputs: vec![inp("f", vec![0.0, -1.0])],
             outputs: vec![out("z", vec![1.0, 0.0], "m"), out("zu", vec![0.0, 1.0], "m")],
+            nonsmooth: Vec::new(),
         },
+        "quarter-car-ns" => {
+            let ns = |name: &str, coupling: Vec<f64>, law: Law| NonSmooth { name: name.into(), coupling, law };
+            let mut nonsmooth = vec![
+                ns("cs", vec![1.0, -1.0], Law::Damper { c_compression: g("cs_c"), c_rebound: g("cs_r") }),
+                ns(
+                    "bump",
+                    vec![1.0, -1.0],
+                    Law::BumpStop { k: g("kb"), gap_compression: Some(g("gb")), gap_rebound: None },
+                ),
+            ];
+            if g("kr") > 0.0 {
+                nonsmooth.push(ns(
+                    "rebound",
+                    vec![1.0, -1.0],
+                    Law::BumpStop { k: g("kr"), gap_compression: None, gap_rebound: Some(g("gr")) },
+                ));
+            }
+            let preload = (g("M") + g("mu")) * g("g");
+            nonsmooth.push(ns("kt", vec![0.0, 1.0], Law::Contact { k: g("kt"), c: g("ct"), preload }));
+            Model {
+                dofs: vec!["z".into(), "zu".into()],
+                mass: vec![g("M"), g("mu")],
+                elements: vec![el("ks", vec![1.0, -1.0], "ks", None)],
+                inputs: vec![inp("f", vec![0.0, -1.0])],
+                outputs: vec![out("z", vec![1.0, 0.0], "m"), out("zu", vec![0.0, 1.0], "m")],
+                nonsmooth,
+            }
+        }
         "half-car" => {
             let (l1, l2) = (g("l1"), g("l2"));
             Model {
@@ -132,6 +193,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
                     out("z3", vec![0.0, 0.0, 1.0, 0.0], "m"),
                     out("z4", vec![0.0, 0.0, 0.0, 1.0], "m"),
                 ],
+                nonsmooth: Vec::new(),
             }
         }
         "full-car" => {
@@ -169,6 +231,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
                 elements,
                 inputs,
                 outputs,
+                nonsmooth: Vec::new(),
             }
         }
         _ => unreachable!("default_params covers every preset"),

@@ -32,7 +32,7 @@ pub(crate) struct Rk4State<const N: usize> {
     /// Whether there is a previous sample (not right after a reset).
     pub(crate) has_prev: bool,
     /// Samples taken since the last reset.
-    samples: u64,
+    pub(crate) samples: u64,
 }
 
 impl<const N: usize> Rk4State<N> {

@@ -1,17 +1,20 @@
 //! The simulator: a model compiled to the kernel that fits it (a pattern kernel, `pattern.rs`,
 //! when its structure is one of the built-in presets', otherwise the general kernel,
-//! `general.rs`), both integrating with the deterministic fixed-step RK4 of `rk4.rs`.
+//! `general.rs`; a model with non-smooth elements always runs on the non-smooth kernel,
+//! `nonsmooth.rs`), all integrating with the deterministic fixed-step RK4 of `rk4.rs`.
 //! Sample `n` of the drive acts at `t = n dt`; response sample `n` is the state at `t = n dt`.
 //! The per-sample path allocates nothing, and a block split never changes a result.
 
 use crate::general::Kernel;
 use crate::model::Model;
+use crate::nonsmooth::NsKernel;
 use crate::pattern::{FullCar, HalfCar, Pattern, PatternKernel, QuarterCar, Sdof};
 pub use crate::rk4::Diverged;
 
 macro_rules! engines {
     (
         general: $($variant:ident = $n:literal),*;
+        nonsmooth: $($nvariant:ident = $nn:literal),*;
         patterns: $($pvariant:ident = $pat:ident<$pn:literal, $pe:literal, $pi:literal, $po:literal>),* $(,)?
     ) => {
         /// The kernel compiled for the model: a pattern kernel when the model's structure fits
@@ -20,11 +23,15 @@ macro_rules! engines {
         #[derive(Debug, Clone)]
         enum Engine {
             $($variant(Box<Kernel<$n>>),)*
+            $($nvariant(Box<NsKernel<$nn>>),)*
             $($pvariant(Box<PatternKernel<$pat, $pn, $pe, $pi, $po>>),)*
         }
 
         impl Engine {
             fn new(model: &Model, dt: f64) -> Engine {
+                if model.is_nonsmooth() {
+                    return Engine::nonsmooth(model, dt);
+                }
                 $(if let Some(k) = PatternKernel::<$pat, $pn, $pe, $pi, $po>::try_new(model, dt) {
                     return Engine::$pvariant(Box::new(k));
                 })*
@@ -32,14 +39,24 @@ macro_rules! engines {
             }
 
             fn general(model: &Model, dt: f64) -> Engine {
+                if model.is_nonsmooth() {
+                    return Engine::nonsmooth(model, dt);
+                }
                 let n = model.n_dofs();
                 $(if n <= $n { return Engine::$variant(Box::new(Kernel::<$n>::new(model, dt))); })*
+                panic!("models are validated to at most 64 coordinates, this one has {n}")
+            }
+
+            fn nonsmooth(model: &Model, dt: f64) -> Engine {
+                let n = model.n_dofs();
+                $(if n <= $nn { return Engine::$nvariant(Box::new(NsKernel::<$nn>::new(model, dt))); })*
                 panic!("models are validated to at most 64 coordinates, this one has {n}")
             }
 
             fn name(&self) -> &'static str {
                 match self {
                     $(Engine::$variant(_) => "general",)*
+                    $(Engine::$nvariant(_) => "nonsmooth",)*
                     $(Engine::$pvariant(_) => <$pat as Pattern<$pn, $pe, $pi, $po>>::NAME,)*
                 }
             }
@@ -47,7 +64,11 @@ macro_rules! engines {
 
         macro_rules! with_kernel {
             ($e:expr, $k:ident => $body:expr) => {
-                match $e { $(Engine::$variant($k) => $body,)* $(Engine::$pvariant($k) => $body,)* }
+                match $e {
+                    $(Engine::$variant($k) => $body,)*
+                    $(Engine::$nvariant($k) => $body,)*
+                    $(Engine::$pvariant($k) => $body,)*
+                }
             };
         }
     };
@@ -55,6 +76,7 @@ macro_rules! engines {
 
 engines!(
     general: D1 = 1, D2 = 2, D3 = 3, D4 = 4, D5 = 5, D6 = 6, D7 = 7, D8 = 8, D16 = 16, D32 = 32, D64 = 64;
+    nonsmooth: N1 = 1, N2 = 2, N4 = 4, N8 = 8, N16 = 16, N32 = 32, N64 = 64;
     patterns: PSdof = Sdof<1, 1, 1, 1>, PQuarter = QuarterCar<2, 2, 1, 2>, PHalf = HalfCar<4, 4, 2, 4>,
         PFull = FullCar<7, 8, 4, 8>,
 );
@@ -78,13 +100,14 @@ impl Simulator {
     }
 
     /// Compiles `model` for the general kernel only, whatever its structure: the fallback every
-    /// model can use, for benches and cross-checks of the pattern kernels (same bits).
+    /// model can use, for benches and cross-checks of the pattern kernels (same bits). A model
+    /// with non-smooth elements runs on the non-smooth kernel either way.
     pub fn general(model: &Model, dt: f64) -> Simulator {
         Simulator { engine: Engine::general(model, dt), n_in: model.n_inputs(), n_out: model.n_outputs(), dt }
     }
 
     /// Which kernel runs the model: the name of its coupling pattern (one of
-    /// [`crate::pattern::PATTERNS`]) or `"general"`.
+    /// [`crate::pattern::PATTERNS`]), `"general"` or `"nonsmooth"`.
     pub fn kernel(&self) -> &'static str {
         self.engine.name()
     }
@@ -117,6 +140,20 @@ impl Simulator {
     /// Generalised velocities.
     pub fn velocities(&self) -> &[f64] {
         with_kernel!(&self.engine, k => &k.state.v[..k.dofs()])
+    }
+
+    /// The Bouc-Wen states `z` of a non-smooth model, in element order (empty for any other).
+    pub fn hysteretic_states(&self) -> &[f64] {
+        match &self.engine {
+            Engine::N1(k) => &k.z[..k.nz],
+            Engine::N2(k) => &k.z[..k.nz],
+            Engine::N4(k) => &k.z[..k.nz],
+            Engine::N8(k) => &k.z[..k.nz],
+            Engine::N16(k) => &k.z[..k.nz],
+            Engine::N32(k) => &k.z[..k.nz],
+            Engine::N64(k) => &k.z[..k.nz],
+            _ => &[],
+        }
     }
 
     /// Sets the state (free-response tests start from a displaced state).
@@ -184,6 +221,9 @@ mod tests {
     fn preset_models() -> Vec<(String, Model)> {
         let mut models = Vec::new();
         for preset in presets::PRESETS {
+            if presets::build(preset, &BTreeMap::new()).unwrap().is_nonsmooth() {
+                continue; // the non-smooth kernel's own tests: plant/tests/nonsmooth.rs
+            }
             let defaults = presets::default_params(preset).unwrap();
             let cubic: BTreeMap<String, f64> = defaults
                 .iter()

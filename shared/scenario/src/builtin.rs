@@ -168,6 +168,44 @@ max_iterations = 40
     .to_string()
 }
 
+/// The non-smooth quarter car: the thesis quarter car with an asymmetric damper, a compression
+/// bump stop that the road engages (about 3 to 6 % of the time) and a tyre that can lift off; the
+/// product default law (no law or gain set). Periodic cycles, so that the mean offset the
+/// one-sided elements build up (damper jacking, the stop, lift-off) has settled in every measured
+/// period, and a pulse identification, which covers the lowest lines where that offset sits (a
+/// chirp hardly excites them).
+fn quarter_car_ns() -> String {
+    r#"name = "quarter-car-ns"
+description = "Non-smooth quarter car: asymmetric damper, bump stop engaged by the road, tyre lift-off; product default law"
+dt = 0.005
+samples = 4000
+block = 250
+seed = 1
+cycle = "periodic"
+settle_cycles = 2
+
+[model]
+preset = "quarter-car-ns"
+
+[target]
+source = "simulated"
+force = [{ kind = "random", amplitude = 5000.0, band = [0.0, 30.0] }]
+
+[identification]
+signal = "pulse"
+amplitude = 1000.0
+band = [0.0, 50.0]
+periods = 2
+mode = "simo"
+
+[iteration]
+tolerance_pct = 1.5
+criterion = "per-channel"
+max_iterations = 30
+"#
+    .to_string()
+}
+
 const RANDOM_45K: &str = r#"{ kind = "random", amplitude = 45000.0, band = [0.0, 50.0] }"#;
 const CHIRP_22K: &str = r#"{ kind = "chirp", amplitude = 22000.0, band = [0.1, 10.0] }"#;
 const COSINE_45K: &str = r#"{ kind = "cosine", amplitude = 45000.0, frequency = 1.0 }"#;
@@ -331,6 +369,11 @@ pub fn builtins() -> Vec<Builtin> {
             dof4("thesis-4dof-nl", "Thesis 6.3: cubic half car, two random wheel forces 10 kN (default)", true),
         ),
         b("full-car-nl", "Four-poster full vehicle, cubic suspension and tyres, MIMO identification", full_car()),
+        b(
+            "quarter-car-ns",
+            "Non-smooth quarter car: asymmetric damper, bump stop engaged by the road, tyre lift-off",
+            quarter_car_ns(),
+        ),
     ]
 }
 

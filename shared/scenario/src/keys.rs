@@ -19,6 +19,7 @@ pub const KEYS: &[&str] = &[
     "model.element",
     "model.input",
     "model.output",
+    "model.nonsmooth",
     "target",
     "target.source",
     "target.file",

@@ -103,7 +103,7 @@ fn the_unset_key_list_is_the_schema() {
     .unwrap();
     let mut keys = Vec::new();
     keys_of("", &toml::from_str(&full.to_toml().unwrap()).unwrap(), &mut keys);
-    for k in ["model.dofs", "model.mass", "model.element", "model.input", "model.output"] {
+    for k in ["model.dofs", "model.mass", "model.element", "model.input", "model.output", "model.nonsmooth"] {
         keys.push(k.to_string());
     }
     keys.sort();

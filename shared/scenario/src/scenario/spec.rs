@@ -104,6 +104,95 @@ pub struct ModelSpec {
     /// Custom model: measured outputs.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub output: Vec<OutputSpec>,
+    /// Non-smooth elements (asymmetric or tabulated dampers, bump stops, unilateral contacts,
+    /// Bouc-Wen hysteresis) added to a preset or custom model (`docs/scenario.md`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nonsmooth: Vec<NonSmoothSpec>,
+}
+
+/// Kind of a non-smooth element.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NonSmoothKind {
+    /// A damper with compression and rebound coefficients, or a force-velocity table.
+    Damper,
+    /// A spring that acts only beyond a gap, on either side.
+    BumpStop,
+    /// A unilateral spring-damper contact (a tyre that can lift off).
+    Contact,
+    /// Bouc-Wen hysteresis with its internal state `z`.
+    BoucWen,
+}
+
+impl NonSmoothKind {
+    /// The scenario spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NonSmoothKind::Damper => "damper",
+            NonSmoothKind::BumpStop => "bump-stop",
+            NonSmoothKind::Contact => "contact",
+            NonSmoothKind::BoucWen => "bouc-wen",
+        }
+    }
+}
+
+/// A non-smooth element along a deflection `d`: `between = ["a", "b"]` (`d = q_a - q_b`),
+/// `between = ["a"]` (`d = q_a`) or a `coupling` vector (`d = coupling . q`). Negative `d` is
+/// compression, positive `d` rebound (extension). Which keys apply depends on `kind`; the plant
+/// refuses a key that does not apply, naming it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NonSmoothSpec {
+    /// Element name.
+    pub name: String,
+    /// `damper`, `bump-stop`, `contact` or `bouc-wen`.
+    pub kind: NonSmoothKind,
+    /// One or two coordinate names: `d = q_a - q_b` or `d = q_a`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub between: Option<Vec<String>>,
+    /// Coupling vector (in place of `between`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<Vec<f64>>,
+    /// Damper: coefficient for `d' < 0` (compression).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c_compression: Option<f64>,
+    /// Damper: coefficient for `d' > 0` (rebound).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c_rebound: Option<f64>,
+    /// Damper: `[velocity, force]` points, velocity strictly increasing (in place of the
+    /// coefficients).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<Vec<[f64; 2]>>,
+    /// Bump stop, contact, Bouc-Wen: stiffness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<f64>,
+    /// Contact: damping.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c: Option<f64>,
+    /// Bump stop: free travel in compression before the stop (absent: no stop on that side).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap_compression: Option<f64>,
+    /// Bump stop: free travel in rebound before the stop (absent: no stop on that side).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap_rebound: Option<f64>,
+    /// Contact: the static compressive force carried at `d = 0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preload: Option<f64>,
+    /// Bouc-Wen: share of the elastic part, 0 to 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// Bouc-Wen: `A`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<f64>,
+    /// Bouc-Wen: `beta`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    /// Bouc-Wen: `gamma`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    /// Bouc-Wen: exponent `n`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n: Option<f64>,
 }
 
 /// A spring-damper element: force `k d + k_cubic d^3 + c d'` along `coupling . q`.
