@@ -27,6 +27,56 @@ fn the_non_smooth_quarter_car_is_a_built_in_that_runs_to_an_end() {
     assert_eq!(j["drive_digest"], again["drive_digest"], "not deterministic");
 }
 
+/// Every kind of non-smooth element added to the quarter car preset.
+const CUSTOM: &str = r#"name = "custom-ns"
+dt = 0.005
+samples = 2000
+cycle = "periodic"
+[model]
+preset = "quarter-car"
+[[model.nonsmooth]]
+name = "bump"
+kind = "bump-stop"
+between = ["z", "zu"]
+k = 420000.0
+gap_compression = 0.01
+gap_rebound = 0.03
+[[model.nonsmooth]]
+name = "table"
+kind = "damper"
+between = ["z", "zu"]
+table = [[-1.0, -400.0], [0.0, 0.0], [0.3, 500.0], [1.0, 900.0]]
+[[model.nonsmooth]]
+name = "bw"
+kind = "bouc-wen"
+between = ["z", "zu"]
+k = 5000.0
+alpha = 0.3
+n = 1.5
+[target]
+force = [{ kind = "random", amplitude = 3000.0, band = [0.0, 20.0] }]
+[identification]
+signal = "pulse"
+amplitude = 1000.0
+"#;
+
+#[test]
+fn a_scenario_with_every_kind_of_element_runs_and_its_run_directory_reruns_to_the_same_drive() {
+    let d = tmp("ns-custom");
+    let f = d.join("custom.toml");
+    std::fs::write(&f, CUSTOM).unwrap();
+    let o = output(&["validate", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j = solo(&["--config", f.to_str().unwrap()], &d.join("a"));
+    assert_eq!(j["error_pct"].as_array().unwrap().len(), 2);
+    let resolved = std::fs::read_to_string(d.join("a").join("scenario.toml")).unwrap();
+    for key in ["kind = \"bump-stop\"", "kind = \"damper\"", "kind = \"bouc-wen\"", "table = ", "gap_rebound = 0.03"] {
+        assert!(resolved.contains(key), "{key} missing from the resolved scenario: {resolved}");
+    }
+    let again = solo(&["--config", d.join("a").join("scenario.toml").to_str().unwrap()], &d.join("b"));
+    assert_eq!(j["drive_digest"], again["drive_digest"]);
+}
+
 #[test]
 fn bad_non_smooth_values_exit_2_naming_the_key() {
     let d = tmp("ns-bad");
