@@ -101,9 +101,9 @@ impl Model {
         self.outputs.len()
     }
 
-    /// True when some element has a cubic term.
+    /// True when some element has a cubic term or the model has non-smooth elements.
     pub fn is_nonlinear(&self) -> bool {
-        self.elements.iter().any(|e| e.k_cubic != 0.0)
+        self.elements.iter().any(|e| e.k_cubic != 0.0) || self.is_nonsmooth()
     }
 
     /// True when the model has non-smooth elements.
