@@ -175,7 +175,8 @@ proptest! {
         }
         let keep = 16 + cut % (body_len + 1);
         let mut body = bytes[8..8 + keep - 16].to_vec();
-        let mut fixed = b"RLCKPT01".to_vec();
+        // the checkpoint's own magic, so the parser behind it is what gets exercised
+        let mut fixed = bytes[..8].to_vec();
         fixed.append(&mut body);
         let sum = {
             let mut h = 0xcbf2_9ce4_8422_2325u64;
@@ -188,4 +189,22 @@ proptest! {
         fixed.extend_from_slice(&sum.to_le_bytes());
         let _ = Campaign::resume(&setup, planner, &fixed);
     }
+}
+
+/// The fuzz test's recomputed checksum is the one the parser checks: an unmutated checkpoint
+/// rebuilt its way resumes (so the mutated ones reach the parser, not the magic or the checksum).
+#[test]
+fn a_checkpoint_rebuilt_with_its_checksum_resumes() {
+    let s = load_builtin("thesis-1dof-lin-random", &[]).unwrap();
+    let (setup, _) = prepare(&s).unwrap();
+    let bytes = checkpoint_of("thesis-1dof-lin-random");
+    let mut fixed = bytes[..bytes.len() - 8].to_vec();
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in &fixed[8..] {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    fixed.extend_from_slice(&h.to_le_bytes());
+    assert_eq!(fixed, bytes);
+    assert!(Campaign::resume(&setup, LawPlanner::from_spec(&s.iteration), &fixed).is_ok());
 }
