@@ -22,9 +22,6 @@ use rigloop_protocol::{BlockHeader, Channel, ServiceSpec};
 /// Polls of [`WaitMode::Spin`] before it starts yielding the CPU between polls (a few µs).
 const SPIN_BEFORE_YIELD: u32 = 4096;
 
-/// Longest stretch [`WaitMode::Spin`] busy-polls before it blocks on the service's event.
-const SPIN_BUDGET: Duration = Duration::from_micros(200);
-
 fn service_name(name: &str) -> Result<ServiceName> {
     ServiceName::new(name).map_err(invalid_name(name))
 }
@@ -274,6 +271,8 @@ pub struct BlockSubscriber {
     waitset: WaitSet<ipc::Service>,
     signal_mode: SignalHandlingMode,
     expected_sequence: u64,
+    spin_budget: Duration,
+    duty: Option<crate::wait::DutyGuard>,
 }
 
 impl std::fmt::Debug for BlockSubscriber {
@@ -309,6 +308,8 @@ impl BlockSubscriber {
             waitset,
             signal_mode,
             expected_sequence: 0,
+            spin_budget: Duration::from_nanos(crate::wait::NORMAL_SPIN_BUDGET_NS),
+            duty: None,
         })
     }
 
@@ -320,6 +321,24 @@ impl BlockSubscriber {
     /// The service shape.
     pub fn spec(&self) -> ServiceSpec {
         self.spec
+    }
+
+    /// Tells the subscriber whether its thread runs under a real-time policy (call it after
+    /// [`crate::realtime::harden`]): then [`WaitMode::Spin`] busy-polls at most
+    /// [`crate::wait::RT_SPIN_BUDGET_NS`] per receive, and only while a
+    /// [`crate::wait::DutyGuard`] finds the thread's CPU share below
+    /// [`crate::wait::DUTY_LIMIT`], before it blocks on the event, so that a `SCHED_FIFO`
+    /// receiver never runs into the kernel's real-time throttling (`docs/cli.md`, `--rt`).
+    /// Otherwise the budget is [`crate::wait::NORMAL_SPIN_BUDGET_NS`], with no guard.
+    pub fn set_realtime(&mut self, realtime: bool) {
+        self.spin_budget = Duration::from_nanos(crate::wait::spin_budget_ns(realtime));
+        self.duty = realtime.then(crate::wait::DutyGuard::new);
+    }
+
+    /// How this subscriber's [`WaitMode::Spin`] waits: its spin budget (see
+    /// [`BlockSubscriber::set_realtime`]).
+    pub fn spin_budget(&self) -> Duration {
+        self.spin_budget
     }
 
     /// The sequence number the next block must carry.
@@ -375,14 +394,22 @@ impl BlockSubscriber {
     /// Waits for the next block until `deadline`; `Ok(None)` means the deadline passed with no
     /// block (then [`RunIpc::dead_peers`] tells a dead peer from a slow one).
     ///
-    /// [`WaitMode::Spin`] busy-polls; [`WaitMode::Event`] sleeps on a WaitSet with a deadline
-    /// attachment of the service's event listener. Errors as [`BlockSubscriber::try_receive`],
-    /// plus [`IpcError::Interrupted`] in event mode when signal handling is enabled.
+    /// [`WaitMode::Spin`] busy-polls for at most the spin budget
+    /// ([`BlockSubscriber::set_realtime`]), then blocks on the event; a real-time receiver whose
+    /// CPU share is too high skips the spin. [`WaitMode::Event`] sleeps on a WaitSet with a
+    /// deadline attachment of the service's event listener. Errors as
+    /// [`BlockSubscriber::try_receive`], plus [`IpcError::Interrupted`] in event mode when signal
+    /// handling is enabled.
     pub fn receive(&mut self, wait: WaitMode, deadline: Instant) -> Result<Option<Block>> {
         match wait {
             WaitMode::Spin => {
+                if let Some(duty) = &mut self.duty {
+                    if !duty.may_spin(monotonic_ns()) {
+                        return self.receive(WaitMode::Event, deadline);
+                    }
+                }
                 let mut polls: u32 = 0;
-                let spin_until = Instant::now() + SPIN_BUDGET;
+                let spin_until = Instant::now() + self.spin_budget;
                 loop {
                     if let Some(block) = self.try_receive()? {
                         return Ok(Some(block));

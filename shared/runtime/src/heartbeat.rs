@@ -5,7 +5,9 @@
 //! `waitpid` cannot tell.
 //!
 //! Layout: one slot of [`WORDS`] little-endian `u64` per role ([`Role::ALL`] order): beats,
-//! timing records published, the phase + 1 and the cycle of the play in progress (estimator).
+//! timing records published, the phase + 1 and the cycle of the play in progress (estimator),
+//! then what the process's block loop reported of its scheduling ([`report_sched`]: policy and
+//! priority, CPU mask, deadline wait, receive wait), which the supervisor puts in the summary.
 //! The words are atomics; a beat is one relaxed `fetch_add`, no system call, no allocation.
 
 use crate::{root_dir_for, IpcError, Result};
@@ -21,6 +23,10 @@ const BEATS: usize = 0;
 const RECORDS: usize = 1;
 const PHASE: usize = 2;
 const CYCLE: usize = 3;
+const SCHED: usize = 4;
+const CPUS: usize = 5;
+const DEADLINE_WAIT: usize = 6;
+const RECEIVE_WAIT: usize = 7;
 const BYTES: usize = Role::ALL.len() * WORDS * 8;
 
 /// The shortest stall deadline: a process whose heartbeat has not moved for this long (or
@@ -186,6 +192,56 @@ impl Heartbeat {
     }
 }
 
+/// What a process's block loop reported of its scheduling ([`report_sched`]), as read back from
+/// the kernel when its loop started.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReportedSched {
+    /// The policy (`libc::SCHED_FIFO`, `libc::SCHED_OTHER`, ...).
+    pub policy: i32,
+    /// Its priority (0 under `SCHED_OTHER`).
+    pub priority: i32,
+    /// The CPUs it may run on (CPUs 0-63).
+    pub cpus: Vec<usize>,
+    /// How a paced loop waits for its slots; `None` when it does not pace.
+    pub deadline_wait: Option<crate::wait::WaitMethod>,
+    /// How it waits for its peer's blocks.
+    pub receive_wait: crate::wait::WaitMethod,
+}
+
+impl Heartbeat {
+    /// What `role` reported of its scheduling, if it did.
+    pub fn sched(&self, role: Role) -> Option<ReportedSched> {
+        let w = self.word(role, SCHED).load(Ordering::Relaxed);
+        if w & 1 == 0 {
+            return None;
+        }
+        let deadline = crate::wait::WaitMethod::from_word(self.word(role, DEADLINE_WAIT).load(Ordering::Relaxed));
+        Some(ReportedSched {
+            policy: ((w >> 8) & 0xff) as i32,
+            priority: ((w >> 16) & 0xff) as i32,
+            cpus: crate::wait::cpus_of_mask(self.word(role, CPUS).load(Ordering::Relaxed)),
+            deadline_wait: (deadline.kind != crate::wait::WaitKind::None).then_some(deadline),
+            receive_wait: crate::wait::WaitMethod::from_word(self.word(role, RECEIVE_WAIT).load(Ordering::Relaxed)),
+        })
+    }
+
+    /// Writes a scheduling report into `role`'s slot (see [`report_sched`]).
+    fn store_sched(
+        &self,
+        role: Role,
+        state: &crate::wait::SchedState,
+        deadline: Option<crate::wait::WaitMethod>,
+        receive: crate::wait::WaitMethod,
+    ) {
+        let none = crate::wait::WaitMethod { kind: crate::wait::WaitKind::None, ns: 0 };
+        self.word(role, CPUS).store(state.cpu_mask(), Ordering::Relaxed);
+        self.word(role, DEADLINE_WAIT).store(deadline.unwrap_or(none).to_word(), Ordering::Relaxed);
+        self.word(role, RECEIVE_WAIT).store(receive.to_word(), Ordering::Relaxed);
+        let packed = 1 | ((state.policy as u64 & 0xff) << 8) | ((state.priority as u64 & 0xff) << 16);
+        self.word(role, SCHED).store(packed, Ordering::Release);
+    }
+}
+
 impl Drop for Heartbeat {
     fn drop(&mut self) {
         // SAFETY: unmaps exactly the mapping made in `map`.
@@ -247,6 +303,20 @@ pub fn busy<T>(work: impl FnOnce() -> T) -> T {
     })
 }
 
+/// Reports this process's scheduling, read back from the kernel now ([`SchedState::query`]:
+/// policy, priority, CPUs), and how its block loop waits (`deadline`: the paced slot wait, if
+/// any; `receive`: the wait for the peer's blocks), for the run's summary. Called by the block
+/// loops when they start, after real-time hardening. Does nothing without a heartbeat.
+///
+/// [`SchedState::query`]: crate::wait::SchedState::query
+pub fn report_sched(deadline: Option<crate::wait::WaitMethod>, receive: crate::wait::WaitMethod) {
+    if let Some((h, role)) = ATTACHED.get() {
+        if let Some(state) = crate::wait::SchedState::query() {
+            h.store_sched(*role, &state, deadline, receive);
+        }
+    }
+}
+
 /// Notes the play this process is at (the estimator, so a fault can be placed in the campaign).
 pub fn set_position(phase: u32, cycle: u32) {
     if let Some((h, role)) = ATTACHED.get() {
@@ -290,5 +360,26 @@ mod tests {
         assert_eq!(a.position(Role::Estimator), Some((2, 4)));
         assert_eq!(a.beats(Role::Plant), 0);
         assert_eq!(a.position(Role::Plant), None);
+    }
+
+    #[test]
+    fn a_scheduling_report_reads_back_through_another_mapping() {
+        use crate::wait::{SchedState, WaitMethod};
+        let base = tempfile::tempdir().unwrap();
+        let path = base.path().join("rl0000000000005eee/heartbeat");
+        let a = Heartbeat::create_at(&path).unwrap();
+        let b = Heartbeat::open_at(&path).unwrap();
+        assert_eq!(a.sched(Role::Plant), None, "nothing reported yet");
+        let state = SchedState { policy: libc::SCHED_FIFO, priority: 80, cpus: vec![1] };
+        b.store_sched(Role::Plant, &state, Some(WaitMethod::deadline(true, true)), WaitMethod::receive(true, true));
+        let got = a.sched(Role::Plant).unwrap();
+        assert_eq!((got.policy, got.priority, got.cpus.clone()), (libc::SCHED_FIFO, 80, vec![1]));
+        assert_eq!(got.deadline_wait, Some(WaitMethod::deadline(true, true)));
+        assert_eq!(got.receive_wait, WaitMethod::receive(true, true));
+        let state = SchedState { policy: libc::SCHED_OTHER, priority: 0, cpus: vec![0, 1] };
+        b.store_sched(Role::Estimator, &state, None, WaitMethod::receive(false, false));
+        let got = a.sched(Role::Estimator).unwrap();
+        assert_eq!((got.policy, got.cpus, got.deadline_wait), (libc::SCHED_OTHER, vec![0, 1], None));
+        assert_eq!(a.sched(Role::Recorder), None);
     }
 }

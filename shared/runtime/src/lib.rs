@@ -19,8 +19,9 @@
 //! process does around its loop: arguments, parent death, pinning, handshake), [`runtime`] (the
 //! block loops: serving a [`runtime::BlockTask`] and streaming plays to it), [`heartbeat`]
 //! (progress counters the supervisor watches for stalls), [`deadlines`] (the time limits both
-//! share), [`owner`] (which runs are alive, and cleaning up the dead ones) and [`inject`]
-//! (`--inject` faults).
+//! share), [`owner`] (which runs are alive, and cleaning up the dead ones), [`inject`]
+//! (`--inject` faults), [`wait`] (how a loop waits for its deadline and its peer, and what
+//! the kernel granted).
 
 pub mod block;
 pub mod deadlines;
@@ -33,6 +34,7 @@ pub mod run;
 pub mod runtime;
 pub mod stats;
 pub mod stop;
+pub mod wait;
 
 pub use block::{wait_any, Block, BlockPublisher, BlockSubscriber};
 pub use owner::cleanup_stale_runs;

@@ -74,8 +74,44 @@ pub fn wait_until_unsubscribed(publisher: &BlockPublisher, timeout: Duration) {
 pub enum SpinRole {
     /// The plant: the last allowed CPU.
     Plant,
-    /// The estimator: the one before it.
+    /// The estimator: the one before it (under `--rt`, every allowed CPU but the plant's).
     Estimator,
+}
+
+/// The CPUs `role` is pinned to, out of the `allowed` ones (ascending): the plant gets the last
+/// one to itself; the estimator the one before it, or, for a real-time run, every allowed CPU
+/// but the plant's (it does not spin without bound there, so it need not own a core, but it must
+/// never share the plant's: the paced plant owns the deadlines). `None` with fewer than two
+/// CPUs. Pure.
+pub fn cpus_for(allowed: &[usize], role: SpinRole, realtime: bool) -> Option<Vec<usize>> {
+    let n = allowed.len();
+    if n < 2 {
+        return None;
+    }
+    Some(match (role, realtime) {
+        (SpinRole::Plant, _) => vec![allowed[n - 1]],
+        (SpinRole::Estimator, false) => vec![allowed[n - 2]],
+        (SpinRole::Estimator, true) => allowed[..n - 1].to_vec(),
+    })
+}
+
+/// Pins the calling process to the CPUs [`cpus_for`] gives `role` within its current affinity.
+/// Returns the CPUs set, `None` when nothing was pinned.
+pub fn pin_for(role: SpinRole, realtime: bool) -> Option<Vec<usize>> {
+    // SAFETY: cpu_set_t is plain data; sched_getaffinity/sched_setaffinity get its true size.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return None;
+        }
+        let allowed: Vec<usize> = (0..libc::CPU_SETSIZE as usize).filter(|&c| libc::CPU_ISSET(c, &set)).collect();
+        let cpus = cpus_for(&allowed, role, realtime)?;
+        let mut chosen: libc::cpu_set_t = std::mem::zeroed();
+        for &c in &cpus {
+            libc::CPU_SET(c, &mut chosen);
+        }
+        (libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &chosen) == 0).then_some(cpus)
+    }
 }
 
 /// In spin mode, pins the plant and the estimator to two different CPUs of the allowed set.
@@ -86,31 +122,23 @@ pub enum SpinRole {
 /// poll from separate cores. With fewer than two allowed CPUs nothing is pinned. Returns the CPU
 /// chosen, if any.
 pub fn pin_for_spin(role: SpinRole) -> Option<usize> {
-    // SAFETY: cpu_set_t is plain data; sched_getaffinity/sched_setaffinity get its true size.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
-            return None;
-        }
-        let allowed: Vec<usize> = (0..libc::CPU_SETSIZE as usize).filter(|&c| libc::CPU_ISSET(c, &set)).collect();
-        if allowed.len() < 2 {
-            return None;
-        }
-        let cpu = match role {
-            SpinRole::Plant => allowed[allowed.len() - 1],
-            SpinRole::Estimator => allowed[allowed.len() - 2],
-        };
-        let mut one: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut one);
-        (libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &one) == 0).then_some(cpu)
-    }
+    pin_for(role, false).and_then(|c| c.first().copied())
 }
 
-/// The first step of the plant's and the estimator's work: in spin mode (`--wait spin`), the
-/// process is pinned to a CPU of its own ([`pin_for_spin`]); with `--wait event` it is left to
-/// the scheduler. Returns the CPU chosen, if any.
-pub fn pin_if_spinning(args: &ProcessArgs, role: SpinRole) -> Option<usize> {
-    (args.wait == rigloop_launch::WaitMode::Spin).then(|| pin_for_spin(role)).flatten()
+/// The first step of the plant's and the estimator's work. With `--rt` (`args.rt_priority`),
+/// whatever the wait mode, the plant gets a CPU of its own and the estimator the others
+/// ([`cpus_for`]), so no other real-time task ever runs on the CPU of the loop that owns the
+/// deadlines; otherwise in spin mode (`--wait spin`) each gets a CPU of its own
+/// ([`pin_for_spin`]), and with `--wait event` both are left to the scheduler. Returns the CPUs
+/// chosen, if any.
+pub fn pin_if_spinning(args: &ProcessArgs, role: SpinRole) -> Option<Vec<usize>> {
+    if args.rt_priority.is_some() {
+        pin_for(role, true)
+    } else if args.wait == rigloop_launch::WaitMode::Spin {
+        pin_for(role, false)
+    } else {
+        None
+    }
 }
 
 /// The `main` of a pipeline process: parses its arguments (exit 2 on bad ones), ties its life to
@@ -146,6 +174,28 @@ pub fn process_main<E: std::error::Error + 'static>(
             eprintln!("rigloop-{role}: {message}");
             report(&args, &message, crate::lost_blocks(&e));
             std::process::ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plant_owns_a_cpu_and_a_realtime_estimator_gets_the_others() {
+        assert_eq!(cpus_for(&[0], SpinRole::Plant, true), None);
+        assert_eq!(cpus_for(&[], SpinRole::Estimator, false), None);
+        assert_eq!(cpus_for(&[0, 1], SpinRole::Plant, false), Some(vec![1]));
+        assert_eq!(cpus_for(&[0, 1], SpinRole::Estimator, false), Some(vec![0]));
+        assert_eq!(cpus_for(&[0, 1], SpinRole::Plant, true), Some(vec![1]));
+        assert_eq!(cpus_for(&[0, 1], SpinRole::Estimator, true), Some(vec![0]));
+        assert_eq!(cpus_for(&[2, 3, 5, 7], SpinRole::Estimator, false), Some(vec![5]));
+        assert_eq!(cpus_for(&[2, 3, 5, 7], SpinRole::Estimator, true), Some(vec![2, 3, 5]));
+        for realtime in [false, true] {
+            let plant = cpus_for(&[2, 3, 5, 7], SpinRole::Plant, realtime).unwrap();
+            let est = cpus_for(&[2, 3, 5, 7], SpinRole::Estimator, realtime).unwrap();
+            assert!(plant.iter().all(|c| !est.contains(c)), "never the plant's CPU");
         }
     }
 }

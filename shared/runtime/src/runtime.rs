@@ -12,7 +12,7 @@ use crate::{monotonic_ns, Block, IpcError, RunIpc};
 use rigloop_launch::{Mode, WaitMode};
 use rigloop_protocol::{BlockHeader, BlockKind, RecordKind};
 use rigloop_rig::PlayRequest;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// What a task made of one block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,26 +72,6 @@ pub fn receive(run: &RunIpc, sub: &mut BlockSubscriber, wait: WaitMode, doing: &
         }
         crate::heartbeat::beat();
         check_peers(run, doing)?;
-    }
-}
-
-/// Waits until `slot_ns` (monotonic): sleeps, then in spin mode spins the last stretch.
-fn wait_until(slot_ns: u64, wait: WaitMode) {
-    let now = monotonic_ns();
-    if slot_ns <= now {
-        return;
-    }
-    let margin = match wait {
-        WaitMode::Spin => 200_000,
-        WaitMode::Event => 0,
-    };
-    if slot_ns - now > margin {
-        std::thread::sleep(Duration::from_nanos(slot_ns - now - margin));
-    }
-    if wait == WaitMode::Spin {
-        while monotonic_ns() < slot_ns {
-            std::hint::spin_loop();
-        }
     }
 }
 
@@ -155,6 +135,14 @@ pub fn serve<T: BlockTask>(
     task: &mut T,
 ) -> Result<(), ServeError<T::Error>> {
     let paced = schedule.mode == Mode::Paced;
+    // Decided once the process is hardened: a SCHED_FIFO plant sleeps until a short margin
+    // before each slot and receives without unbounded spinning (`crate::wait`).
+    let realtime = crate::wait::running_realtime();
+    let spin = schedule.wait == WaitMode::Spin;
+    input.set_realtime(realtime);
+    let margin_ns = crate::wait::sleep_margin_ns(spin, realtime);
+    let deadline_wait = paced.then(|| crate::wait::WaitMethod::deadline(spin, realtime));
+    crate::heartbeat::report_sched(deadline_wait, crate::wait::WaitMethod::receive(spin, realtime));
     let out_channels = output.spec().channels;
     let mut position = Position::default();
     let mut play_t0 = 0u64;
@@ -162,7 +150,7 @@ pub fn serve<T: BlockTask>(
     loop {
         let (blk, lateness, miss) = if paced && position.in_play {
             let slot = play_t0 + play_index * schedule.period_ns;
-            wait_until(slot, schedule.wait);
+            crate::wait::wait_until(slot, margin_ns);
             match input.try_receive()? {
                 Some(b) => (b, monotonic_ns().saturating_sub(slot) as f64, 0.0),
                 None => {
@@ -257,7 +245,15 @@ impl std::fmt::Debug for PlayStreamer {
 
 impl PlayStreamer {
     /// A streamer over the run's drive publisher and response subscriber.
-    pub fn new(drive: BlockPublisher, response: BlockSubscriber, wait: WaitMode, window: usize) -> PlayStreamer {
+    ///
+    /// Create it after [`crate::realtime::harden`]: a streamer under `SCHED_FIFO` receives the
+    /// responses with a short, duty-guarded spin before it blocks
+    /// ([`BlockSubscriber::set_realtime`]), and it reports its scheduling and wait to the
+    /// heartbeat for the run's summary.
+    pub fn new(drive: BlockPublisher, mut response: BlockSubscriber, wait: WaitMode, window: usize) -> PlayStreamer {
+        let realtime = crate::wait::running_realtime();
+        response.set_realtime(realtime);
+        crate::heartbeat::report_sched(None, crate::wait::WaitMethod::receive(wait == WaitMode::Spin, realtime));
         PlayStreamer { drive, response, wait, window: window.max(1), injector: None }
     }
 
