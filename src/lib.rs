@@ -187,5 +187,22 @@ pub fn summary_text(s: &Summary) -> String {
     if let Some(n) = s.lost_timing_samples.filter(|&n| n > 0) {
         out += &format!("  {n} timing record(s) lost to restarts (not in the histograms)\n");
     }
+    if let Some(rt) = &s.rt {
+        out += &format!(
+            "  rt: {}, {} (priority {} asked)\n",
+            if rt.mlockall { "memory locked" } else { "memory not locked" },
+            match rt.priority {
+                Some(p) if rt.sched_fifo => format!("SCHED_FIFO {p}"),
+                _ if rt.sched_fifo => "SCHED_FIFO".to_string(),
+                _ => "no SCHED_FIFO".to_string(),
+            },
+            rt.requested_priority
+        );
+        if let Some(sched) = &rt.scheduling {
+            for line in sched.text().lines() {
+                out += &format!("  {line}\n");
+            }
+        }
+    }
     out
 }

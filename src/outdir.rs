@@ -28,6 +28,7 @@ pub const OWN_ENTRIES: &[&str] = &[
     "force.drv",
     "clean_target.rsp",
     "report.html",
+    "scheduling.json",
     "histograms",
     "plots",
     "pipeline",

@@ -60,6 +60,29 @@ fn check_rt(j: &serde_json::Value, priority: i32) {
         assert_eq!(rt[role]["sched_fifo"].as_bool(), Some(fifo), "{role}: {rt}");
         assert_eq!(rt[role]["mlockall"].as_bool(), Some(lock), "{role}: {rt}");
     }
+    // How the loops waited and what the kernel granted, read back by each process.
+    let s = &rt["scheduling"];
+    check_scheduling(s, if fifo { "SCHED_FIFO" } else { "SCHED_OTHER" });
+    if fifo {
+        assert_eq!(s["plant"]["priority"].as_i64(), Some(priority as i64), "{s}");
+    }
+}
+
+/// A `scheduling` object of a paced event-mode run whose processes run under `policy`.
+fn check_scheduling(s: &serde_json::Value, policy: &str) {
+    for role in ["plant", "estimator"] {
+        assert_eq!(s[role]["policy"].as_str(), Some(policy), "{role}: {s}");
+        assert!(s[role]["cpus"].as_array().is_some_and(|c| !c.is_empty()), "{role}: {s}");
+        assert_eq!(s[role]["receive_wait"].as_str(), Some("block on the event"), "{role}: {s}");
+    }
+    // event mode: the paced plant sleeps to each slot (absolute clock_nanosleep); the estimator
+    // does not pace
+    assert_eq!(s["plant"]["deadline_wait"].as_str(), Some("sleep (clock_nanosleep, absolute)"), "{s}");
+    assert!(s["estimator"]["deadline_wait"].is_null(), "{s}");
+    assert!(s["wait"].as_str().is_some_and(|w| w.starts_with("plant slots: sleep")), "{s}");
+    // read from /proc when it is there
+    let proc_period = std::fs::read_to_string("/proc/sys/kernel/sched_rt_period_us").ok();
+    assert_eq!(s["sched_rt_period_us"].as_i64(), proc_period.and_then(|t| t.trim().parse().ok()), "{s}");
 }
 
 #[test]
@@ -87,6 +110,9 @@ fn rt_run_reports_what_was_granted_and_keeps_the_digest() {
     check_rt(&j, 9);
     let j = json(&rigloop(&args, &dir.path().join("plain")));
     assert!(j.get("rt").is_none(), "rt without --rt: {}", j["rt"]);
+    // without --rt the run directory still says how the loops waited and ran
+    let text = std::fs::read_to_string(dir.path().join("plain/scheduling.json")).expect("scheduling.json");
+    check_scheduling(&serde_json::from_str(&text).unwrap(), "SCHED_OTHER");
 }
 
 #[test]

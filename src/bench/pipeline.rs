@@ -18,7 +18,7 @@ pub use format::{markdown, plot_lines, table};
 pub use points::{parse_blocks, parse_rates, parse_rt, plan, Point, SweepOptions, FREE_PRESETS, SWEEP_SCENARIO};
 pub use results::{free_from_summary, point_from_summary, FreeResult, PointResult, SweepReport};
 
-use format::us;
+use format::{scheduling_line, us};
 use points::fmt_num;
 
 use crate::error::CliError;
@@ -130,11 +130,17 @@ pub fn run(opts: &SweepOptions) -> Result<SweepReport, CliError> {
         let dir = points_dir.join(p.label());
         let limit = time_limit(p.samples as f64 / p.rate_hz, 8.0);
         let (summary, status) = run_child(&exe, &p.run_args(), &dir, take_id(), limit)?;
-        let r = point_from_summary(p, &summary, status);
+        let mut r = point_from_summary(p, &summary, status);
+        if let Some(s) = std::fs::read_to_string(dir.join("scheduling.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        {
+            r.scheduling = s;
+        }
         if !opts.quiet {
             let l = r.lateness.as_ref();
             eprintln!(
-                "[{}/{}] {} Hz, block {}, {}: lateness p99.9 {} µs, max {} µs, {} misses ({})",
+                "[{}/{}] {} Hz, block {}, {}: lateness p99.9 {} µs, max {} µs, {} misses ({}); {}",
                 i + 1,
                 plan.len(),
                 fmt_num(p.rate_hz),
@@ -143,7 +149,8 @@ pub fn run(opts: &SweepOptions) -> Result<SweepReport, CliError> {
                 l.map_or("-".into(), |s| us(s.p999_ns)),
                 l.map_or("-".into(), |s| us(s.max_ns)),
                 r.deadline_misses.map_or("-".into(), |m| m.to_string()),
-                r.status
+                r.status,
+                scheduling_line(&r.scheduling)
             );
         }
         points.push(r);

@@ -160,10 +160,13 @@ pub fn run(
     // the last one's fault, until one ends the campaign (or a fault ends the run).
     let mut log = FaultLog::new(&pipeline.inject, scenario.quiet);
     log.resume_options = launch.resume_options();
+    let mut scheduling;
     let interrupted = loop {
         let heartbeat = Heartbeat::create(run_id).map_err(CliError::runtime)?;
         let started_ns = rigloop_runtime::monotonic_ns();
         let generation = children::generation(&bins, &args, &plant_side, &heartbeat, deadline);
+        // what the last generation's loops reported of their scheduling
+        scheduling = Some(scheduling_of(&heartbeat));
         let cleaned = cleanup(run_id);
         if let Some(e) = generation.spawn_error {
             return Err(e);
@@ -201,9 +204,14 @@ pub fn run(
     };
     summary.timing = Some(timing.timing);
     summary.deadline_misses = timing.deadline_misses;
+    if let Some(s) = &scheduling {
+        dir.write_scheduling(s).map_err(CliError::runtime)?;
+    }
     if let Some(p) = rt_priority {
         let grant = |role| dir.read_rt_grant(role).map_err(CliError::runtime);
-        summary.rt = Some(rigloop_rundir::RtSummary::merge(p, grant("plant")?, grant("estimator")?));
+        let mut rt = rigloop_rundir::RtSummary::merge(p, grant("plant")?, grant("estimator")?);
+        rt.scheduling = scheduling;
+        summary.rt = Some(rt);
     }
     plant_side.merge(&dir, &mut summary)?;
     summary.processes = 3;
@@ -228,6 +236,31 @@ pub fn run(
         );
     }
     Ok(summary)
+}
+
+/// The run's `scheduling` report: what the plant's and the estimator's block loops put in the
+/// heartbeat when they started (policy, priority and CPUs read back from the kernel, and how
+/// they wait; `rigloop_runtime::wait`), and the kernel's real-time bandwidth from `/proc`.
+fn scheduling_of(heartbeat: &Heartbeat) -> rigloop_rundir::SchedulingSummary {
+    use rigloop_runtime::wait::{policy_name, rt_throttling};
+    let process = |role| {
+        heartbeat.sched(role).map(|r| rigloop_rundir::ProcessScheduling {
+            policy: policy_name(r.policy),
+            priority: r.priority,
+            cpus: r.cpus,
+            deadline_wait: r.deadline_wait.and_then(|w| w.describe()),
+            receive_wait: r.receive_wait.describe(),
+        })
+    };
+    let (plant, estimator) = (process(Role::Plant), process(Role::Estimator));
+    let (runtime, period) = rt_throttling();
+    rigloop_rundir::SchedulingSummary {
+        wait: rigloop_rundir::SchedulingSummary::describe_wait(plant.as_ref(), estimator.as_ref()),
+        sched_rt_runtime_us: runtime,
+        sched_rt_period_us: period,
+        plant,
+        estimator,
+    }
 }
 
 /// Prints warning `w` and keeps it for the summary.

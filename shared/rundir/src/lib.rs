@@ -28,7 +28,7 @@ pub use frf_table::{FrfSeries, FrfTable};
 pub use handover::{ChannelLabel, Channels, Handover, START_DRIVE, START_FRF};
 pub use remote::{RemoteReport, RemoteSummary};
 pub use results::{CampaignResults, Convergence, DRIVE_STATUS_KEY};
-pub use rt::{RtGrant, RtSummary};
+pub use rt::{ProcessScheduling, RtGrant, RtSummary, SchedulingSummary};
 pub use summary::{
     drive_digest, AbortSummary, DriveChannelSummary, FaultRecord, HistoryEntry, Summary, TargetChannels,
 };

@@ -32,6 +32,38 @@ fn granted(p: &PointResult) -> String {
     parts.join("+")
 }
 
+/// A point's `scheduling` in one line (how the loops waited, what each process was granted,
+/// the real-time bandwidth); `scheduling not reported` when the run left none.
+pub(super) fn scheduling_line(v: &serde_json::Value) -> String {
+    match serde_json::from_value::<rigloop_rundir::SchedulingSummary>(v.clone()) {
+        Ok(s) => s.text().replace('\n', "; "),
+        Err(_) => "scheduling not reported".into(),
+    }
+}
+
+/// The distinct scheduling lines of the points of one `--rt` setting, in run order.
+fn scheduling_lines(r: &SweepReport, rt: bool) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for p in r.points.iter().filter(|p| p.rt == rt) {
+        let l = scheduling_line(&p.scheduling);
+        if !lines.contains(&l) {
+            lines.push(l);
+        }
+    }
+    lines
+}
+
+/// The scheduling notes under the tables: per `--rt` setting, how the points waited and ran.
+fn scheduling_notes(r: &SweepReport, bullet: &str) -> String {
+    let mut out = String::new();
+    for rt in [false, true] {
+        for l in scheduling_lines(r, rt) {
+            out += &format!("{bullet}{}: {l}\n", if rt { "with --rt" } else { "without --rt" });
+        }
+    }
+    out
+}
+
 fn cells(p: &PointResult) -> Vec<String> {
     let l = p.lateness.as_ref();
     let f = |g: fn(&TimingStats) -> u64| l.map_or("-".into(), |s| us(g(s)));
@@ -82,6 +114,7 @@ pub fn table(r: &SweepReport) -> String {
         out += line.join("  ").trim_end();
         out += "\n";
     }
+    out += &scheduling_notes(r, "");
     if !r.free.is_empty() {
         out += "\nfree mode (whole run: start, identification, cycles, run directory):\n";
         out += "preset       scenario                block  samples played   wall s   samples/s  status\n";
@@ -100,6 +133,11 @@ pub fn markdown(r: &SweepReport) -> String {
     let mut out = format!("| {} |\n|{}\n", HEAD.join(" | "), " --- |".repeat(HEAD.len()));
     for p in &r.points {
         out += &format!("| {} |\n", cells(p).join(" | "));
+    }
+    let notes = scheduling_notes(r, "- ");
+    if !notes.is_empty() {
+        out += "\n";
+        out += &notes;
     }
     if !r.free.is_empty() {
         out += "\n| preset | scenario | block | samples played | wall s | samples/s |\n| --- | --- | --- | --- | --- | --- |\n";

@@ -18,6 +18,10 @@ pub struct PointResult {
     pub rt: bool,
     /// What the kernel granted with `--rt` (the run summary's `rt` object; null without).
     pub rt_granted: serde_json::Value,
+    /// How the point's loops waited, what scheduling the kernel granted (policy, priority,
+    /// CPUs) and the real-time bandwidth: the run's `scheduling.json` (the summary's
+    /// `rt.scheduling` with `--rt`); null when the run left none.
+    pub scheduling: serde_json::Value,
     /// Samples per play.
     pub samples: u64,
     /// `paced_lateness`: processing start minus the block's slot.
@@ -95,6 +99,7 @@ pub fn point_from_summary(point: &Point, summary: &serde_json::Value, status: Op
         period_us: point.period_s() * 1e6,
         rt: point.rt,
         rt_granted: summary.get("rt").cloned().unwrap_or(serde_json::Value::Null),
+        scheduling: summary.get("rt").and_then(|rt| rt.get("scheduling")).cloned().unwrap_or(serde_json::Value::Null),
         samples: point.samples,
         lateness,
         deadline_misses,
