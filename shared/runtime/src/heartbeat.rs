@@ -371,10 +371,15 @@ mod tests {
         let b = Heartbeat::open_at(&path).unwrap();
         assert_eq!(a.sched(Role::Plant), None, "nothing reported yet");
         let state = SchedState { policy: libc::SCHED_FIFO, priority: 80, cpus: vec![1] };
-        b.store_sched(Role::Plant, &state, Some(WaitMethod::deadline(true, true)), WaitMethod::receive(true, true));
+        b.store_sched(
+            Role::Plant,
+            &state,
+            Some(WaitMethod::deadline(true, true, 100_000)),
+            WaitMethod::receive(true, true),
+        );
         let got = a.sched(Role::Plant).unwrap();
         assert_eq!((got.policy, got.priority, got.cpus.clone()), (libc::SCHED_FIFO, 80, vec![1]));
-        assert_eq!(got.deadline_wait, Some(WaitMethod::deadline(true, true)));
+        assert_eq!(got.deadline_wait, Some(WaitMethod::deadline(true, true, 100_000)));
         assert_eq!(got.receive_wait, WaitMethod::receive(true, true));
         let state = SchedState { policy: libc::SCHED_OTHER, priority: 0, cpus: vec![0, 1] };
         b.store_sched(Role::Estimator, &state, None, WaitMethod::receive(false, false));

@@ -140,8 +140,8 @@ pub fn serve<T: BlockTask>(
     let realtime = crate::wait::running_realtime();
     let spin = schedule.wait == WaitMode::Spin;
     input.set_realtime(realtime);
-    let margin_ns = crate::wait::sleep_margin_ns(spin, realtime);
-    let deadline_wait = paced.then(|| crate::wait::WaitMethod::deadline(spin, realtime));
+    let margin_ns = crate::wait::sleep_margin_ns(spin, realtime, schedule.period_ns);
+    let deadline_wait = paced.then(|| crate::wait::WaitMethod::deadline(spin, realtime, schedule.period_ns));
     crate::heartbeat::report_sched(deadline_wait, crate::wait::WaitMethod::receive(spin, realtime));
     let out_channels = output.spec().channels;
     let mut position = Position::default();

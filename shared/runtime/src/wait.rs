@@ -1,7 +1,7 @@
 //! How a pipeline process waits, as a real-time controller does (`rigloop run --rt`,
 //! `docs/cli.md`): the paced loop that owns the deadlines sleeps with
-//! `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` until a margin before its deadline and spins
-//! only the last stretch ([`wait_until`]); a receiving side under `SCHED_FIFO` spins at most a
+//! `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` until a margin before its deadline
+//! ([`sleep_margin_ns`]) and spins only the last stretch ([`wait_until`]); a receiving side under `SCHED_FIFO` spins at most a
 //! short budget, and only while its CPU share stays well below the kernel's real-time bandwidth
 //! ([`DutyGuard`]), then blocks on the service's event.
 //!
@@ -17,8 +17,9 @@
 
 use crate::monotonic_ns;
 
-/// Sleep margin of a deadline wait under `SCHED_FIFO`: sleep until `deadline - margin`, spin the
-/// rest.
+/// Shortest sleep margin of a deadline wait under `SCHED_FIFO`: sleep until
+/// `deadline - margin`, spin the rest. The margin grows with the block period up to
+/// [`RT_MAX_SLEEP_MARGIN_NS`] ([`sleep_margin_ns`]).
 ///
 /// Chosen from this kernel's wake-up overshoot of an absolute `clock_nanosleep` at `SCHED_FIFO`
 /// 80 on a pinned CPU, measured on the 2-core development machine while other builds ran
@@ -26,6 +27,13 @@ use crate::monotonic_ns;
 /// covers the p99.9 overshoot, and at 10 kHz (100 µs period) the loop still sleeps about half of
 /// each period, far below the 95 % real-time bandwidth (`BENCHMARKS.md`).
 pub const RT_SLEEP_MARGIN_NS: u64 = 50_000;
+
+/// Longest sleep margin of a deadline wait under `SCHED_FIFO`. On a kernel without full
+/// preemption (`PREEMPT_NONE`, as the development machine's) a wake-up can wait for another
+/// task's kernel work, hundreds of µs under build load; a longer block period affords spinning
+/// more of it: the margin is half the period, from [`RT_SLEEP_MARGIN_NS`] up to this, so the loop
+/// always sleeps at least half of each period.
+pub const RT_MAX_SLEEP_MARGIN_NS: u64 = 500_000;
 
 /// Sleep margin of a deadline wait under normal scheduling in spin mode: a normal task's
 /// sleep ends up to its timer slack (50 µs by default) late and is then subject to time
@@ -164,12 +172,14 @@ pub fn running_realtime() -> bool {
     policy == libc::SCHED_FIFO || policy == libc::SCHED_RR
 }
 
-/// The sleep margin of a deadline wait: spin mode spins [`RT_SLEEP_MARGIN_NS`] under a
-/// real-time policy and [`NORMAL_SLEEP_MARGIN_NS`] otherwise; event mode only sleeps (0).
-pub fn sleep_margin_ns(spin: bool, realtime: bool) -> u64 {
+/// The sleep margin of a deadline wait for a block period of `period_ns`: in spin mode, under a
+/// real-time policy half the period, at least [`RT_SLEEP_MARGIN_NS`] and at most
+/// [`RT_MAX_SLEEP_MARGIN_NS`], and [`NORMAL_SLEEP_MARGIN_NS`] otherwise; event mode only sleeps
+/// (0). Pure.
+pub fn sleep_margin_ns(spin: bool, realtime: bool, period_ns: u64) -> u64 {
     match (spin, realtime) {
         (false, _) => 0,
-        (true, true) => RT_SLEEP_MARGIN_NS,
+        (true, true) => (period_ns / 2).clamp(RT_SLEEP_MARGIN_NS, RT_MAX_SLEEP_MARGIN_NS),
         (true, false) => NORMAL_SLEEP_MARGIN_NS,
     }
 }
@@ -209,9 +219,9 @@ pub struct WaitMethod {
 }
 
 impl WaitMethod {
-    /// The deadline wait of a paced loop.
-    pub fn deadline(spin: bool, realtime: bool) -> WaitMethod {
-        let ns = sleep_margin_ns(spin, realtime);
+    /// The deadline wait of a paced loop with a block period of `period_ns`.
+    pub fn deadline(spin: bool, realtime: bool, period_ns: u64) -> WaitMethod {
+        let ns = sleep_margin_ns(spin, realtime, period_ns);
         WaitMethod { kind: if ns == 0 { WaitKind::Sleep } else { WaitKind::SleepThenSpin }, ns }
     }
 
@@ -416,15 +426,22 @@ mod tests {
 
     #[test]
     fn margins_and_budgets_follow_the_policy() {
-        assert_eq!(sleep_margin_ns(false, true), 0);
-        assert_eq!(sleep_margin_ns(true, true), RT_SLEEP_MARGIN_NS);
-        assert_eq!(sleep_margin_ns(true, false), NORMAL_SLEEP_MARGIN_NS);
+        let (p10k, p2k8) = (100_000, 4_000_000);
+        assert_eq!(sleep_margin_ns(false, true, p10k), 0);
+        assert_eq!(sleep_margin_ns(true, true, p10k), RT_SLEEP_MARGIN_NS);
+        assert_eq!(sleep_margin_ns(true, true, 20_000), RT_SLEEP_MARGIN_NS);
+        assert_eq!(sleep_margin_ns(true, true, 800_000), 400_000);
+        assert_eq!(sleep_margin_ns(true, true, p2k8), RT_MAX_SLEEP_MARGIN_NS);
+        assert_eq!(sleep_margin_ns(true, false, p2k8), NORMAL_SLEEP_MARGIN_NS);
         const { assert!(RT_SPIN_BUDGET_NS < NORMAL_SPIN_BUDGET_NS) };
-        assert_eq!(WaitMethod::deadline(true, true).describe().as_deref(), Some("sleep-then-spin, margin 50 µs"));
-        assert_eq!(WaitMethod::deadline(false, false).kind, WaitKind::Sleep);
+        assert_eq!(WaitMethod::deadline(true, true, p10k).describe().as_deref(), Some("sleep-then-spin, margin 50 µs"));
+        assert_eq!(WaitMethod::deadline(false, false, p10k).kind, WaitKind::Sleep);
         assert_eq!(WaitMethod::receive(false, true).kind, WaitKind::Event);
-        for m in [WaitMethod::deadline(true, true), WaitMethod::receive(true, false), WaitMethod::receive(false, false)]
-        {
+        for m in [
+            WaitMethod::deadline(true, true, p2k8),
+            WaitMethod::receive(true, false),
+            WaitMethod::receive(false, false),
+        ] {
             assert_eq!(WaitMethod::from_word(m.to_word()), m);
         }
         assert_eq!(WaitMethod::from_word(0).describe(), None);
