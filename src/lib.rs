@@ -146,6 +146,20 @@ pub fn summary_text(s: &Summary) -> String {
         };
         out += &format!("  drive against the true force: [{}] %{peak}\n", v.join(", "));
     }
+    for f in s.force_error_bands.iter().flatten() {
+        let bands: Vec<String> = f
+            .bands
+            .iter()
+            .filter(|b| b.force_energy_pct >= 0.05 || b.error_pct >= 0.05)
+            .map(|b| {
+                format!(
+                    "{}-{} Hz {:.2} % (force energy {:.1} %)",
+                    b.band_hz[0], b.band_hz[1], b.error_pct, b.force_energy_pct
+                )
+            })
+            .collect();
+        out += &format!("  drive error by band, '{}': {}\n", f.input, bands.join(", "));
+    }
     if let Some(t) = &s.rig_time {
         let phases = if t.identification_s > 0.0 {
             format!("identification {:.0} s, drive cycles {:.0} s", t.identification_s, t.cycles_s)

@@ -88,6 +88,18 @@ fn the_default_job_runs_the_product_default_and_the_thesis_loop_is_one_flag_away
     for p in default["drive_peak_ratio"].as_array().unwrap() {
         assert!(p.as_f64().unwrap() <= 1.2, "{default}");
     }
+    // where the drive's error lies: per input, bands whose squares add up to its force error
+    let bands = default["force_error_bands"].as_array().expect("force_error_bands");
+    assert_eq!(bands.len(), 2);
+    for (input, f) in bands.iter().zip(default["force_error_pct"].as_array().unwrap()) {
+        let sum: f64 =
+            input["bands"].as_array().unwrap().iter().map(|b| b["error_pct"].as_f64().unwrap().powi(2)).sum();
+        let f = f.as_f64().unwrap();
+        assert!((sum.sqrt() - f).abs() < 1e-6 * f, "{input} vs {f}");
+        let share: f64 =
+            input["bands"].as_array().unwrap().iter().map(|b| b["force_energy_pct"].as_f64().unwrap()).sum();
+        assert!((share - 100.0).abs() < 1e-6, "{input}");
+    }
     let thesis = solo(&["--scenario", "thesis-4dof-nl"], &d.join("thesis"));
     assert_eq!(thesis["law"], "fixed-frf", "{thesis}");
     assert_ne!(thesis["drive_digest"], default["drive_digest"]);
@@ -102,4 +114,22 @@ fn the_default_job_runs_the_product_default_and_the_thesis_loop_is_one_flag_away
     for needle in ["law auto", "drive against the true force", "x the true force's", "rig time:"] {
         assert!(text.contains(needle), "{needle:?} not in the summary:\n{text}");
     }
+}
+
+/// Under 12 dB of target noise the product default leaves the lines under the noise undriven:
+/// the summary says that most of the drive's error is the force above 10 Hz.
+#[test]
+fn the_summary_says_which_band_of_the_force_a_noisy_target_leaves_unrecovered() {
+    let j = solo(
+        &["--scenario", "thesis-2dof-nl-snr12", "--unset", "iteration.law", "--unset", "iteration.gain"],
+        &tmp("thesis-bands-snr12"),
+    );
+    let bands = j["force_error_bands"][0]["bands"].as_array().unwrap();
+    let above_10: f64 = bands
+        .iter()
+        .filter(|b| b["band_hz"][0].as_f64().unwrap() >= 10.0)
+        .map(|b| b["error_pct"].as_f64().unwrap().powi(2))
+        .sum();
+    let all: f64 = bands.iter().map(|b| b["error_pct"].as_f64().unwrap().powi(2)).sum();
+    assert!(above_10 > 0.9 * all, "{bands:?}");
 }

@@ -641,6 +641,7 @@ impl<'s> Campaign<'s> {
             acceptance,
             acceptance_problem,
             stagnated: stagnation,
+            force_error_bands: None,
             rig_time: RigTime {
                 identification_s: self.played[0] as f64 * setup.dt,
                 cycles_s: self.played[1] as f64 * setup.dt,

@@ -10,6 +10,7 @@ pub mod acceptance;
 pub mod campaign;
 pub mod cmat;
 pub mod dense;
+pub mod force_bands;
 pub mod frf;
 pub mod inverse;
 pub mod law;

@@ -9,7 +9,8 @@ use rigloop_rundir::acceptance::{
     AcceptanceRow, AcceptanceSummary, AcceptanceTable, ChannelAcceptanceSummary, CriterionOutcome, HeldLastSummary,
 };
 use rigloop_rundir::summary::{
-    AbortSummary, DriveChannelSummary, HistoryEntry, RigTimeSummary, Summary, SCHEMA, VERSION,
+    AbortSummary, DriveChannelSummary, ForceBandSummary, ForceBandsSummary, HistoryEntry, RigTimeSummary, Summary,
+    SCHEMA, VERSION,
 };
 use rigloop_rundir::{drive_digest, CampaignResults, Channels, ConvergenceTable, Handover, IdentifiedFrf};
 use rigloop_scenario::scenario::{LimitAction, Scenario};
@@ -280,6 +281,23 @@ pub fn summary(
         acceptance,
         reason,
         drive,
+        force_error_bands: result.force_error_bands.as_ref().map(|per_input| {
+            per_input
+                .iter()
+                .zip(channels.input_names())
+                .map(|(bands, input)| ForceBandsSummary {
+                    input,
+                    bands: bands
+                        .iter()
+                        .map(|b| ForceBandSummary {
+                            band_hz: b.band_hz,
+                            force_energy_pct: b.force_energy_pct,
+                            error_pct: b.error_pct,
+                        })
+                        .collect(),
+                })
+                .collect()
+        }),
         rig_time: Some(RigTimeSummary {
             identification_s: result.rig_time.identification_s,
             cycles_s: result.rig_time.cycles_s,

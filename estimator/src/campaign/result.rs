@@ -3,6 +3,7 @@
 //! used ([`RigTime`]) and why it stopped early ([`Stagnation`]).
 
 use crate::acceptance::{CycleAcceptance, HeldLast};
+use crate::force_bands::{force_error_bands, ForceBand};
 use crate::frf::FrfMatrix;
 use crate::metrics::{channel_errors_pct, criterion_error};
 use crate::setup::{CampaignSetup, DriveAbort, Truths};
@@ -105,6 +106,9 @@ pub struct CampaignResult {
     pub stagnated: Option<Stagnation>,
     /// The rig time the campaign used: what a lab pays for.
     pub rig_time: RigTime,
+    /// Final drive against the true force, band by band per input (simulated targets, once
+    /// judged).
+    pub force_error_bands: Option<Vec<Vec<ForceBand>>>,
 }
 
 /// Seconds the rig played for a campaign (lead-in repetitions included), identification and
@@ -170,6 +174,7 @@ impl CampaignResult {
         self.clean_error_pct = truths.clean.as_ref().map(|c| channel_errors_pct(c, &self.final_response, n_out));
         self.force_error_pct = truths.force.as_ref().map(|f| channel_errors_pct(f, &self.final_drive, n_in));
         self.drive_peak_ratio = truths.force.as_ref().map(|f| peak_ratio(f, &self.final_drive, n_in));
+        self.force_error_bands = truths.force.as_ref().map(|f| force_error_bands(f, &self.final_drive, n_in, setup.dt));
     }
 }
 

@@ -131,6 +131,31 @@ pub struct Summary {
     /// absent in a summary written before this field.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rig_time: Option<RigTimeSummary>,
+    /// Where the final drive's error against the true force lies, per input and frequency band
+    /// (simulated targets only): what part of the force the drive did not recover, and where.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_error_bands: Option<Vec<ForceBandsSummary>>,
+}
+
+/// One input's drive error against the true force, band by band.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ForceBandsSummary {
+    /// The input (drive channel) name.
+    pub input: String,
+    /// Its bands, lowest first.
+    pub bands: Vec<ForceBandSummary>,
+}
+
+/// One band of [`ForceBandsSummary`].
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct ForceBandSummary {
+    /// The band, Hz.
+    pub band_hz: [f64; 2],
+    /// Share of the true force's energy in the band, percent.
+    pub force_energy_pct: f64,
+    /// The drive's error in the band, percent of the true force's RMS (the bands' squares add
+    /// up to the square of the input's `force_error_pct`).
+    pub error_pct: f64,
 }
 
 /// Seconds the rig played for a campaign, identification and drive cycles apart.
