@@ -197,6 +197,14 @@ impl<'s> Campaign<'s> {
         self.frf.as_ref()
     }
 
+    /// The rig time the plays completed so far used.
+    pub fn rig_time(&self) -> RigTime {
+        RigTime {
+            identification_s: self.played[0] as f64 * self.setup.dt,
+            cycles_s: self.played[1] as f64 * self.setup.dt,
+        }
+    }
+
     /// The iterations evaluated so far.
     pub fn history(&self) -> &[IterationRecord] {
         &self.history
@@ -555,6 +563,7 @@ impl<'s> Campaign<'s> {
     /// before it ended on its own reports [`Status::Interrupted`].
     pub fn finish(self) -> CampaignResult {
         let setup = self.setup;
+        let rig_time = self.rig_time();
         let status = self.status().unwrap_or(Status::Interrupted);
         // a cycle whose play was interrupted is not finished: it does not count
         let iterations = if self.pending.is_some() && self.stage == Stage::Iterate { self.k - 1 } else { self.k };
@@ -642,10 +651,7 @@ impl<'s> Campaign<'s> {
             acceptance_problem,
             stagnated: stagnation,
             force_error_bands: None,
-            rig_time: RigTime {
-                identification_s: self.played[0] as f64 * setup.dt,
-                cycles_s: self.played[1] as f64 * setup.dt,
-            },
+            rig_time,
         }
     }
 }

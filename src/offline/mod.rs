@@ -107,7 +107,7 @@ struct State {
     checkpoint: Option<String>,
     /// Every step's responses so far.
     taken: Vec<Taken>,
-    /// Rig time the taken responses cost, s.
+    /// Rig time the taken responses cost, s (the campaign's count, kept for `status`).
     rig_time_s: f64,
     /// The last step's report (what a repeated step prints again).
     last_report: Option<serde_json::Value>,
@@ -486,7 +486,6 @@ fn identify(dir: &Path, responses: &[PathBuf]) -> Result<serde_json::Value, CliE
         "coherence_min": finite_or_null(coherence_min),
         "coherence_mean": finite_or_null(coherence_mean),
     });
-    state.rig_time_s += state.identification.iter().map(|p| p.seconds).sum::<f64>();
     let mut report = serde_json::json!({
         "step": "identify",
         "dir": run.path().display().to_string(),
@@ -558,7 +557,6 @@ fn next(dir: &Path, response: &Path) -> Result<(serde_json::Value, u8), CliError
         Some(Event::Iteration(r)) => r,
         _ => return Err(CliError::runtime("the response did not complete a drive cycle")),
     };
-    state.rig_time_s += pending.seconds;
     let names = loaded.channels.output_names();
     let mut report = serde_json::json!({
         "step": "next",
@@ -588,6 +586,7 @@ fn advance<'s>(
     let setup = &loaded.setup;
     let old_ckpt = state.checkpoint.clone();
     state.taken.extend(taken);
+    state.rig_time_s = campaign.rig_time().total_s();
     if campaign.status().is_none() {
         let k = campaign.history().len();
         let name = format!("cycle-{k:03}.ckpt");
