@@ -68,22 +68,9 @@ pub struct ThesisRow {
     pub thesis_error_pct: Vec<f64>,
     /// Thesis converged.
     pub thesis_converged: bool,
-    /// Our iterations.
-    pub iterations: u32,
-    /// Our final errors per channel.
-    pub error_pct: Vec<f64>,
-    /// Our united error.
-    pub united_error_pct: f64,
-    /// Against the clean target.
-    pub clean_error_pct: Option<Vec<f64>>,
-    /// Drive against the true force.
-    pub force_error_pct: Option<Vec<f64>>,
-    /// Drive peak against the true force's, per input.
-    pub drive_peak_ratio: Option<Vec<f64>>,
-    /// Our status.
-    pub status: String,
-    /// Our converged flag.
-    pub converged: bool,
+    /// Ours, under the thesis' law and gains (flattened into the row: contract keys).
+    #[serde(flatten)]
+    pub ours: CaseResult,
     /// Wall time of this row, seconds.
     pub wall_s: f64,
     /// The same case under the product default (no law or gain set; the 1-DOF rows with their
@@ -100,6 +87,14 @@ pub struct ProductResult {
     pub law_ran: Option<String>,
     /// The declared model structure, when one is.
     pub structure: Option<String>,
+    /// How the case ended under it.
+    #[serde(flatten)]
+    pub result: CaseResult,
+}
+
+/// How one campaign of a thesis case ended (under the thesis' law or the product default).
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseResult {
     /// Drive cycles played.
     pub iterations: u32,
     /// Final errors per channel.
@@ -116,6 +111,21 @@ pub struct ProductResult {
     pub status: String,
     /// Converged flag.
     pub converged: bool,
+}
+
+impl CaseResult {
+    fn of(r: &rigloop_estimator::CampaignResult) -> CaseResult {
+        CaseResult {
+            iterations: r.iterations,
+            error_pct: r.error_pct.clone(),
+            united_error_pct: r.united_error_pct,
+            clean_error_pct: r.clean_error_pct.clone(),
+            force_error_pct: r.force_error_pct.clone(),
+            drive_peak_ratio: r.drive_peak_ratio.clone(),
+            status: r.status.as_str().to_string(),
+            converged: r.status == rigloop_estimator::Status::Converged,
+        }
+    }
 }
 
 /// The model structure a user who knows the rig would declare for a thesis case: the 1-DOF
@@ -180,33 +190,18 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
         let (r, wall) = run_case(fig.scenario, Vec::new(), Vec::new(), out, fig.scenario)?;
         let (set, unset) = product_overrides(fig.scenario);
         let (p, p_wall) = run_case(fig.scenario, set, unset, out, &format!("{}-product", fig.scenario))?;
-        let converged = |r: &rigloop_estimator::CampaignResult| r.status == rigloop_estimator::Status::Converged;
         let row = ThesisRow {
             scenario: fig.scenario.to_string(),
             thesis_iterations: fig.iterations,
             thesis_error_pct: fig.error_pct.to_vec(),
             thesis_converged: fig.converged,
-            iterations: r.iterations,
-            error_pct: r.error_pct.clone(),
-            united_error_pct: r.united_error_pct,
-            clean_error_pct: r.clean_error_pct.clone(),
-            force_error_pct: r.force_error_pct.clone(),
-            drive_peak_ratio: r.drive_peak_ratio.clone(),
-            status: r.status.as_str().to_string(),
-            converged: converged(&r),
+            ours: CaseResult::of(&r),
             wall_s: wall,
             product: ProductResult {
                 law: p.law.as_str().to_string(),
                 law_ran: p.law_ran.map(|l| l.as_str().to_string()),
                 structure: declared_structure(fig.scenario).map(String::from),
-                iterations: p.iterations,
-                error_pct: p.error_pct.clone(),
-                united_error_pct: p.united_error_pct,
-                clean_error_pct: p.clean_error_pct.clone(),
-                force_error_pct: p.force_error_pct.clone(),
-                drive_peak_ratio: p.drive_peak_ratio.clone(),
-                status: p.status.as_str().to_string(),
-                converged: converged(&p),
+                result: CaseResult::of(&p),
             },
         };
         let wall = wall + p_wall;
@@ -214,10 +209,10 @@ pub fn run_all(quiet: bool, out: Option<&Path>) -> Result<Vec<ThesisRow>, CliErr
             eprintln!(
                 "{}: thesis law {} after {}, product default {} after {} ({:.2} s)",
                 row.scenario,
-                row.status,
-                crate::plural(row.iterations as u64, "iteration"),
-                row.product.status,
-                crate::plural(row.product.iterations as u64, "iteration"),
+                row.ours.status,
+                crate::plural(row.ours.iterations as u64, "iteration"),
+                row.product.result.status,
+                crate::plural(row.product.result.iterations as u64, "iteration"),
                 wall
             );
         }
@@ -252,8 +247,8 @@ pub fn table(rows: &[ThesisRow]) -> String {
     };
     for r in rows {
         let united = r.thesis_error_pct.len() == 1;
-        let err = |u: f64, e: &[f64]| if united { format!("{u:.4}") } else { fmt_list(e) };
-        let p = &r.product;
+        let err = |c: &CaseResult| if united { format!("{:.4}", c.united_error_pct) } else { fmt_list(&c.error_pct) };
+        let (o, p) = (&r.ours, &r.product);
         let law = match (&p.law_ran, &p.structure) {
             (Some(ran), Some(st)) if *ran != p.law => format!("{} ({ran}, {st})", p.law),
             (Some(ran), None) if *ran != p.law => format!("{} ({ran})", p.law),
@@ -265,21 +260,21 @@ pub fn table(rows: &[ThesisRow]) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.scenario,
             r.thesis_iterations,
-            r.iterations,
+            o.iterations,
             fmt_list(&r.thesis_error_pct),
-            err(r.united_error_pct, &r.error_pct),
-            opt(&r.clean_error_pct),
-            opt(&r.force_error_pct),
-            peak(&r.drive_peak_ratio),
+            err(o),
+            opt(&o.clean_error_pct),
+            opt(&o.force_error_pct),
+            peak(&o.drive_peak_ratio),
             if r.thesis_converged { "converged" } else { "not converged" },
-            r.status,
+            o.status,
             law,
-            p.iterations,
-            err(p.united_error_pct, &p.error_pct),
-            opt(&p.clean_error_pct),
-            opt(&p.force_error_pct),
-            peak(&p.drive_peak_ratio),
-            p.status,
+            p.result.iterations,
+            err(&p.result),
+            opt(&p.result.clean_error_pct),
+            opt(&p.result.force_error_pct),
+            peak(&p.result.drive_peak_ratio),
+            p.result.status,
         );
     }
     s
