@@ -51,7 +51,7 @@ pub fn load_start(args: &FromArgs, setup: &CampaignSetup, channels: &Channels) -
         let bytes =
             std::fs::read(&path).map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))?;
         let table = rigloop_rundir::frf_bin::parse_frf_bin(&bytes, &path).map_err(CliError::input)?;
-        let m = record::frf_from_table(&table, &setup.outputs, &setup.inputs, setup.n, setup.dt)
+        let m = record::frf_from_table(&table, &setup.outputs, &setup.inputs, setup.id_n, setup.dt)
             .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
         start.frf = Some(m);
     }

@@ -139,7 +139,8 @@ impl<'s> Campaign<'s> {
     /// A campaign on `setup` whose law `planner` builds once the FRF is identified.
     pub fn new(setup: &'s CampaignSetup, planner: LawPlanner) -> Campaign<'s> {
         let scn = &setup.spec;
-        let plan = plan_identification(&scn.identification, setup.n, setup.dt, setup.n_in, scn.settle_cycles, scn.seed);
+        let plan =
+            plan_identification(&scn.identification, setup.id_n, setup.dt, setup.n_in, scn.settle_cycles, scn.seed);
         let stage = if plan.requests.is_empty() { Stage::Done(Status::Diverged) } else { Stage::Identify(0) };
         let (n, n_in, n_out) = (setup.n, setup.n_in, setup.n_out);
         let mut fft_planner = FftPlanner::new();
@@ -152,11 +153,11 @@ impl<'s> Campaign<'s> {
             planner,
             stage,
             pending: None,
-            fft: Some(CycleFft::planned(n, &mut fft_planner)),
+            fft: Some(CycleFft::planned(setup.id_n, &mut fft_planner)),
             accumulator: Some(H1Accumulator::new(&plan, n_out, &mut fft_planner)),
             fft_planner,
-            ident_drive: vec![0.0; n * n_in],
-            ident_response: vec![0.0; n * n_out * scn.identification.periods as usize],
+            ident_drive: vec![0.0; setup.id_n * n_in],
+            ident_response: vec![0.0; setup.id_n * n_out * scn.identification.periods as usize],
             plan,
             ident_plays: Vec::new(),
             frf: None,
@@ -227,7 +228,7 @@ impl<'s> Campaign<'s> {
         mut visit: impl FnMut(&PlayRequest, &[f64]) -> Result<(), E>,
     ) -> Result<(), E> {
         let Some(fft) = self.fft.as_mut() else { return Ok(()) };
-        let mut drive = vec![0.0; self.setup.n * self.setup.n_in];
+        let mut drive = vec![0.0; self.setup.id_n * self.setup.n_in];
         for (index, request) in self.plan.requests.iter().enumerate() {
             self.plan.render(index, fft, &mut drive);
             visit(request, &drive)?;
@@ -247,7 +248,7 @@ impl<'s> Campaign<'s> {
                     self.plan.render(index, fft, &mut self.ident_drive);
                     self.pending = Some(request);
                 }
-                let len = request.measured as usize * self.setup.n * self.setup.n_out;
+                let len = request.measured as usize * self.setup.id_n * self.setup.n_out;
                 Some(Play { request, drive: &self.ident_drive, response: &mut self.ident_response[..len] })
             }
             Stage::Iterate => {
@@ -294,10 +295,10 @@ impl<'s> Campaign<'s> {
             Err(e) => return Err(e),
         };
         self.pending = None;
-        let samples = u64::from(request.repetitions()) * self.setup.n as u64;
+        let reps = u64::from(request.repetitions());
         match self.stage {
-            Stage::Identify(_) => self.played[0] += samples,
-            Stage::Iterate => self.played[1] += samples,
+            Stage::Identify(_) => self.played[0] += reps * self.setup.id_n as u64,
+            Stage::Iterate => self.played[1] += reps * self.setup.n as u64,
             Stage::Done(_) => {}
         }
         match self.stage {
@@ -311,7 +312,7 @@ impl<'s> Campaign<'s> {
                     self.release_identification();
                     return Ok(None);
                 }
-                let len = request.measured as usize * self.setup.n * self.setup.n_out;
+                let len = request.measured as usize * self.setup.id_n * self.setup.n_out;
                 let acc = self.accumulator.as_mut().expect("identification keeps its accumulator");
                 acc.add(&request, &self.ident_drive, &self.ident_response[..len]);
                 if self.planner.wants_identification() {
@@ -366,12 +367,12 @@ impl<'s> Campaign<'s> {
         let cycle = self.setup.spec.cycle;
         match &self.weighting {
             Some(w) => {
-                let mut law = self.planner.plan(&w.frf(frf), cycle, &mut self.fft_planner);
+                let mut law = self.planner.plan_for(&w.frf(frf), self.setup.n, cycle, &mut self.fft_planner);
                 law.prepare(&w.target);
                 law
             }
             None => {
-                let mut law = self.planner.plan(frf, cycle, &mut self.fft_planner);
+                let mut law = self.planner.plan_for(frf, self.setup.n, cycle, &mut self.fft_planner);
                 law.prepare(&self.setup.target.values);
                 law
             }
@@ -400,9 +401,10 @@ impl<'s> Campaign<'s> {
             }
         }
         if let Some(f) = &start.frf {
-            if (f.n, f.n_out, f.n_in) != (n, n_out, n_in) || f.h.len() != f.lines() * n_out * n_in {
+            let id_n = setup.id_n;
+            if (f.n, f.n_out, f.n_in) != (id_n, n_out, n_in) || f.h.len() != f.lines() * n_out * n_in {
                 return Err(StartError(format!(
-                    "the start FRF is {} x {} on a cycle of {} samples, the campaign's {n_out} x {n_in} on {n}",
+                    "the start FRF is {} x {} on a period of {} samples, the campaign's {n_out} x {n_in} on {id_n}",
                     f.n_out, f.n_in, f.n
                 )));
             }

@@ -1,6 +1,7 @@
 //! rigloop's estimator: identification signals (`signals`), whole-cycle FFTs (`spectrum`), H1
 //! FRF estimation (`frf`), the regularised per-line pseudo-inverse (`inverse`, with the small
-//! dense algebra of `cmat`; `packed_inverse` lays it out for the per-cycle product), the error
+//! dense algebra of `cmat`; `packed_inverse` lays it out for the per-cycle product, `framed`
+//! applies it frame by frame to a drive longer than the identification period), the error
 //! metric (`metrics`), the correction laws (`law`) and the campaign itself (`campaign`), checked
 //! by `setup`; `record` turns its results into run-directory data. Pure library code: no IPC,
 //! no files, no knowledge of the rig's model; the same campaign runs in `rigloop solo`, in the
@@ -11,6 +12,7 @@ pub mod campaign;
 pub mod cmat;
 pub mod dense;
 pub mod force_bands;
+pub mod framed;
 pub mod frf;
 pub mod inverse;
 pub mod law;

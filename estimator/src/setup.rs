@@ -116,6 +116,10 @@ pub struct CampaignSetup {
     pub dt: f64,
     /// Samples per cycle.
     pub n: usize,
+    /// Samples of one identification period (`identification.samples`, or its default): the
+    /// FRF's resolution. Equal to `n` for a short drive; shorter for a long one, which the laws
+    /// then correct frame by frame ([`crate::framed`]).
+    pub id_n: usize,
     /// The target.
     pub target: Target,
     /// Peak drive per input, if limited.
@@ -161,6 +165,21 @@ impl CampaignSetup {
                 ));
             }
         }
+        let id_n = id.period_samples(n, dt);
+        if id_n > n {
+            return Err(invalid(
+                "identification.samples",
+                format!("must not exceed the drive cycle's {n} samples, not {id_n}"),
+            ));
+        }
+        if id_n < n && scenario.iteration.structure.is_some() {
+            return Err(invalid(
+                "identification.samples",
+                format!(
+                    "is {id_n}, shorter than the {n}-sample drive, but iteration.structure fits its lumped model on whole-cycle spectra: set identification.samples = {n} or drop iteration.structure"
+                ),
+            ));
+        }
         let drive_limit = match &scenario.iteration.drive_limit {
             None => None,
             Some(l) if l.len() == 1 => Some(vec![l[0]; n_in]),
@@ -185,7 +204,7 @@ impl CampaignSetup {
             ));
         }
         if let Some(limit) = &drive_limit {
-            check_identification_limit(scenario, &inputs, limit, n, dt)?;
+            check_identification_limit(scenario, &inputs, limit, id_n, dt)?;
         }
         let shape = |key: &str, v: &[f64], channels: usize| {
             if v.len() != n * channels {
@@ -219,6 +238,7 @@ impl CampaignSetup {
             n_out,
             dt,
             n,
+            id_n,
             target,
             drive_limit,
             acceptance,

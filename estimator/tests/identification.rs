@@ -99,6 +99,7 @@ fn spec(signal: SignalKind, mode: IdentMode, band: [f64; 2]) -> IdentificationSp
         realisations: None,
         min_coherence: 0.0,
         dc_offset: None,
+        samples: None,
     }
 }
 

@@ -355,7 +355,7 @@ fn write_play(
         }
         FileFormat::Csv => write_csv(&path, &th).map_err(|e| CliError::input(format!("{}: {e}", path.display())))?,
     }
-    let samples = setup.n * reps;
+    let samples = drive.len() / inputs.len().max(1) * reps;
     Ok(PlayFile {
         file: name.to_string(),
         phase: match request.phase {
@@ -397,7 +397,8 @@ fn read_response(
         let out = &channels.outputs[o];
         crate::channels::check_unit(&shown, &th.channels[c], &out.name, &out.unit).map_err(CliError::input)?;
     }
-    let n = setup.n;
+    // an identification play is one identification period long, a drive cycle the cycle
+    let n = if play.phase == "identification" { setup.id_n } else { setup.n };
     let measured = play.measured as usize * n;
     let skip = match th.samples() {
         s if s == play.samples => play.samples - measured,
@@ -481,8 +482,8 @@ fn identify(dir: &Path, responses: &[PathBuf]) -> Result<serde_json::Value, CliE
     let coherence_mean = coherence.iter().sum::<f64>() / coherence.len().max(1) as f64;
     let identified = serde_json::json!({
         "lines": active.len(),
-        "band_hz": [active.first().map(|&k| k as f64 / (setup.n as f64 * setup.dt)),
-                    active.last().map(|&k| k as f64 / (setup.n as f64 * setup.dt))],
+        "band_hz": [active.first().map(|&k| frf.frequency(k)),
+                    active.last().map(|&k| frf.frequency(k))],
         "coherence_min": finite_or_null(coherence_min),
         "coherence_mean": finite_or_null(coherence_mean),
     });

@@ -105,12 +105,14 @@ fn run_estimator(args: &ProcessArgs) -> Result<(), EstimatorError> {
             // a campaign started `--from` an earlier run: the supervisor left what it starts from
             let (table, drive) = dir.read_start()?;
             let frf = match table {
-                Some(t) => Some(record::frf_from_table(&t, &setup.outputs, &setup.inputs, setup.n, setup.dt).map_err(
-                    |message| RunDirError::Handover {
-                        path: dir.pipeline_dir().join(rigloop_rundir::START_FRF),
-                        message,
-                    },
-                )?),
+                Some(t) => {
+                    Some(record::frf_from_table(&t, &setup.outputs, &setup.inputs, setup.id_n, setup.dt).map_err(
+                        |message| RunDirError::Handover {
+                            path: dir.pipeline_dir().join(rigloop_rundir::START_FRF),
+                            message,
+                        },
+                    )?)
+                }
                 None => None,
             };
             let start = rigloop_estimator::Start { frf, drive };

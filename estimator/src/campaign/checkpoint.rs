@@ -291,7 +291,9 @@ impl<'s> Campaign<'s> {
         r.f64s_into(&mut c.best_drive, "best drive")?;
         r.f64s_into(&mut c.response, "response")?;
         r.f64s_into(&mut c.best_response, "best response")?;
-        let lines = n / 2 + 1;
+        // the FRF is on the identification period's lines (the cycle's for a short drive)
+        let id_n = setup.id_n;
+        let lines = id_n / 2 + 1;
         let hn = r.len(lines * n_out * n_in, "FRF")?;
         let raw = r.take(hn * 16, "FRF")?;
         let h: Vec<Complex64> = raw
@@ -307,7 +309,7 @@ impl<'s> Campaign<'s> {
         r.f64s_into(&mut coherence, "coherence")?;
         let an = r.len(lines, "active lines")?;
         let active: Vec<bool> = r.take(an, "active lines")?.iter().map(|b| *b != 0).collect();
-        let frf = FrfMatrix { n_out, n_in, n, dt, h, coherence, active };
+        let frf = FrfMatrix { n_out, n_in, n: id_n, dt, h, coherence, active };
         let count = r.bounded(max_it as usize, "history")?;
         for _ in 0..count {
             let iteration = small(r.u64("history iteration")?, "history iteration")?;

@@ -13,11 +13,14 @@
 //! and the tolerance from `[iteration]`, then per cycle the target, the played drive and its
 //! measured response (the multisecant remembers the last few of those pairs). Nothing else of the rig reaches these laws.
 
+use super::framed_frf::extension;
 use super::linconv::LinearConvolution;
 use super::noise::NoiseModel;
 use super::{CorrectionLaw, FixedFrfLaw, LawStateError, PlayedCycle, StateReader, StateWriter};
 use crate::dense::solve_in_place;
+use crate::framed::{Extension, FramedInverse};
 use crate::frf::FrfMatrix;
+use crate::inverse::InverseFrf;
 use crate::spectrum::{CycleFft, FftPlanner};
 use num_complex::Complex64;
 use rigloop_scenario::scenario::{CycleKind, LawKind};
@@ -28,6 +31,8 @@ const MIN_ALPHA: f64 = 1.0 / 64.0;
 enum Corrector {
     Circular(FixedFrfLaw),
     Linear(LinearConvolution),
+    /// A cycle longer than the identification period: the inverse frame by frame.
+    Framed(FramedInverse, Extension),
 }
 
 /// The `padded` and `auto` laws (see the module documentation).
@@ -145,12 +150,32 @@ impl AutoLaw {
         tolerance_pct: f64,
         planner: &mut FftPlanner,
     ) -> AutoLaw {
+        AutoLaw::with_cycle(kind, frf, frf.n, cycle, r, tolerance_pct, planner)
+    }
+
+    /// The law for cycles of `n` samples around `frf` identified on `frf.n` samples: for a
+    /// longer cycle the correction is frame-wise ([`FramedInverse`]) and the noise awareness is
+    /// off (it needs the target's spectrum at the FRF's resolution); the line search and the
+    /// multisecant run on the cycle's own spectra as they do on a short cycle.
+    pub fn with_cycle(
+        kind: LawKind,
+        frf: &FrfMatrix,
+        n: usize,
+        cycle: CycleKind,
+        r: f64,
+        tolerance_pct: f64,
+        planner: &mut FftPlanner,
+    ) -> AutoLaw {
+        let framed = n != frf.n;
         let corrector = match cycle {
+            _ if framed => {
+                Corrector::Framed(FramedInverse::new(&InverseFrf::new(frf, r), frf.n, planner), extension(cycle))
+            }
             CycleKind::Transient => Corrector::Linear(LinearConvolution::new(frf, r, planner)),
             CycleKind::Periodic => Corrector::Circular(FixedFrfLaw::new(frf, r, planner)),
         };
-        let (n, n_in, n_out) = (frf.n, frf.n_in, frf.n_out);
-        let noise = (kind == LawKind::Auto).then(|| NoiseModel::new(frf, r, planner));
+        let (n_in, n_out) = (frf.n_in, frf.n_out);
+        let noise = (kind == LawKind::Auto && !framed).then(|| NoiseModel::new(frf, r, planner));
         let lines = n / 2 + 1;
         AutoLaw {
             kind,
@@ -283,6 +308,7 @@ impl AutoLaw {
     fn direction(&mut self, drive: &[f64]) {
         match &mut self.corrector {
             Corrector::Linear(l) => l.solve(&self.error, &mut self.dir),
+            Corrector::Framed(f, extension) => f.apply(&self.error, None, *extension, &mut self.dir),
             Corrector::Circular(c) => {
                 // The fixed-FRF step of `error` (a target with a zero response).
                 let cycle = PlayedCycle { target: &self.error, drive, response: None };

@@ -9,12 +9,14 @@
 
 mod auto;
 mod fixed_frf;
+mod framed_frf;
 pub mod linconv;
 pub mod noise;
 pub mod restoring;
 
 pub use auto::AutoLaw;
 pub use fixed_frf::FixedFrfLaw;
+pub use framed_frf::FramedFrfLaw;
 pub use restoring::RestoringForceLaw;
 
 use crate::frf::FrfMatrix;
@@ -196,7 +198,33 @@ impl LawPlanner {
     /// `frf`, its FFTs planned by the campaign's `fft` planner (one planner per campaign, as
     /// RustFFT's planners compose: every transform of a length is planned once).
     pub fn plan(&self, frf: &FrfMatrix, cycle: CycleKind, fft: &mut FftPlanner) -> Box<dyn CorrectionLaw> {
+        self.plan_for(frf, frf.n, cycle, fft)
+    }
+
+    /// A law for cycles of `n` samples around `frf`, identified on `frf.n` samples. When the
+    /// two are equal this is [`LawPlanner::plan`]'s whole-cycle law; for a longer cycle the
+    /// regularised inverse is applied frame by frame ([`crate::framed`]): `fixed-frf` as
+    /// [`FramedFrfLaw`], `padded` and `auto` with their frame-wise correction (`auto` keeps its
+    /// line search and multisecant on whole-cycle spectra, without noise awareness, which needs
+    /// the target's spectrum at the FRF's resolution). A declared structure needs whole-cycle
+    /// spectra: the campaign setup refuses it on a long drive.
+    pub fn plan_for(
+        &self,
+        frf: &FrfMatrix,
+        n: usize,
+        cycle: CycleKind,
+        fft: &mut FftPlanner,
+    ) -> Box<dyn CorrectionLaw> {
         let r = self.regularisation;
+        if n != frf.n {
+            return match self.kind {
+                LawKind::FixedFrf => Box::new(FramedFrfLaw::new(frf, cycle, r, fft)),
+                LawKind::Padded => Box::new(AutoLaw::with_cycle(self.kind, frf, n, cycle, r, self.tolerance_pct, fft)),
+                LawKind::Auto | LawKind::RestoringForce => {
+                    Box::new(AutoLaw::with_cycle(LawKind::Auto, frf, n, cycle, r, self.tolerance_pct, fft))
+                }
+            };
+        }
         match self.kind {
             LawKind::FixedFrf => Box::new(FixedFrfLaw::new(frf, r, fft)),
             LawKind::Padded => Box::new(AutoLaw::new(self.kind, frf, cycle, r, self.tolerance_pct, fft)),

@@ -36,6 +36,7 @@ pub const KEYS: &[&str] = &[
     "identification.realisations",
     "identification.min_coherence",
     "identification.dc_offset",
+    "identification.samples",
     "iteration",
     "iteration.law",
     "iteration.gain",

@@ -386,6 +386,48 @@ pub struct IdentificationSpec {
     /// (default 5 % of `amplitude`; multisines carry a DC line of their own, pulses cover DC).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dc_offset: Option<f64>,
+    /// Samples of one identification period: the FRF's resolution is `1 / (samples * dt)`,
+    /// independent of the drive's length (a power of two, at least
+    /// [`MIN_IDENTIFICATION_SAMPLES`], at most the drive's samples). Default (`None`): see
+    /// [`IdentificationSpec::period_samples`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+}
+
+/// Longest drive cycle whose identification period defaults to the cycle itself: every
+/// built-in scenario and every drive up to this length identifies exactly as it always did.
+pub const SHORT_DRIVE_SAMPLES: usize = 8192;
+
+/// Rig time one identification period of a long drive lasts at least, by default: the
+/// smallest power of two of samples reaching it, a resolution of about 1/32 Hz whatever the
+/// sample rate (`docs/method.md` explains the choice).
+pub const LONG_DRIVE_IDENTIFICATION_SECONDS: f64 = 32.0;
+
+/// Shortest identification period `identification.samples` accepts.
+pub const MIN_IDENTIFICATION_SAMPLES: usize = 64;
+
+impl IdentificationSpec {
+    /// The identification period, in samples, for a drive cycle of `drive_samples` samples at
+    /// `dt`: `identification.samples` when given; else the cycle itself for a short drive (at
+    /// most [`SHORT_DRIVE_SAMPLES`]); else the smallest power of two of samples lasting
+    /// [`LONG_DRIVE_IDENTIFICATION_SECONDS`] (at least [`MIN_IDENTIFICATION_SAMPLES`]), or the
+    /// cycle itself when that is no shorter. A period shorter than the cycle makes the laws
+    /// correct the drive frame by frame.
+    pub fn period_samples(&self, drive_samples: usize, dt: f64) -> usize {
+        match self.samples {
+            Some(s) => s,
+            None if drive_samples <= SHORT_DRIVE_SAMPLES => drive_samples,
+            None => {
+                let wanted = (LONG_DRIVE_IDENTIFICATION_SECONDS / dt).ceil();
+                let m = if wanted.is_finite() && wanted < (1u64 << 40) as f64 {
+                    (wanted as usize).max(MIN_IDENTIFICATION_SAMPLES).next_power_of_two()
+                } else {
+                    drive_samples
+                };
+                m.min(drive_samples)
+            }
+        }
+    }
 }
 
 impl Default for IdentificationSpec {
@@ -399,6 +441,7 @@ impl Default for IdentificationSpec {
             realisations: None,
             min_coherence: 0.0,
             dc_offset: None,
+            samples: None,
         }
     }
 }

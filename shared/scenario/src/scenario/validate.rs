@@ -146,6 +146,21 @@ fn identification(s: &Scenario, sampling: &Sampling, bad: &Bad<'_>) -> Result<()
             return bad("identification.dc_offset", format!("must be a finite number, not {o}"));
         }
     }
+    if let Some(n) = id.samples {
+        let min = super::spec::MIN_IDENTIFICATION_SAMPLES;
+        if n < min || n > 1 << 26 || !n.is_power_of_two() {
+            return bad(
+                "identification.samples",
+                format!("must be a power of two between {min} and {}, not {n}", 1u64 << 26),
+            );
+        }
+        if s.samples.is_some_and(|drive| n > drive) {
+            return bad(
+                "identification.samples",
+                format!("must not exceed the drive cycle's samples ({}), not {n}", s.samples()),
+            );
+        }
+    }
     if id.mode == IdentMode::Mimo && !matches!(id.signal, SignalKind::Multisine | SignalKind::Random) {
         return bad(
             "identification.signal",
