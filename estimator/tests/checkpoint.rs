@@ -71,6 +71,35 @@ fn resumed_campaigns_play_the_same_drives() {
     }
 }
 
+/// A drive eight identification periods long (its FRF on 1024-sample periods, corrected frame
+/// by frame) resumes as bit for bit as a short one, under the fixed-FRF and the auto law: the
+/// checkpoint holds the FRF on the identification period's lines.
+#[test]
+fn resumed_long_drives_play_the_same_drives() {
+    let long = ["samples=8192", "identification.samples=1024"];
+    let auto = [
+        "samples=8192",
+        "identification.samples=1024",
+        "-iteration.law",
+        "-iteration.gain",
+        "iteration.tolerance_pct=0.05",
+        "iteration.max_iterations=5",
+    ];
+    for overrides in [&long[..], &auto[..]] {
+        let (whole, _) = run_with_restart_overridden("thesis-2dof-nl", overrides, None);
+        assert!(whole.iterations >= 2, "{overrides:?}: {} cycles", whole.iterations);
+        assert_eq!(whole.frf.n, 1024, "{overrides:?}");
+        for stop in [0, 1, whole.iterations as usize - 1] {
+            let (resumed, restarted) = run_with_restart_overridden("thesis-2dof-nl", overrides, Some(stop));
+            assert_eq!(restarted, 1);
+            assert_eq!(resumed.iterations, whole.iterations, "{overrides:?}: stop after event {stop}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&resumed.final_drive), bits(&whole.final_drive), "{overrides:?}: stop after event {stop}");
+            assert_eq!(resumed.rig_time, whole.rig_time, "{overrides:?}: stop after event {stop}");
+        }
+    }
+}
+
 /// The rig time is what the plays cost: every identification play and every cycle in full,
 /// lead-in repetitions included.
 #[test]

@@ -430,6 +430,26 @@ impl IdentificationSpec {
     }
 }
 
+#[cfg(test)]
+mod period_tests {
+    use super::*;
+
+    #[test]
+    fn the_identification_period_is_the_drive_s_up_to_8192_samples_then_32_seconds() {
+        let id = IdentificationSpec::default();
+        for n in [16, 1000, 4096, 8192] {
+            assert_eq!(id.period_samples(n, 0.01), n);
+        }
+        // 32 s at 100 Hz: 3200 samples, the next power of two 4096
+        assert_eq!(id.period_samples(1 << 22, 0.01), 4096);
+        assert_eq!(id.period_samples(1 << 20, 0.001), 32768);
+        // never longer than the drive itself
+        assert_eq!(id.period_samples(10_000, 0.001), 10_000);
+        let given = IdentificationSpec { samples: Some(256), ..IdentificationSpec::default() };
+        assert_eq!(given.period_samples(1000, 0.01), 256);
+    }
+}
+
 impl Default for IdentificationSpec {
     fn default() -> Self {
         IdentificationSpec {
