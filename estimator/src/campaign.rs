@@ -510,17 +510,36 @@ impl<'s> Campaign<'s> {
                 self.best_response.copy_from_slice(&self.response);
                 return Some(Status::Converged);
             }
-            // A noise-aware law states the noise floor: an error within the tolerance of the
-            // floor, or one that stopped improving (by 1 %) within the tolerance of 1.25 times
-            // the floor, is as converged as the target's noise allows.
+            // A noise-aware law states the noise floor and the target it aims at. An error within
+            // the tolerance of the floor whose response is also within the tolerance of the
+            // aimed target (nothing producible is left to correct), or one that stopped
+            // improving (by 1 %) within the tolerance of 1.25 times the floor, is as converged
+            // as the target's noise allows.
             if let Some(floor) = self.law.as_ref().and_then(|l| l.noise_floor_pct()) {
                 let floor = criterion_error(
                     it.criterion,
                     floor,
                     floor.iter().map(|f| f * f).sum::<f64>().sqrt() / (floor.len() as f64).sqrt(),
                 );
+                let aimed_met = match self.law.as_ref().and_then(|l| l.aimed_target()) {
+                    Some(aimed) => {
+                        let united = match self.weighting.as_ref() {
+                            Some(w) => {
+                                let mut a = aimed.to_vec();
+                                scale_outputs(&mut a, &w.scale);
+                                united_error_pct(&a, &w.response)
+                            }
+                            None => united_error_pct(aimed, &self.response),
+                        };
+                        criterion_error(it.criterion, &channel_errors_pct(aimed, &self.response, n_out), united)
+                            <= it.tolerance_pct
+                    }
+                    None => true,
+                };
                 let stalled = self.last_crit.is_finite() && crit >= 0.99 * self.last_crit;
-                if crit <= it.tolerance_pct + floor || (stalled && crit <= it.tolerance_pct + 1.25 * floor) {
+                if (aimed_met && crit <= it.tolerance_pct + floor)
+                    || (stalled && crit <= it.tolerance_pct + 1.25 * floor)
+                {
                     return Some(Status::Converged);
                 }
             }

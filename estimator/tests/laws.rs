@@ -308,3 +308,60 @@ fn the_result_names_the_law_that_ran_beside_the_one_asked_for() {
     let r = run(&plain);
     assert_eq!((r.law, r.law_ran), (LawKind::Auto, Some(LawKind::Auto)));
 }
+
+/// Per channel, RMS of `a - b` over RMS of `b`, percent (outputs interleaved).
+fn channel_error_pct(a: &[f64], b: &[f64], n_out: usize) -> Vec<f64> {
+    (0..n_out)
+        .map(|c| {
+            let (mut e2, mut t2) = (0.0, 0.0);
+            for (x, y) in a.iter().skip(c).step_by(n_out).zip(b.iter().skip(c).step_by(n_out)) {
+                e2 += (x - y) * (x - y);
+                t2 += y * y;
+            }
+            100.0 * (e2 / t2).sqrt()
+        })
+        .collect()
+}
+
+#[test]
+fn noisy_transient_target_is_denoised_without_dropping_its_start_from_rest() {
+    // A linear quarter car played from rest, its target with 30 dB of white noise: all of the
+    // clean target is producible, so the target `auto` aims at must be closer to the clean
+    // target than the noisy one is, on every channel. Projected line by line (a periodic
+    // picture), the start from rest counts as out of range and the body channel's aimed target
+    // was 1.6 % off the clean one at 0-2 Hz alone; fitted by linear convolution it keeps it.
+    let s = with_law("thesis-2dof-lin", "auto", &[set("target.noise", "{ snr_db = 30.0, on = \"target\" }")]);
+    let (setup, _rig, truths) = common::prepare_with_truths(&s).unwrap();
+    let (_, _, frf) = identified(&s);
+    let mut law = rigloop_estimator::LawPlanner::from_spec(&s.iteration).plan(&frf, s.cycle, &mut FftPlanner::new());
+    law.prepare(&setup.target.values);
+    let clean = truths.clean.unwrap();
+    let aimed = law.aimed_target().expect("a noise-aware law states its aimed target");
+    let noisy = channel_error_pct(&setup.target.values, &clean, setup.n_out);
+    let denoised = channel_error_pct(aimed, &clean, setup.n_out);
+    for (c, (d, n)) in denoised.iter().zip(&noisy).enumerate() {
+        assert!(d < n, "channel {c}: aimed target {d:.3} % off the clean one, the noisy target {n:.3} %");
+    }
+    // The body channel's response sits far above the noise below 5 Hz: most of its noise goes.
+    assert!(denoised[0] < 0.5 * noisy[0], "body: aimed {:.3} %, noisy {:.3} %", denoised[0], noisy[0]);
+    // Without noise there is no aimed target but the target itself.
+    let quiet = with_law("thesis-2dof-lin", "auto", &[]);
+    let (qsetup, _, _) = common::prepare_with_truths(&quiet).unwrap();
+    let mut qlaw =
+        rigloop_estimator::LawPlanner::from_spec(&quiet.iteration).plan(&frf, quiet.cycle, &mut FftPlanner::new());
+    qlaw.prepare(&qsetup.target.values);
+    assert!(qlaw.aimed_target().is_none());
+}
+
+#[test]
+fn noisy_target_keeps_correcting_while_its_response_is_off_the_aimed_target() {
+    // At 30 dB the error reaches the floor's tolerance after one cycle, but the body channel's
+    // response is still 1.6 % off the clean target (0-2 Hz, where the noise is small); the next
+    // cycle takes it to under 0.8 %, below the thesis law's best cycle (0.88 %) in 2 cycles
+    // instead of 50.
+    let r = run(&with_law("thesis-2dof-nl-snr30", "auto", &[]));
+    assert_eq!(r.status, Status::Converged);
+    assert!((2..=5).contains(&r.iterations), "{} cycles", r.iterations);
+    let clean = r.clean_error_pct.clone().unwrap();
+    assert!(clean[0] < 0.85, "body channel {:.3} % off the clean target", clean[0]);
+}

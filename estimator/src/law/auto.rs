@@ -37,6 +37,9 @@ pub struct AutoLaw {
     n_out: usize,
     tolerance_pct: f64,
     noise: Option<NoiseModel>,
+    /// The identified FRF and the regularisation, kept by `auto` on transient cycles to fit the
+    /// producible part of a noisy target (see `prepare`).
+    fit: Option<(FrfMatrix, f64)>,
     /// The target the correction aims at (the denoised target when noise awareness is on).
     reference: Vec<f64>,
     error: Vec<f64>,
@@ -151,6 +154,7 @@ impl AutoLaw {
         };
         let (n, n_in, n_out) = (frf.n, frf.n_in, frf.n_out);
         let noise = (kind == LawKind::Auto).then(|| NoiseModel::new(frf, r, planner));
+        let fit = (kind == LawKind::Auto && cycle == CycleKind::Transient).then(|| (frf.clone(), r));
         let lines = n / 2 + 1;
         AutoLaw {
             kind,
@@ -158,6 +162,7 @@ impl AutoLaw {
             n_out,
             tolerance_pct,
             noise,
+            fit,
             reference: Vec::new(),
             error: vec![0.0; n * n_out],
             dir: vec![0.0; n * n_in],
@@ -319,7 +324,36 @@ impl CorrectionLaw for AutoLaw {
         if let Some(noise) = &mut self.noise {
             noise.estimate(target);
             if noise.matters(self.tolerance_pct) {
-                self.reference.copy_from_slice(noise.denoised());
+                match (&mut self.corrector, &self.fit) {
+                    // A transient cycle starts from rest: its producible part is the response of
+                    // the drive that best fits the line-weighted target by linear convolution
+                    // (a per-line projection would treat the start from rest as out of range),
+                    // every channel weighted by the inverse of its noise power (the same SNR on
+                    // every channel: the inverse of its energy), as the best linear unbiased fit.
+                    (Corrector::Linear(l), Some((frf, r))) => {
+                        let n_out = frf.n_out;
+                        let scale: Vec<f64> = (0..n_out)
+                            .map(|c| {
+                                let e2: f64 = target.iter().skip(c).step_by(n_out).map(|x| x * x).sum();
+                                if e2 > 0.0 {
+                                    e2.sqrt().recip()
+                                } else {
+                                    1.0
+                                }
+                            })
+                            .collect();
+                        let mut weighted = frf.clone();
+                        for (idx, h) in weighted.h.iter_mut().enumerate() {
+                            *h *= scale[(idx / frf.n_in) % n_out];
+                        }
+                        let mut fit = LinearConvolution::new(&weighted, *r, &mut FftPlanner::new());
+                        let scaled: Vec<f64> =
+                            noise.filtered().iter().enumerate().map(|(i, x)| x * scale[i % n_out]).collect();
+                        fit.solve(&scaled, &mut self.dir);
+                        l.response(&self.dir, &mut self.reference);
+                    }
+                    _ => self.reference.copy_from_slice(noise.denoised()),
+                }
             }
         }
     }
@@ -389,6 +423,10 @@ impl CorrectionLaw for AutoLaw {
     fn noise_floor_pct(&self) -> Option<&[f64]> {
         let noise = self.noise.as_ref()?;
         noise.matters(self.tolerance_pct).then(|| noise.floor_pct())
+    }
+
+    fn aimed_target(&self) -> Option<&[f64]> {
+        self.noise_floor_pct().is_some().then_some(&self.reference[..])
     }
 
     fn save_state(&self) -> Vec<u8> {

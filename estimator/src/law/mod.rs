@@ -63,6 +63,13 @@ pub trait CorrectionLaw {
         None
     }
 
+    /// The target the correction aims at when it is not the target itself (a noise-aware law's
+    /// producible, denoised target; outputs interleaved): how close a response is to it says
+    /// whether more cycles can still improve it once the error is at the noise floor.
+    fn aimed_target(&self) -> Option<&[f64]> {
+        None
+    }
+
     /// The law's state carried across cycles, as opaque bytes for the estimator's checkpoint
     /// (`docs/reliability.md`). A law without such state (one that depends only on the FRF it
     /// was planned from) returns nothing. [`CorrectionLaw::restore_state`] must accept what this

@@ -10,9 +10,11 @@
 //! transient cycle's end and start does not leak over every line). The target the correction
 //! aims at is then the producible part `H H+ T` on the lines where it stands [`LINE_SNR`] times
 //! above its noise share `N = sum_c (H H+)_cc rho E_c`, summed over the identified lines within
-//! [`SMOOTH_LINES`] of the line (so an isolated strong noise line does not pass), with that share
-//! subtracted (`w = 1 - N / S`), and nothing on the others: lines at the noise floor get no
-//! correction.
+//! [`SMOOTH_LINES`] of the line (so an isolated strong noise line does not pass), weighted by
+//! `w = 1 - N / S` over the same neighbours (the Wiener weight, smoothed), and nothing on the
+//! others: lines at the noise floor get no correction. For a transient cycle the `auto` law fits
+//! the producible part of the weighted target ([`NoiseModel::filtered`]) by linear convolution
+//! instead of taking the per-line projection, which would drop the start from rest.
 //! The floor, `100 sqrt(rho)` percent on every channel, is reported. With as many outputs as
 //! inputs nothing is out of range and the estimate is zero: noise awareness needs more outputs
 //! than inputs.
@@ -35,6 +37,7 @@ pub struct NoiseModel {
     frf: FrfMatrix,
     inverse: InverseFrf,
     denoised: Vec<f64>,
+    filtered: Vec<f64>,
     floor_pct: Vec<f64>,
     nu: Vec<f64>,
     fft: CycleFft,
@@ -47,6 +50,7 @@ impl NoiseModel {
             frf: frf.clone(),
             inverse: InverseFrf::new(frf, r),
             denoised: Vec::new(),
+            filtered: Vec::new(),
             floor_pct: vec![0.0; frf.n_out],
             nu: vec![0.0; frf.n_out],
             fft: CycleFft::planned(frf.n, planner),
@@ -145,21 +149,36 @@ impl NoiseModel {
             // smooth at that scale and noise is not, so a pure-noise line that happens to be
             // strong does not pass (a single line would with probability e^-LINE_SNR, a few a
             // cycle, and each one passed drives the rig with amplified noise where `H` is
-            // small). The passed lines get the noise share subtracted.
+            // small).
             let near = k.saturating_sub(SMOOTH_LINES)..(k + SMOOTH_LINES + 1).min(lines);
             let (mut s_near, mut n_near) = (0.0, 0.0);
             for m in near.filter(|m| self.frf.active[*m]) {
                 s_near += signal[m];
                 n_near += noise[m];
             }
-            let w = if s_near > LINE_SNR * n_near && signal[k] > noise[k] { 1.0 - noise[k] / signal[k] } else { 0.0 };
+            // The weight is the smoothed one, `1 - N/S` over the same neighbours: a single
+            // line's power is one exponential draw, so its own ratio would pass a random
+            // fraction of the noise on lines near the floor (on a linear quarter car at 30 dB
+            // that left the wheel channel's aimed target further from the clean one than the
+            // noisy target itself).
+            let w = if s_near > LINE_SNR * n_near { 1.0 - n_near / s_near } else { 0.0 };
             for c in 0..n_out {
                 out[c][k] = proj[c][k] * w;
+                t[c][k] *= w;
+            }
+        }
+        for k in (0..lines).filter(|k| !self.frf.active[*k]) {
+            for spec in t.iter_mut() {
+                spec[k] = ZERO;
             }
         }
         self.denoised = vec![0.0; n * n_out];
         for (c, spec) in out.iter().enumerate() {
             fft.inverse_channel(spec, &mut self.denoised, n_out, c, false);
+        }
+        self.filtered = vec![0.0; n * n_out];
+        for (c, spec) in t.iter().enumerate() {
+            fft.inverse_channel(spec, &mut self.filtered, n_out, c, false);
         }
         // E|N_k|^2 = n sigma^2 per line, so the noise energy of a channel over the cycle is nu.
         for c in 0..n_out {
@@ -171,6 +190,14 @@ impl NoiseModel {
     /// The denoised target (after [`NoiseModel::estimate`]).
     pub fn denoised(&self) -> &[f64] {
         &self.denoised
+    }
+
+    /// The target with every line weighted as in the denoised target (`w`, zero on the lines at
+    /// the floor and outside the band) but not projected onto the range of `H` (after
+    /// [`NoiseModel::estimate`]): a transient cycle's producible part is found from it by the
+    /// linear-convolution fit, since a per-line projection would also drop the start from rest.
+    pub fn filtered(&self) -> &[f64] {
+        &self.filtered
     }
 
     /// The estimated noise RMS over the target's RMS per channel, percent: the noise floor.
