@@ -364,4 +364,7 @@ fn noisy_target_keeps_correcting_while_its_response_is_off_the_aimed_target() {
     assert!((2..=5).contains(&r.iterations), "{} cycles", r.iterations);
     let clean = r.clean_error_pct.clone().unwrap();
     assert!(clean[0] < 0.85, "body channel {:.3} % off the clean target", clean[0]);
+    // The wheel channel's clean response at 20-50 Hz stands 1-4 times above the noise line by
+    // line: the 21-line test passes it where a 5-line one left it undriven (3.38 %).
+    assert!(clean[1] < 3.1, "wheel channel {:.3} % off the clean target", clean[1]);
 }

@@ -26,11 +26,15 @@ use num_complex::Complex64;
 
 const ZERO: Complex64 = Complex64::new(0.0, 0.0);
 
-/// How far above its noise share a line's producible target power must stand to be corrected.
-pub const LINE_SNR: f64 = 4.0;
+/// How far above its noise share a line's producible target power, summed over its neighbours,
+/// must stand to be corrected. Over the 21 lines of the neighbourhood (one input: the producible
+/// noise power of a line is exponential, their sum Gamma(21)), pure noise passes with probability
+/// about 3e-7, a neighbourhood whose clean power is 0.45 of the noise's (the thesis' 12 dB rows
+/// above 20 Hz) about 2e-3, and one whose clean power is twice the noise's 3 times in 4.
+pub const LINE_SNR: f64 = 2.5;
 
 /// How many lines on either side of a line its noise test also looks at.
-pub const SMOOTH_LINES: usize = 2;
+pub const SMOOTH_LINES: usize = 10;
 
 /// The noise estimate and the denoised target (see the module documentation).
 pub struct NoiseModel {
@@ -147,7 +151,7 @@ impl NoiseModel {
             // Only lines where the target stands clearly above the noise share are corrected,
             // judged on the identified lines within SMOOTH_LINES of it: a target's spectrum is
             // smooth at that scale and noise is not, so a pure-noise line that happens to be
-            // strong does not pass (a single line would with probability e^-LINE_SNR, a few a
+            // strong does not pass (a single line would with probability e^-LINE_SNR, many a
             // cycle, and each one passed drives the rig with amplified noise where `H` is
             // small).
             let near = k.saturating_sub(SMOOTH_LINES)..(k + SMOOTH_LINES + 1).min(lines);
