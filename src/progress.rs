@@ -1,6 +1,9 @@
 //! Progress on stderr: a progress bar over identification plays and drive cycles when stderr is
 //! a terminal, one plain line per event otherwise, nothing with `--quiet`. Stdout stays free
-//! for `--json`.
+//! for `--json`. The bar measures rig time (samples played against the most the campaign may
+//! play), so its estimate of the time left holds when the plays differ in length (a short
+//! identification period before long drive cycles); it is an upper bound, since a campaign that
+//! converges early plays less.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rigloop_estimator::{FrfMatrix, IterationRecord, Observer};
@@ -21,7 +24,7 @@ impl Progress {
         let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
             let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
             b.set_style(
-                ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+                ProgressStyle::with_template("{prefix} [{bar:30}] {percent:>3}% {elapsed} (at most {eta} left) {msg}")
                     .unwrap_or_else(|_| ProgressStyle::default_bar())
                     .progress_chars("=> "),
             );
@@ -46,9 +49,15 @@ impl Drop for Progress {
 }
 
 impl Observer for Progress {
-    fn play_started(&mut self, request: &PlayRequest, total: u32) {
+    fn rig_progress(&mut self, played: u64, at_most: u64) {
         if let Some(b) = &self.bar {
-            b.set_length(total as u64);
+            b.set_length(at_most.max(1));
+            b.set_position(played);
+        }
+    }
+
+    fn play_started(&mut self, request: &PlayRequest, _total: u32) {
+        if let Some(b) = &self.bar {
             if request.phase == Phase::Identification {
                 b.set_message(format!("identification play {}", request.cycle + 1));
             }
@@ -61,7 +70,7 @@ impl Observer for Progress {
         let active = frf.active.iter().filter(|a| **a).count();
         tracing::info!(scenario = %self.scenario, active, lines = frf.lines(), "FRF identified");
         match &self.bar {
-            Some(b) => b.set_position(0),
+            Some(b) => b.set_message(format!("FRF identified on {active} of {} lines", frf.lines())),
             None if !self.quiet => eprintln!("{}: FRF identified on {active} of {} lines", self.scenario, frf.lines()),
             None => {}
         }
@@ -71,7 +80,6 @@ impl Observer for Progress {
         let worst = r.error_pct.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         tracing::debug!(scenario = %self.scenario, iteration = r.iteration, united = r.united_error_pct, worst, "drive cycle");
         if let Some(b) = &self.bar {
-            b.set_position(r.iteration as u64);
             b.set_message(format!(
                 "iteration {}: worst channel {worst:.3} %, united {:.3} % (tolerance {} %)",
                 r.iteration, r.united_error_pct, self.tolerance

@@ -27,10 +27,13 @@ pub fn run_prepared(mut prepared: Prepared, observer: &mut dyn Observer) -> Resu
     let start = std::mem::take(&mut prepared.start);
     let mut campaign = Campaign::starting_from(&prepared.setup, planner, start).map_err(CliError::input)?;
     let hint = campaign.plays_hint();
-    while let Some(play) = campaign.next_play() {
+    loop {
+        let (played, at_most) = campaign.rig_samples();
+        let Some(play) = campaign.next_play() else { break };
         if rigloop_runtime::stop::requested().is_some() {
             break;
         }
+        observer.rig_progress(played, at_most);
         observer.play_started(&play.request, hint);
         let outcome = rig.play(&play.request, play.drive, play.response);
         match campaign.complete(outcome).map_err(CliError::runtime)? {

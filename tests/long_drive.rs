@@ -127,6 +127,22 @@ fn a_bad_identification_period_is_refused_naming_the_key() {
         let o = output(&["solo", "--scenario", "thesis-2dof-nl", "--set", "samples=8192", "--set", &set, "--out", out]);
         expect_bad(&o, &["identification.samples", words]);
     }
+    // a band between the identification period's lines (0.098 Hz apart), though it holds lines
+    // of the drive's (0.012 Hz apart)
+    let o = output(&[
+        "solo",
+        "--scenario",
+        "thesis-2dof-nl",
+        "--set",
+        "samples=8192",
+        "--set",
+        "identification.samples=1024",
+        "--set",
+        "identification.band=[0.02, 0.05]",
+        "--out",
+        out,
+    ]);
+    expect_bad(&o, &["identification.band", "1024-sample identification period"]);
     // a declared structure is fitted on whole-cycle spectra: refused on a long drive
     let o = output(&[
         "solo",

@@ -15,7 +15,15 @@ fn s(p: &Path) -> &str {
 
 /// `rigloop play --scenario SCENARIO DRIVE --out OUT --force`.
 fn play(scenario: &str, drive: &Path, out: &Path) {
-    let o = output(&["play", "--scenario", scenario, s(drive), "--out", s(out), "--force", "--json"]);
+    play_with(scenario, &[], drive, out)
+}
+
+/// [`play`] with the scenario overrides `extra` (`--set KEY=VALUE`...).
+fn play_with(scenario: &str, extra: &[&str], drive: &Path, out: &Path) {
+    let mut args = vec!["play", "--scenario", scenario];
+    args.extend_from_slice(extra);
+    args.extend([s(drive), "--out", s(out), "--force", "--json"]);
+    let o = output(&args);
     assert_eq!(o.status.code(), Some(0), "play {}: {}", drive.display(), stderr(&o));
     assert_eq!(json(&o)["played"], true);
 }
@@ -29,7 +37,21 @@ fn files(report: &serde_json::Value, dir: &Path) -> Vec<PathBuf> {
 /// Runs a whole offline campaign of `scenario` in `format` with `play` as the rig; returns the
 /// final step's report and the number of `next` steps.
 fn offline_loop(scenario: &str, format: &str, dir: &Path, ext: &str) -> (serde_json::Value, usize) {
-    let o = output(&["offline", "start", "--scenario", scenario, "--out", s(dir), "--format", format, "--json"]);
+    offline_loop_with(scenario, &[], format, dir, ext)
+}
+
+/// [`offline_loop`] with the scenario overrides `extra` given to `start` and to every play.
+fn offline_loop_with(
+    scenario: &str,
+    extra: &[&str],
+    format: &str,
+    dir: &Path,
+    ext: &str,
+) -> (serde_json::Value, usize) {
+    let mut start = vec!["offline", "start", "--scenario", scenario];
+    start.extend_from_slice(extra);
+    start.extend(["--out", s(dir), "--format", format, "--json"]);
+    let o = output(&start);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let start = json(&o);
     assert_eq!(start["step"], "start");
@@ -39,7 +61,7 @@ fn offline_loop(scenario: &str, format: &str, dir: &Path, ext: &str) -> (serde_j
     let mut responses = Vec::new();
     for (i, d) in drives.iter().enumerate() {
         let r = dir.join(format!("rec-ident-{i}.{ext}"));
-        play(scenario, d, &r);
+        play_with(scenario, extra, d, &r);
         responses.push(r);
     }
     let mut args = vec!["offline", "identify", s(dir)];
@@ -56,7 +78,7 @@ fn offline_loop(scenario: &str, format: &str, dir: &Path, ext: &str) -> (serde_j
         let drive = dir.join(report["drive"]["file"].as_str().unwrap());
         assert!(drive.is_file(), "{} missing", drive.display());
         let rec = dir.join(format!("rec-{steps}.{ext}"));
-        play(scenario, &drive, &rec);
+        play_with(scenario, extra, &drive, &rec);
         let o = output(&["offline", "next", s(dir), s(&rec), "--json"]);
         assert!(matches!(o.status.code(), Some(0 | 1)), "{}", stderr(&o));
         report = json(&o);
@@ -89,6 +111,23 @@ fn the_loop_through_csv_files_gives_solos_drive_bit_for_bit() {
         let o = output(&["report", s(&dir)]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     }
+}
+
+/// A drive eight identification periods long through files: the identification files hold
+/// 1024-sample periods, the drive files the 8192-sample cycle, and the loop gives solo's drive.
+#[test]
+fn a_long_drive_through_csv_files_gives_solos_drive_bit_for_bit() {
+    let extra = ["--set", "samples=8192", "--set", "identification.samples=1024"];
+    let dir = tmp("offline-long");
+    let (last, steps) = offline_loop_with("thesis-2dof-nl", &extra, "csv", &dir, "csv");
+    let mut args = vec!["--scenario", "thesis-2dof-nl"];
+    args.extend_from_slice(&extra);
+    let reference = solo(&args, &tmp("offline-long-solo"));
+    let summary = &last["summary"];
+    assert_eq!(summary["status"], "converged");
+    assert_eq!(summary["drive_digest"], reference["drive_digest"], "the file loop changed the long drive");
+    assert_eq!(steps as u64, reference["iterations"].as_u64().unwrap());
+    assert_eq!(summary["rig_time"], reference["rig_time"]);
 }
 
 #[test]

@@ -35,6 +35,11 @@ pub trait Observer {
     fn identified(&mut self, _frf: &FrfMatrix) {}
     /// A drive cycle was played and evaluated.
     fn iteration(&mut self, _record: &IterationRecord) {}
+    /// Where the campaign stands in rig time, before every play: the samples the rig has played
+    /// so far and the most it may play in all ([`Campaign::rig_samples`]), so a display can show
+    /// the fraction done and estimate the time left of plays of very different lengths (short
+    /// identification periods, long drive cycles).
+    fn rig_progress(&mut self, _played: u64, _at_most: u64) {}
 }
 
 /// An observer that ignores everything.
@@ -191,6 +196,25 @@ impl<'s> Campaign<'s> {
     /// The most plays this campaign may take (identification plus the cycle budget).
     pub fn plays_hint(&self) -> u32 {
         self.plan.requests.len() as u32 + self.setup.spec.iteration.max_iterations
+    }
+
+    /// The rig samples played so far (lead-in repetitions included) and the most the campaign
+    /// may play in all: the identification plays still to come and the rest of the cycle
+    /// budget (a campaign that converges early plays less).
+    pub fn rig_samples(&self) -> (u64, u64) {
+        let played = self.played[0] + self.played[1];
+        let cycle = u64::from(self.setup.cycle_lead_in() + 1) * self.setup.n as u64;
+        let cycles_left = |k: u32| u64::from(self.setup.spec.iteration.max_iterations.saturating_sub(k)) * cycle;
+        let left = match self.stage {
+            Stage::Done(_) => 0,
+            Stage::Identify(i) => {
+                let id: u64 =
+                    self.plan.requests[i..].iter().map(|r| u64::from(r.repetitions()) * self.setup.id_n as u64).sum();
+                id + cycles_left(0)
+            }
+            Stage::Iterate => cycles_left(self.k),
+        };
+        (played, played + left)
     }
 
     /// The identified FRF, once identification is over.
@@ -686,7 +710,10 @@ pub fn run_campaign(
 ) -> Result<CampaignResult, RigError> {
     let mut campaign = Campaign::new(setup, planner);
     let hint = campaign.plays_hint();
-    while let Some(play) = campaign.next_play() {
+    loop {
+        let (played, at_most) = campaign.rig_samples();
+        let Some(play) = campaign.next_play() else { break };
+        observer.rig_progress(played, at_most);
         observer.play_started(&play.request, hint);
         let outcome = rig.play(&play.request, play.drive, play.response);
         match campaign.complete(outcome)? {

@@ -172,6 +172,20 @@ impl CampaignSetup {
                 format!("must not exceed the drive cycle's {n} samples, not {id_n}"),
             ));
         }
+        if id_n < n {
+            let band = id.band.unwrap_or([0.0, 0.5 / dt]);
+            if band_lines(id_n, dt, band, true).is_empty() {
+                return Err(invalid(
+                    "identification.band",
+                    format!(
+                        "[{}, {}] Hz holds no line of the {id_n}-sample identification period (lines {} Hz apart): widen the band or raise identification.samples",
+                        band[0],
+                        band[1],
+                        1.0 / (id_n as f64 * dt)
+                    ),
+                ));
+            }
+        }
         if id_n < n && scenario.iteration.structure.is_some() {
             return Err(invalid(
                 "identification.samples",

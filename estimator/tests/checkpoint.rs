@@ -237,3 +237,33 @@ fn a_checkpoint_rebuilt_with_its_checksum_resumes() {
     assert_eq!(fixed, bytes);
     assert!(Campaign::resume(&setup, LawPlanner::from_spec(&s.iteration), &fixed).is_ok());
 }
+
+/// What a progress display reads before every play: the samples played so far never fall,
+/// the most the campaign may play never grows, and an ended campaign has nothing left; the
+/// samples played are the rig time.
+#[test]
+fn rig_samples_count_what_was_played_and_bound_what_is_left() {
+    let overrides =
+        [Override::parse_set("samples=8192").unwrap(), Override::parse_set("identification.samples=1024").unwrap()];
+    let s = load_builtin("thesis-2dof-nl", &overrides).unwrap();
+    let (setup, mut rig) = prepare(&s).unwrap();
+    let mut campaign = Campaign::new(&setup, LawPlanner::from_spec(&s.iteration));
+    let (played, at_most) = campaign.rig_samples();
+    assert_eq!(played, 0);
+    // one SIMO play of 1 lead-in and 2 measured periods of 1024, then the cycle budget of
+    // 8192-sample transient cycles
+    assert_eq!(at_most, 3 * 1024 + u64::from(s.iteration.max_iterations) * 8192);
+    let mut last = (played, at_most);
+    loop {
+        let now = campaign.rig_samples();
+        assert!(now.0 >= last.0 && now.1 <= last.1 && now.0 <= now.1, "{now:?} after {last:?}");
+        last = now;
+        let Some(play) = campaign.next_play() else { break };
+        let outcome = rig.play(&play.request, play.drive, play.response);
+        campaign.complete(outcome).unwrap();
+    }
+    let (played, at_most) = campaign.rig_samples();
+    assert_eq!(played, at_most, "an ended campaign has nothing left");
+    let total = campaign.finish().rig_time.total_s();
+    assert!((played as f64 * s.dt() - total).abs() < 1e-9 * total, "{played} samples, {total} s");
+}
