@@ -79,6 +79,7 @@ fn the_unset_key_list_is_the_schema() {
             Override::parse_set("identification.band=[0.0, 40.0]").unwrap(),
             Override::parse_set("identification.realisations=2").unwrap(),
             Override::parse_set("identification.dc_offset=1.0").unwrap(),
+            Override::parse_set("identification.samples=512").unwrap(),
             Override::parse_set("iteration.first_gain=0.5").unwrap(),
             Override::parse_set("iteration.drive_limit=[1.0e5]").unwrap(),
             Override::parse_set("iteration.structure=\"sdof-cubic\"").unwrap(),
