@@ -42,13 +42,13 @@ fn campaign(c: &mut Criterion) {
         b.iter(|| {
             let p = prepare(loaded.clone()).unwrap();
             let planner = LawPlanner::from_spec(&p.setup.spec.iteration);
-            black_box(run_campaign(&p.setup, planner, &mut p.rig(), &mut NoObserver).unwrap().iterations)
+            black_box(run_campaign(&p.setup, planner, &mut p.rig().unwrap(), &mut NoObserver).unwrap().iterations)
         })
     });
     let p = prepare(loaded.clone()).unwrap();
     let setup = &p.setup;
     let planner = LawPlanner::from_spec(&setup.spec.iteration);
-    let result = run_campaign(setup, planner, &mut p.rig(), &mut NoObserver).unwrap();
+    let result = run_campaign(setup, planner, &mut p.rig().unwrap(), &mut NoObserver).unwrap();
     g.bench_function("inverse 4x2 on 4097 lines (faer SVD)", |b| {
         b.iter(|| black_box(rigloop_estimator::InverseFrf::new(&result.frf, 1e-3)))
     });

@@ -101,7 +101,7 @@ fn correction(c: &mut Criterion) {
         let p = prepare(load(&args).unwrap()).unwrap();
         let setup = &p.setup;
         let planner = LawPlanner::from_spec(&setup.spec.iteration);
-        let result = run_campaign(setup, planner, &mut p.rig(), &mut NoObserver).unwrap();
+        let result = run_campaign(setup, planner, &mut p.rig().unwrap(), &mut NoObserver).unwrap();
         let (n_in, n_out) = (result.frf.n_in, result.frf.n_out);
         let r = setup.spec.iteration.regularisation;
         let target = &setup.target.values;

@@ -142,6 +142,12 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded, CliError> {
             (load_builtin(name, &overrides).map_err(|e| blame_override(e, args))?, PathBuf::new())
         }
     };
+    // An FMU plant, like a measured target, is found beside the scenario file, and the run's
+    // scenario.toml keeps it by absolute path so that every process finds it.
+    if let Some(fmu) = scenario.model.fmu.clone() {
+        let path = if fmu.is_absolute() { fmu } else { base_dir.join(&fmu) };
+        scenario.model.fmu = Some(std::path::absolute(&path).unwrap_or(path));
+    }
     let mut warn = |w: String| {
         eprintln!("warning: {w}");
         warnings.push(w);

@@ -76,10 +76,14 @@ pub fn play(args: &PlayArgs) -> Result<u8, CliError> {
     }
     let samples = th.samples();
     let drive = crate::channels::interleave(&th, &order, 0..samples, &shown).map_err(CliError::input)?;
-    let mut rig = SimulatedRig::new(Simulator::new(&model, dt), None);
+    let mut rig = SimulatedRig::new(Simulator::try_new(&model, dt).map_err(CliError::runtime)?, None);
     rig.begin(&PlayRequest { phase: Phase::Iteration, cycle: 0, lead_in: 0, measured: 1 });
     let mut response = vec![0.0; samples * model.n_outputs()];
-    if let Err(d) = rig.process_block(&drive, &mut response, false) {
+    if let Err(e) = rig.process_block(&drive, &mut response, false) {
+        let d = match e {
+            rigloop_plant::SimError::Diverged(d) => d,
+            rigloop_plant::SimError::Fmu(e) => return Err(CliError::runtime(format!("{shown}: {e}"))),
+        };
         let message = format!(
             "{shown}: the simulated specimen diverged at sample {} ({:.3} s); no response written",
             d.sample,

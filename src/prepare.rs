@@ -34,9 +34,11 @@ pub struct Prepared {
 }
 
 impl Prepared {
-    /// A fresh simulated rig (with its sensor noise).
-    pub fn rig(&self) -> SimulatedRig {
-        SimulatedRig::new(Simulator::new(&self.model, self.setup.dt), self.sensor_noise.clone())
+    /// A fresh simulated rig (with its sensor noise); only an FMU plant can fail here (exit 3:
+    /// it instantiated when it was validated).
+    pub fn rig(&self) -> Result<SimulatedRig, CliError> {
+        let sim = Simulator::try_new(&self.model, self.setup.dt).map_err(CliError::runtime)?;
+        Ok(SimulatedRig::new(sim, self.sensor_noise.clone()))
     }
 
     /// What the supervisor hands to the pipeline processes.
@@ -92,8 +94,13 @@ pub fn prepare(loaded: Loaded) -> Result<Prepared, CliError> {
                 rigloop_scenario::scenario::CycleKind::Periodic => scenario.settle_cycles,
             };
             let t = simulate_target(&model, dt, lead_in, force, scenario.seed, scenario.target.noise.as_ref())
-                .map_err(|e| {
-                    CliError::input(format!("target.force: the simulated vehicle diverged under this road force ({e})"))
+                .map_err(|e| match e {
+                    rigloop_rig::RigError::Failure(e) => {
+                        CliError::runtime(format!("target: simulating the target on the FMU plant failed: {e}"))
+                    }
+                    e => CliError::input(format!(
+                        "target.force: the simulated vehicle diverged under this road force ({e})"
+                    )),
                 })?;
             (Target { values: t.values }, Truths { clean: Some(t.clean), force: Some(t.force) }, t.sensor_noise)
         }

@@ -22,7 +22,7 @@ pub struct SoloOutcome {
 /// `rigloop_runtime::stop` (installed by `solo`) ends it between plays with status `interrupted`
 /// and everything finished so far in the result.
 pub fn run_prepared(mut prepared: Prepared, observer: &mut dyn Observer) -> Result<SoloOutcome, CliError> {
-    let mut rig = prepared.rig();
+    let mut rig = prepared.rig()?;
     let planner = LawPlanner::from_spec(&prepared.setup.spec.iteration);
     let start = std::mem::take(&mut prepared.start);
     let mut campaign = Campaign::starting_from(&prepared.setup, planner, start).map_err(CliError::input)?;

@@ -21,5 +21,5 @@ pub mod target;
 pub use model::{Model, ModelError};
 pub use rig::{SensorNoise, SimulatedRig};
 pub use rk4::Diverged;
-pub use simulator::Simulator;
+pub use simulator::{SimError, Simulator};
 pub use target::SimulatedTarget;

@@ -73,6 +73,10 @@ pub struct Model {
     pub outputs: Vec<Output>,
     /// Non-smooth elements (`elements.rs`); a model with any runs on the non-smooth kernel.
     pub nonsmooth: Vec<NonSmooth>,
+    /// An FMU plant (`[model] fmu = ...`): validated and loaded, run by the FMU engine in
+    /// place of the lumped model. Such a model has no coordinates, masses or elements; its
+    /// inputs and outputs carry the FMU variables' names (and empty vectors).
+    pub fmu: Option<std::sync::Arc<rigloop_fmu::FmuPlant>>,
 }
 
 /// The check that a vector has one finite entry per coordinate, naming its key.
@@ -113,6 +117,10 @@ impl Model {
 
     /// Checks shapes and values, naming the scenario key of the first problem.
     pub fn validate(&self) -> Result<(), ModelError> {
+        if self.fmu.is_some() {
+            // An FMU plant was validated against its description when it was loaded.
+            return Ok(());
+        }
         let n = self.dofs.len();
         if n == 0 || n > 64 {
             return Err(ModelError::new("model.dofs", format!("must name between 1 and 64 coordinates, not {n}")));

@@ -138,6 +138,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
             inputs: vec![inp("f", vec![1.0])],
             outputs: vec![out("y", vec![1.0], "m")],
             nonsmooth: Vec::new(),
+            fmu: None,
         },
         "quarter-car" => Model {
             dofs: vec!["z".into(), "zu".into()],
@@ -146,6 +147,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
             inputs: vec![inp("f", vec![0.0, -1.0])],
             outputs: vec![out("z", vec![1.0, 0.0], "m"), out("zu", vec![0.0, 1.0], "m")],
             nonsmooth: Vec::new(),
+            fmu: None,
         },
         "quarter-car-ns" => {
             let ns = |name: &str, coupling: Vec<f64>, law: Law| NonSmooth { name: name.into(), coupling, law };
@@ -173,6 +175,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
                 inputs: vec![inp("f", vec![0.0, -1.0])],
                 outputs: vec![out("z", vec![1.0, 0.0], "m"), out("zu", vec![0.0, 1.0], "m")],
                 nonsmooth,
+                fmu: None,
             }
         }
         "half-car" => {
@@ -194,6 +197,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
                     out("z4", vec![0.0, 0.0, 0.0, 1.0], "m"),
                 ],
                 nonsmooth: Vec::new(),
+                fmu: None,
             }
         }
         "full-car" => {
@@ -232,6 +236,7 @@ pub fn build(name: &str, overrides: &BTreeMap<String, f64>) -> Result<Model, Mod
                 inputs,
                 outputs,
                 nonsmooth: Vec::new(),
+                fmu: None,
             }
         }
         _ => unreachable!("default_params covers every preset"),

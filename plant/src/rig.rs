@@ -2,8 +2,7 @@
 //! requests (lead-in and measured repetitions) or block by block for the plant process.
 
 use crate::noise::NoiseStream;
-use crate::rk4::Diverged;
-use crate::simulator::Simulator;
+use crate::simulator::{SimError, Simulator};
 use rigloop_rig::{Phase, PlayRequest, Rig, RigError};
 use rigloop_scenario::rng::Purpose;
 
@@ -49,7 +48,7 @@ impl SimulatedRig {
     }
 
     /// Integrates one block of the current play; `measured` blocks get sensor noise.
-    pub fn process_block(&mut self, drive: &[f64], response: &mut [f64], measured: bool) -> Result<(), Diverged> {
+    pub fn process_block(&mut self, drive: &[f64], response: &mut [f64], measured: bool) -> Result<(), SimError> {
         self.sim.run_block(drive, response)?;
         if measured {
             if let Some(n) = self.noise.as_mut() {
@@ -68,7 +67,11 @@ impl Rig for SimulatedRig {
         debug_assert_eq!(response.len(), cycle_out * request.measured as usize);
         self.begin(request);
         let mut scratch = if request.lead_in > 0 { vec![0.0; cycle_out] } else { Vec::new() };
-        let diverged = |d: Diverged| RigError::Diverged { sample: Some(d.sample) };
+        // A diverged specimen is a campaign outcome; a failed FMU plant is a rig failure.
+        let diverged = |e: SimError| match e {
+            SimError::Diverged(d) => RigError::Diverged { sample: Some(d.sample) },
+            SimError::Fmu(e) => RigError::Failure(Box::new(e)),
+        };
         for rep in 0..request.repetitions() {
             if rep < request.lead_in {
                 self.process_block(drive, &mut scratch, false).map_err(diverged)?;

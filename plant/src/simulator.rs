@@ -10,6 +10,41 @@ use crate::model::Model;
 use crate::nonsmooth::NsKernel;
 use crate::pattern::{FullCar, HalfCar, Pattern, PatternKernel, QuarterCar, Sdof};
 pub use crate::rk4::Diverged;
+use rigloop_fmu::{FmuError, FmuSimulator};
+
+/// Why a block could not be integrated: the specimen diverged (a campaign outcome), or the FMU
+/// plant failed (a fault of the plant: its message, exit 3).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The state blew up.
+    #[error(transparent)]
+    Diverged(#[from] Diverged),
+    /// An FMU plant's call failed (an error or fatal status, a refused instantiation).
+    #[error(transparent)]
+    Fmu(FmuError),
+}
+
+impl From<FmuError> for SimError {
+    fn from(e: FmuError) -> SimError {
+        match e {
+            FmuError::Diverged { sample } => SimError::Diverged(Diverged { sample }),
+            e => SimError::Fmu(e),
+        }
+    }
+}
+
+/// An FMU plant's simulator as an engine. Cloning it instantiates the FMU afresh (at rest).
+#[derive(Debug)]
+struct FmuEngine(Box<FmuSimulator>);
+
+impl Clone for FmuEngine {
+    fn clone(&self) -> FmuEngine {
+        // The plant instantiated and initialised when it was loaded: a new instance failing
+        // now is the FMU breaking its own contract, not bad input.
+        let sim = self.0.plant().simulator(self.0.dt()).expect("the FMU plant failed to instantiate again");
+        FmuEngine(Box::new(sim))
+    }
+}
 
 macro_rules! engines {
     (
@@ -22,6 +57,8 @@ macro_rules! engines {
         /// coordinates).
         #[derive(Debug, Clone)]
         enum Engine {
+            /// An FMU plant (`rigloop-fmu`).
+            Fmu(FmuEngine),
             $($variant(Box<Kernel<$n>>),)*
             $($nvariant(Box<NsKernel<$nn>>),)*
             $($pvariant(Box<PatternKernel<$pat, $pn, $pe, $pi, $po>>),)*
@@ -55,6 +92,7 @@ macro_rules! engines {
 
             fn name(&self) -> &'static str {
                 match self {
+                    Engine::Fmu(_) => "fmu",
                     $(Engine::$variant(_) => "general",)*
                     $(Engine::$nvariant(_) => "nonsmooth",)*
                     $(Engine::$pvariant(_) => <$pat as Pattern<$pn, $pe, $pi, $po>>::NAME,)*
@@ -62,9 +100,11 @@ macro_rules! engines {
             }
         }
 
+        /// Runs `$body` on the lumped kernel, `$fbody` on an FMU plant's simulator.
         macro_rules! with_kernel {
-            ($e:expr, $k:ident => $body:expr) => {
+            ($e:expr, $k:ident => $body:expr, $f:ident => $fbody:expr) => {
                 match $e {
+                    Engine::Fmu(FmuEngine($f)) => $fbody,
                     $(Engine::$variant($k) => $body,)*
                     $(Engine::$nvariant($k) => $body,)*
                     $(Engine::$pvariant($k) => $body,)*
@@ -95,19 +135,35 @@ pub struct Simulator {
 impl Simulator {
     /// Compiles `model` (validated, at most 64 coordinates) for step `dt`; the step check is
     /// `rigloop_stability::check_step`.
+    ///
+    /// # Panics
+    /// For an FMU plant whose new instance fails; use [`try_new`](Self::try_new) there.
     pub fn new(model: &Model, dt: f64) -> Simulator {
-        Simulator { engine: Engine::new(model, dt), n_in: model.n_inputs(), n_out: model.n_outputs(), dt }
+        Simulator::try_new(model, dt).expect("the FMU plant failed to instantiate")
+    }
+
+    /// As [`new`](Self::new), the FMU plant's instantiation failing as an error (only an FMU
+    /// plant can fail).
+    pub fn try_new(model: &Model, dt: f64) -> Result<Simulator, SimError> {
+        let engine = match &model.fmu {
+            Some(plant) => Engine::Fmu(FmuEngine(Box::new(plant.simulator(dt)?))),
+            None => Engine::new(model, dt),
+        };
+        Ok(Simulator { engine, n_in: model.n_inputs(), n_out: model.n_outputs(), dt })
     }
 
     /// Compiles `model` for the general kernel only, whatever its structure: the fallback every
     /// model can use, for benches and cross-checks of the pattern kernels (same bits). A model
     /// with non-smooth elements runs on the non-smooth kernel either way.
     pub fn general(model: &Model, dt: f64) -> Simulator {
+        if model.fmu.is_some() {
+            return Simulator::new(model, dt);
+        }
         Simulator { engine: Engine::general(model, dt), n_in: model.n_inputs(), n_out: model.n_outputs(), dt }
     }
 
     /// Which kernel runs the model: the name of its coupling pattern (one of
-    /// [`crate::pattern::PATTERNS`]), `"general"` or `"nonsmooth"`.
+    /// [`crate::pattern::PATTERNS`]), `"general"`, `"nonsmooth"` or `"fmu"`.
     pub fn kernel(&self) -> &'static str {
         self.engine.name()
     }
@@ -127,19 +183,21 @@ impl Simulator {
         self.dt
     }
 
-    /// Back to rest: zero state, no previous input sample.
+    /// Back to rest: zero state, no previous input sample (an FMU plant: its initial state;
+    /// a failure to get there is returned by the next block).
     pub fn reset(&mut self) {
-        with_kernel!(&mut self.engine, k => k.reset())
+        with_kernel!(&mut self.engine, k => k.reset(), f => f.reset())
     }
 
-    /// Generalised positions (for tests and diagnostics).
+    /// Generalised positions (for tests and diagnostics; an FMU plant under Model Exchange:
+    /// its continuous states, under Co-Simulation: none).
     pub fn positions(&self) -> &[f64] {
-        with_kernel!(&self.engine, k => &k.state.q[..k.dofs()])
+        with_kernel!(&self.engine, k => &k.state.q[..k.dofs()], f => f.states())
     }
 
-    /// Generalised velocities.
+    /// Generalised velocities (none for an FMU plant).
     pub fn velocities(&self) -> &[f64] {
-        with_kernel!(&self.engine, k => &k.state.v[..k.dofs()])
+        with_kernel!(&self.engine, k => &k.state.v[..k.dofs()], _f => &[])
     }
 
     /// The Bouc-Wen states `z` of a non-smooth model, in element order (empty for any other).
@@ -156,21 +214,22 @@ impl Simulator {
         }
     }
 
-    /// Sets the state (free-response tests start from a displaced state).
+    /// Sets the state (free-response tests start from a displaced state); an FMU plant's
+    /// state is the FMU's own, so this does nothing there.
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) {
         with_kernel!(&mut self.engine, k => {
             let n = k.dofs();
             k.state.q[..n].copy_from_slice(q);
             k.state.v[..n].copy_from_slice(v);
-        })
+        }, _f => ())
     }
 
     /// Integrates one block: `drive` holds samples with `n_inputs` channels interleaved,
     /// `response` receives as many samples with `n_outputs` channels interleaved. Blocks of a play
     /// are fed back to back; the first sample after [`reset`](Self::reset) is the rest state.
-    pub fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), Diverged> {
+    pub fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), SimError> {
         debug_assert_eq!(drive.len() / self.n_in, response.len() / self.n_out);
-        with_kernel!(&mut self.engine, k => k.run_block(drive, response))
+        with_kernel!(&mut self.engine, k => Ok(k.run_block(drive, response)?), f => Ok(f.run_block(drive, response)?))
     }
 }
 

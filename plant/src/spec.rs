@@ -3,12 +3,28 @@
 
 use crate::elements::{Law, NonSmooth, BOUC_WEN_DEFAULTS};
 use crate::model::{Element, Input, Model, ModelError, Output};
-use rigloop_scenario::scenario::{ModelSpec, NonSmoothKind, NonSmoothSpec};
+use crate::model::{MAX_CHANNELS, MAX_LABEL_BYTES};
+use rigloop_fmu::{FmuError, FmuPlant, Interface, PlantConfig, Role};
+use rigloop_scenario::scenario::{FmuInterface, ModelSpec, NonSmoothKind, NonSmoothSpec};
+use std::sync::Arc;
 
 impl Model {
     /// Builds a model from its scenario section: a preset (with parameter overrides) or a
     /// custom model.
     pub fn from_spec(spec: &ModelSpec) -> Result<Model, ModelError> {
+        if spec.fmu.is_some() {
+            return fmu_model(spec);
+        }
+        for (key, given) in [
+            ("inputs", !spec.inputs.is_empty()),
+            ("outputs", !spec.outputs.is_empty()),
+            ("parameters", !spec.parameters.is_empty()),
+            ("interface", spec.interface.is_some()),
+        ] {
+            if given {
+                return Err(ModelError::new(format!("model.{key}"), "applies only to an FMU plant (model.fmu)"));
+            }
+        }
         let mut model = match &spec.preset {
             Some(name) => {
                 let custom = spec.dofs.is_some() || spec.mass.is_some() || !spec.element.is_empty();
@@ -54,6 +70,7 @@ impl Model {
                         .map(|o| Output { name: o.name.clone(), vector: o.vector.clone(), unit: o.unit.clone() })
                         .collect(),
                     nonsmooth: Vec::new(),
+                    fmu: None,
                 }
             }
         };
@@ -177,4 +194,84 @@ fn nonsmooth(i: usize, e: &NonSmoothSpec, dofs: &[String]) -> Result<NonSmooth, 
         }
     };
     Ok(NonSmooth { name: e.name.clone(), coupling, law })
+}
+
+/// An FMU plant from its scenario section (`[model] fmu = ...`): the keys checked, the FMU
+/// validated against them and loaded ([`FmuPlant::load`]), every failure one sentence naming
+/// the key at fault.
+fn fmu_model(spec: &ModelSpec) -> Result<Model, ModelError> {
+    let path = spec.fmu.clone().expect("called for an FMU plant");
+    let lumped = spec.preset.is_some()
+        || spec.dofs.is_some()
+        || spec.mass.is_some()
+        || !spec.element.is_empty()
+        || !spec.input.is_empty()
+        || !spec.output.is_empty()
+        || !spec.params.is_empty()
+        || !spec.nonsmooth.is_empty();
+    if lumped {
+        return Err(ModelError::new(
+            "model.fmu",
+            "an FMU plant cannot be combined with preset, params, dofs, mass, element, input, output or nonsmooth keys",
+        ));
+    }
+    for (key, names) in [("model.inputs", &spec.inputs), ("model.outputs", &spec.outputs)] {
+        if names.is_empty() || names.len() > MAX_CHANNELS {
+            return Err(ModelError::new(
+                key,
+                format!("must name between 1 and {MAX_CHANNELS} FMU variables, not {}", names.len()),
+            ));
+        }
+        if let Some(long) = names.iter().find(|n| n.len() > MAX_LABEL_BYTES) {
+            return Err(ModelError::new(key, format!("'{long}' is longer than {MAX_LABEL_BYTES} bytes")));
+        }
+    }
+    if let Some((name, value)) = spec.parameters.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(ModelError::new(format!("model.parameters.{name}"), format!("must be finite, not {value}")));
+    }
+    let config = PlantConfig {
+        path,
+        inputs: spec.inputs.clone(),
+        outputs: spec.outputs.clone(),
+        parameters: spec.parameters.clone(),
+        interface: spec.interface.map(|i| match i {
+            FmuInterface::ModelExchange => Interface::ModelExchange,
+            FmuInterface::CoSimulation => Interface::CoSimulation,
+        }),
+    };
+    let plant = FmuPlant::load(config).map_err(|e| {
+        let key = match &e {
+            FmuError::UnknownVariable { role, name, .. }
+            | FmuError::WrongVariable { role, name, .. }
+            | FmuError::Duplicate { role, name } => match role {
+                Role::Input => "model.inputs".to_string(),
+                Role::Output => "model.outputs".to_string(),
+                Role::Parameter => format!("model.parameters.{name}"),
+            },
+            FmuError::InterfaceNotOffered { .. } => "model.interface".to_string(),
+            FmuError::Call { .. } | FmuError::Instantiate { .. } => "model.parameters".to_string(),
+            _ => "model.fmu".to_string(),
+        };
+        ModelError::new(key, e.to_string())
+    })?;
+    let units = |u: &[String]| -> Vec<String> {
+        u.iter()
+            .map(|u| if u.is_empty() { "1".to_string() } else { u.chars().take(MAX_LABEL_BYTES).collect() })
+            .collect()
+    };
+    let out_units = units(plant.output_units());
+    Ok(Model {
+        dofs: Vec::new(),
+        mass: Vec::new(),
+        elements: Vec::new(),
+        inputs: spec.inputs.iter().map(|n| Input { name: n.clone(), vector: Vec::new() }).collect(),
+        outputs: spec
+            .outputs
+            .iter()
+            .zip(out_units)
+            .map(|(n, unit)| Output { name: n.clone(), vector: Vec::new(), unit })
+            .collect(),
+        nonsmooth: Vec::new(),
+        fmu: Some(Arc::new(plant)),
+    })
 }

@@ -36,7 +36,8 @@ pub fn simulate_target(
 ) -> Result<SimulatedTarget, RigError> {
     let n_out = model.n_outputs();
     let n = force.len() / model.n_inputs();
-    let mut vehicle = SimulatedRig::new(Simulator::new(model, dt), None);
+    let sim = Simulator::try_new(model, dt).map_err(|e| RigError::Failure(Box::new(e)))?;
+    let mut vehicle = SimulatedRig::new(sim, None);
     let request = PlayRequest { phase: Phase::Target, cycle: 0, lead_in, measured: 1 };
     let mut clean = vec![0.0; n * n_out];
     vehicle.play(&request, &force, &mut clean)?;

@@ -210,6 +210,7 @@ fn one_mass(m: f64, laws: Vec<Law>) -> Model {
             .enumerate()
             .map(|(i, law)| NonSmooth { name: format!("e{i}"), coupling: vec![1.0], law })
             .collect(),
+        fmu: None,
     };
     model.validate().unwrap();
     model

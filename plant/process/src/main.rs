@@ -23,6 +23,10 @@ enum PlantError {
     /// The model is invalid (bad input, exit 2).
     #[error("model: {0}")]
     Model(#[from] ModelError),
+    /// The FMU plant failed: it would not instantiate, or a call returned an error status
+    /// mid-play (exit 3, with the FMU's message).
+    #[error("{0}")]
+    Fmu(String),
     /// The transport failed, a peer died or the protocol was broken (exit 3); the transport's
     /// error is the source, so a sequence gap's lost blocks reach the supervisor.
     #[error("{0}")]
@@ -32,7 +36,7 @@ enum PlantError {
 impl PlantError {
     fn exit_code(&self) -> u8 {
         match self {
-            PlantError::Ipc(_) => 3,
+            PlantError::Ipc(_) | PlantError::Fmu(_) => 3,
             _ => 2,
         }
     }
@@ -46,7 +50,8 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
     let model = Model::from_spec(&scenario.model)?;
     let (dt, block) = (scenario.dt(), scenario.block);
     let noise = handover.sensor_sigma.map(|sigma| SensorNoise { seed: scenario.seed, sigma });
-    let mut task = task::PlantTask::new(SimulatedRig::new(Simulator::new(&model, dt), noise));
+    let sim = Simulator::try_new(&model, dt).map_err(|e| PlantError::Fmu(e.to_string()))?;
+    let mut task = task::PlantTask::new(SimulatedRig::new(sim, noise));
 
     let run = RunIpc::new(args.run_id, "plant")?;
     let mut drive = run.subscriber(Channel::Drive, ServiceSpec::signal(block, model.n_inputs()))?;
@@ -66,7 +71,7 @@ fn run_plant(args: &ProcessArgs) -> Result<(), PlantError> {
     let schedule = Schedule { mode: args.mode, wait: args.wait, period_ns };
     serve(&run, &mut drive, &mut response, &mut stats, schedule, &mut task).map_err(|e| match e {
         ServeError::Ipc(e) => PlantError::Ipc(e),
-        ServeError::Task(never) => match never {},
+        ServeError::Task(fault) => PlantError::Fmu(fault.to_string()),
     })?;
     stats.finish()?;
     wait_until_unsubscribed(stats.publisher(), Duration::from_secs(5));

@@ -3,7 +3,7 @@
 //! its state across blocks and the sensor noise streams are per (phase, cycle, channel), so the
 //! results equal a whole-cycle play of the simulated rig bit for bit.
 
-use rigloop_plant::SimulatedRig;
+use rigloop_plant::{SimError, SimulatedRig};
 use rigloop_protocol::BlockHeader;
 use rigloop_runtime::runtime::{BlockOutcome, BlockTask};
 
@@ -20,15 +20,21 @@ impl PlantTask {
     }
 }
 
-/// The plant task cannot fail: a diverged specimen is an outcome, not an error.
+/// The plant task fails only on an FMU plant's failed call: a diverged specimen is an outcome,
+/// not an error.
 #[derive(Debug, thiserror::Error)]
-#[error("unreachable")]
-pub enum Never {}
+#[error("{0}")]
+pub struct PlantFault(#[from] pub rigloop_fmu::FmuError);
 
 impl BlockTask for PlantTask {
-    type Error = Never;
+    type Error = PlantFault;
 
-    fn on_block(&mut self, header: &BlockHeader, input: &[f64], output: &mut [f64]) -> Result<BlockOutcome, Never> {
+    fn on_block(
+        &mut self,
+        header: &BlockHeader,
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Result<BlockOutcome, PlantFault> {
         if header.starts_play() {
             // The runtime has checked the header: it names a consistent play.
             if let Ok(request) = header.play_request() {
@@ -36,8 +42,12 @@ impl BlockTask for PlantTask {
             }
             self.diverged = false;
         }
-        if !self.diverged && self.rig.process_block(input, output, header.is_measured()).is_err() {
-            self.diverged = true;
+        if !self.diverged {
+            match self.rig.process_block(input, output, header.is_measured()) {
+                Ok(()) => {}
+                Err(SimError::Diverged(_)) => self.diverged = true,
+                Err(SimError::Fmu(e)) => return Err(PlantFault(e)),
+            }
         }
         Ok(if self.diverged { BlockOutcome::Diverged } else { BlockOutcome::Done })
     }

@@ -79,8 +79,13 @@ pub fn eigenvalues(model: &Model) -> Result<Vec<Complex64>, StepError> {
     a.eigenvalues().map_err(|_| StepError::Eigen)
 }
 
-/// Checks that RK4 with step `dt` is stable on every mode of the linearised model.
+/// Checks that RK4 with step `dt` is stable on every mode of the linearised model. An FMU
+/// plant has no lumped model to linearise: its step is not checked here (Model Exchange at a
+/// step too large for it diverges, and the divergence check reports it).
 pub fn check_step(model: &Model, dt: f64) -> Result<(), StepError> {
+    if model.fmu.is_some() {
+        return Ok(());
+    }
     if let Some(mode) = rigid_body_mode(&model.stiffness_matrix(), model.n_dofs()) {
         let parts: Vec<String> =
             model.dofs.iter().zip(&mode).filter(|(_, w)| w.abs() > 1e-9).map(|(d, w)| format!("{w:.3} {d}")).collect();

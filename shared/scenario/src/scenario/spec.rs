@@ -108,6 +108,33 @@ pub struct ModelSpec {
     /// Bouc-Wen hysteresis) added to a preset or custom model (`docs/scenario.md`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub nonsmooth: Vec<NonSmoothSpec>,
+    /// An FMU as the plant (`docs/fmu.md`): the FMI 2.0 file, in place of a preset or a
+    /// custom model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<PathBuf>,
+    /// FMU plant: the FMU's real inputs that are the drive channels, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<String>,
+    /// FMU plant: the FMU's real outputs that are the response channels, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outputs: Vec<String>,
+    /// FMU plant: start values of the FMU's real parameters.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub parameters: BTreeMap<String, f64>,
+    /// FMU plant: which FMI interface to use; absent: the one the FMU offers, Model Exchange
+    /// when it offers both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interface: Option<FmuInterface>,
+}
+
+/// The FMI interface an FMU plant is run through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FmuInterface {
+    /// Model Exchange: rigloop integrates the FMU's derivatives with its fixed-step RK4 at `dt`.
+    ModelExchange,
+    /// Co-Simulation: one `fmi2DoStep` of `dt` per sample.
+    CoSimulation,
 }
 
 /// Kind of a non-smooth element.

@@ -1,0 +1,651 @@
+//! An FMU as rigloop's plant. [`FmuPlant::load`] validates everything a scenario says about
+//! the FMU against its description (interface, binary for this platform, inputs, outputs,
+//! parameters) before any of its code is loaded, then unpacks it, loads its library and
+//! instantiates it once to prove it works. [`FmuSimulator`] is one instance playing drives
+//! sample by sample with the built-in simulator's convention: drive sample `n` acts at
+//! `t = n dt`, response sample `n` is the FMU's outputs at `t = n dt`, every play from the
+//! FMU's initial state.
+//!
+//! - Model Exchange: rigloop integrates the FMU's derivatives with the classic fixed-step RK4 of
+//!   its own kernels, at `dt`, the inputs ramped linearly over the step (stages 2 and 3 see
+//!   the midpoint), so the result is as deterministic as the built-in models'.
+//! - Co-Simulation: one `fmi2DoStep` of `dt` per sample, from the previous sample's input, with
+//!   the ramp to the next one given as input derivatives when the FMU can interpolate inputs
+//!   (`canInterpolateInputs`), held otherwise.
+//!
+//! The per-sample path allocates nothing (errors excepted).
+
+use crate::archive::{Fmu, Unpacked};
+use crate::description::{Interface, ModelDescription, VarType};
+use crate::error::{FmuError, Role, Status};
+use crate::ffi::{self, Api, CallbackFunctions, Component, EventInfo, Sink, ValueReference};
+use std::collections::BTreeMap;
+use std::ffi::{c_int, c_void, CString};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// A state or output magnitude past which the plant is taken to have diverged (the built-in
+/// kernels' bound).
+const BLOW_UP: f64 = 1.0e100;
+
+/// What a scenario says about its FMU plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantConfig {
+    /// The FMU file.
+    pub path: PathBuf,
+    /// The FMU's real inputs that are the drive channels, in channel order.
+    pub inputs: Vec<String>,
+    /// The FMU's real outputs that are the response channels, in channel order.
+    pub outputs: Vec<String>,
+    /// Start values of real parameters, set before every initialisation.
+    pub parameters: BTreeMap<String, f64>,
+    /// The interface to use; `None`: the one the FMU offers, Model Exchange when both.
+    pub interface: Option<Interface>,
+}
+
+/// A validated, loaded FMU ready to instantiate as many simulators as needed.
+pub struct FmuPlant {
+    config: PlantConfig,
+    description: ModelDescription,
+    interface: Interface,
+    interpolate: bool,
+    api: Api,
+    version: String,
+    inputs: Vec<ValueReference>,
+    outputs: Vec<ValueReference>,
+    input_units: Vec<String>,
+    output_units: Vec<String>,
+    parameters: Vec<(ValueReference, f64)>,
+    guid: CString,
+    location: CString,
+    model: String,
+    // Last: the unpacked files outlive the library loaded from them.
+    _unpacked: Unpacked,
+}
+
+impl std::fmt::Debug for FmuPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FmuPlant")
+            .field("path", &self.config.path)
+            .field("model", &self.model)
+            .field("interface", &self.interface)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PartialEq for FmuPlant {
+    /// Two loaded plants are the same plant when the scenario said the same of them.
+    fn eq(&self, other: &Self) -> bool {
+        self.config == other.config && self.interface == other.interface
+    }
+}
+
+/// Checks `config` against the FMU's description without loading any code: the interface
+/// (chosen when not given), its binary for this platform, every input, output and parameter.
+/// Returns the interface and the archive entry of its library.
+pub fn validate(fmu: &Fmu, config: &PlantConfig) -> Result<(Interface, String), FmuError> {
+    let d = fmu.description();
+    let path = fmu.path().display().to_string();
+    let interface = match config.interface {
+        Some(i) => i,
+        None if d.model_exchange.is_some() => Interface::ModelExchange,
+        None => Interface::CoSimulation,
+    };
+    let entry = fmu.binary_entry(interface)?;
+    let check = |role: Role, names: &[String]| -> Result<(), FmuError> {
+        for (i, name) in names.iter().enumerate() {
+            if names[..i].contains(name) {
+                return Err(FmuError::Duplicate { role, name: name.clone() });
+            }
+            let v = d.variable(name).ok_or_else(|| FmuError::UnknownVariable {
+                path: path.clone(),
+                role,
+                name: name.clone(),
+            })?;
+            let causality_ok = match role {
+                Role::Input => v.causality == "input",
+                Role::Output => v.causality == "output",
+                Role::Parameter => v.causality == "parameter" && v.variability != "constant",
+            };
+            if v.kind != VarType::Real || !causality_ok {
+                return Err(FmuError::WrongVariable {
+                    path: path.clone(),
+                    role,
+                    name: name.clone(),
+                    kind: v.kind.as_str().to_string(),
+                    causality: v.causality.clone(),
+                });
+            }
+        }
+        Ok(())
+    };
+    check(Role::Input, &config.inputs)?;
+    check(Role::Output, &config.outputs)?;
+    let names: Vec<String> = config.parameters.keys().cloned().collect();
+    check(Role::Parameter, &names)?;
+    Ok((interface, entry))
+}
+
+impl FmuPlant {
+    /// Opens and validates the FMU of `config` ([`validate`]), then unpacks it into a private
+    /// temporary directory, loads its library and instantiates and initialises it once.
+    pub fn load(config: PlantConfig) -> Result<FmuPlant, FmuError> {
+        let fmu = Fmu::open(&config.path)?;
+        let (interface, entry) = validate(&fmu, &config)?;
+        let d = fmu.description().clone();
+        let path = config.path.display().to_string();
+        let info = d.interface(interface).expect("validate checked the interface");
+        if info.needs_execution_tool {
+            return Err(FmuError::Load {
+                path,
+                detail: "it needs its authoring tool running (needsExecutionTool), which rigloop cannot provide".into(),
+            });
+        }
+        let interpolate = interface == Interface::CoSimulation && info.can_interpolate_inputs;
+        let unpacked = fmu.unpack()?;
+        // SAFETY: the FMU passed validation and comes from the path the scenario (and, on a
+        // rig host, its operator's --fmu-dir) names: its code is trusted as the plant's.
+        let (api, version) = unsafe { Api::load(&unpacked.path().join(&entry), interface, interpolate) }
+            .map_err(|detail| FmuError::Load { path: path.clone(), detail })?;
+        if !version.starts_with("2.0") {
+            return Err(FmuError::UnsupportedVersion { path, version: format!("{version} (fmi2GetVersion)") });
+        }
+        let vr = |name: &String| d.variable(name).expect("validated").value_reference;
+        let unit = |name: &String| d.variable(name).and_then(|v| v.unit.clone()).unwrap_or_default();
+        let location = format!("file://{}/resources", unpacked.path().display());
+        let plant = FmuPlant {
+            inputs: config.inputs.iter().map(vr).collect(),
+            outputs: config.outputs.iter().map(vr).collect(),
+            input_units: config.inputs.iter().map(unit).collect(),
+            output_units: config.outputs.iter().map(unit).collect(),
+            parameters: config.parameters.iter().map(|(k, v)| (vr(k), *v)).collect(),
+            guid: CString::new(d.guid.clone()).map_err(|_| FmuError::BadDescription {
+                path: path.clone(),
+                detail: "its guid holds a NUL character".into(),
+            })?,
+            location: CString::new(location).map_err(|_| FmuError::Io {
+                path: path.clone(),
+                detail: "the temporary directory's path holds a NUL character".into(),
+            })?,
+            model: d.model_name.clone(),
+            description: d,
+            interface,
+            interpolate,
+            api,
+            version,
+            config,
+            _unpacked: unpacked,
+        };
+        // One instance, initialised and freed: a parameter the FMU refuses fails here, before
+        // anything plays.
+        drop(Instance::new(&plant)?);
+        Ok(plant)
+    }
+
+    /// The configuration it was loaded from.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// The FMU's description.
+    pub fn description(&self) -> &ModelDescription {
+        &self.description
+    }
+
+    /// The interface in use.
+    pub fn interface(&self) -> Interface {
+        self.interface
+    }
+
+    /// What the library's `fmi2GetVersion` says.
+    pub fn version(&self) -> &str {
+        &self.version
+    }
+
+    /// Number of drive channels.
+    pub fn n_inputs(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// Number of response channels.
+    pub fn n_outputs(&self) -> usize {
+        self.outputs.len()
+    }
+
+    /// The declared units of the inputs (empty where none is declared).
+    pub fn input_units(&self) -> &[String] {
+        &self.input_units
+    }
+
+    /// The declared units of the outputs (empty where none is declared).
+    pub fn output_units(&self) -> &[String] {
+        &self.output_units
+    }
+
+    /// A simulator on a fresh instance, stepping at `dt`.
+    pub fn simulator(self: &Arc<Self>, dt: f64) -> Result<FmuSimulator, FmuError> {
+        let instance = Instance::new(self)?;
+        let n = self.description.n_states;
+        let (me, n) = if self.interface == Interface::ModelExchange { (true, n) } else { (false, 0) };
+        let mut sim = FmuSimulator {
+            plant: self.clone(),
+            instance: Some(instance),
+            dt,
+            me,
+            x: vec![0.0; n],
+            x0: vec![0.0; n],
+            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            xs: vec![0.0; n],
+            u_prev: vec![0.0; self.inputs.len()],
+            u_mid: vec![0.0; self.inputs.len()],
+            du: vec![0.0; self.inputs.len()],
+            orders: vec![1; self.inputs.len()],
+            has_prev: false,
+            samples: 0,
+            pending: None,
+        };
+        sim.start()?;
+        Ok(sim)
+    }
+}
+
+/// One FMI 2.0 instance with the callbacks and the log sink it was given (both boxed: the FMU
+/// keeps pointers to them).
+struct Instance {
+    component: Component,
+    free: unsafe extern "C" fn(Component),
+    sink: Box<Sink>,
+    _callbacks: Box<CallbackFunctions>,
+    /// It returned fmi2Error or fmi2Fatal: only fmi2FreeInstance may be called.
+    broken: bool,
+}
+
+// SAFETY: an FMI 2.0 instance may be used from any thread as long as calls are not concurrent;
+// `Instance` is only used through `&mut`.
+unsafe impl Send for Instance {}
+
+impl Instance {
+    fn new(plant: &FmuPlant) -> Result<Instance, FmuError> {
+        let mut sink = Box::new(Sink { message: [0; 1024] });
+        let callbacks = Box::new(CallbackFunctions {
+            logger: ffi::rigloop_fmi2_logger,
+            allocate_memory: libc::calloc,
+            free_memory: libc::free,
+            step_finished: None,
+            component_environment: (&mut *sink as *mut Sink).cast::<c_void>(),
+        });
+        let kind: c_int = match plant.interface {
+            Interface::ModelExchange => 0,
+            Interface::CoSimulation => 1,
+        };
+        let name = c"rigloop";
+        // SAFETY: the strings and the callback struct outlive the instance (owned by it or by
+        // the plant, which the simulator keeps alive).
+        let component = unsafe {
+            (plant.api.instantiate)(
+                name.as_ptr(),
+                kind,
+                plant.guid.as_ptr(),
+                plant.location.as_ptr(),
+                &*callbacks,
+                0,
+                0,
+            )
+        };
+        if component.is_null() {
+            return Err(FmuError::Instantiate { model: plant.model.clone(), message: take_message(&mut sink) });
+        }
+        let mut instance =
+            Instance { component, free: plant.api.free_instance, sink, _callbacks: callbacks, broken: false };
+        instance.initialise(plant)?;
+        Ok(instance)
+    }
+
+    /// Turns a raw status into a result, keeping the FMU's message; warnings pass.
+    #[inline]
+    fn check(&mut self, plant: &FmuPlant, function: &'static str, raw: c_int, time: f64) -> Result<(), FmuError> {
+        match Status::from_raw(raw) {
+            None | Some(Status::Warning) => Ok(()),
+            Some(status) => {
+                self.broken = true;
+                Err(FmuError::Call {
+                    model: plant.model.clone(),
+                    function,
+                    status,
+                    time,
+                    message: take_message(&mut self.sink),
+                })
+            }
+        }
+    }
+
+    /// From the instantiated state to the first sample: experiment set up at t = 0, parameter
+    /// start values set, initialisation run; Model Exchange then settles the initial event
+    /// iteration and enters continuous-time mode.
+    fn initialise(&mut self, plant: &FmuPlant) -> Result<(), FmuError> {
+        let c = self.component;
+        let api = &plant.api;
+        // SAFETY (every call below): `c` is a live instance of `api`'s library and the
+        // pointers passed point to buffers of the lengths passed.
+        let s = unsafe { (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0) };
+        self.check(plant, "fmi2SetupExperiment", s, 0.0)?;
+        for &(vr, value) in &plant.parameters {
+            let s = unsafe { (api.set_real)(c, &vr, 1, &value) };
+            self.check(plant, "fmi2SetReal (parameter)", s, 0.0)?;
+        }
+        let s = unsafe { (api.enter_initialization_mode)(c) };
+        self.check(plant, "fmi2EnterInitializationMode", s, 0.0)?;
+        let s = unsafe { (api.exit_initialization_mode)(c) };
+        self.check(plant, "fmi2ExitInitializationMode", s, 0.0)?;
+        if let Some(me) = &api.me {
+            self.event_iteration(plant, me, 0.0)?;
+            let s = unsafe { (me.enter_continuous_time_mode)(c) };
+            self.check(plant, "fmi2EnterContinuousTimeMode", s, 0.0)?;
+        }
+        Ok(())
+    }
+
+    /// Model Exchange event mode: `fmi2NewDiscreteStates` until no new discrete states are
+    /// needed. Returns whether the continuous states changed.
+    fn event_iteration(&mut self, plant: &FmuPlant, me: &ffi::MeApi, time: f64) -> Result<bool, FmuError> {
+        let mut changed = false;
+        for _ in 0..1000 {
+            let mut info = EventInfo::default();
+            let s = unsafe { (me.new_discrete_states)(self.component, &mut info) };
+            self.check(plant, "fmi2NewDiscreteStates", s, time)?;
+            if info.terminate_simulation != 0 {
+                self.broken = true;
+                return Err(FmuError::Terminated { model: plant.model.clone(), time });
+            }
+            changed |= info.values_changed != 0;
+            if info.new_discrete_states_needed == 0 {
+                return Ok(changed);
+            }
+        }
+        self.broken = true;
+        Err(FmuError::Call {
+            model: plant.model.clone(),
+            function: "fmi2NewDiscreteStates",
+            status: Status::Discard,
+            time,
+            message: ": the event iteration did not settle in 1000 rounds".into(),
+        })
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        // SAFETY: the component was returned by this library's fmi2Instantiate and is freed once.
+        unsafe { (self.free)(self.component) }
+    }
+}
+
+/// The logged message of an instance as `": ..."` (empty when nothing was logged), cleared.
+fn take_message(sink: &mut Sink) -> String {
+    let bytes: Vec<u8> = sink.message.iter().take_while(|c| **c != 0).map(|c| *c as u8).collect();
+    sink.message[0] = 0;
+    if bytes.is_empty() {
+        String::new()
+    } else {
+        format!(": {}", String::from_utf8_lossy(&bytes))
+    }
+}
+
+/// One FMU instance playing drives at a fixed step (module docs: the conventions).
+pub struct FmuSimulator {
+    plant: Arc<FmuPlant>,
+    instance: Option<Instance>,
+    dt: f64,
+    me: bool,
+    /// Model Exchange: the continuous state at the last sample.
+    x: Vec<f64>,
+    /// The initial state (after initialisation).
+    x0: Vec<f64>,
+    /// RK4 stage derivatives.
+    k: [Vec<f64>; 4],
+    /// A stage's state.
+    xs: Vec<f64>,
+    u_prev: Vec<f64>,
+    u_mid: Vec<f64>,
+    du: Vec<f64>,
+    orders: Vec<c_int>,
+    has_prev: bool,
+    samples: u64,
+    /// A failure of `reset`, returned by the next block.
+    pending: Option<FmuError>,
+}
+
+impl std::fmt::Debug for FmuSimulator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FmuSimulator").field("plant", &self.plant).field("samples", &self.samples).finish()
+    }
+}
+
+impl FmuSimulator {
+    /// The plant it runs.
+    pub fn plant(&self) -> &Arc<FmuPlant> {
+        &self.plant
+    }
+
+    /// Number of drive channels per sample.
+    pub fn n_inputs(&self) -> usize {
+        self.plant.inputs.len()
+    }
+
+    /// Number of response channels per sample.
+    pub fn n_outputs(&self) -> usize {
+        self.plant.outputs.len()
+    }
+
+    /// Model Exchange: the continuous state at the last sample (empty for Co-Simulation).
+    pub fn states(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The step (= sample interval).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Samples taken since the last reset.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// After (re)initialisation: the initial state read, no previous sample.
+    fn start(&mut self) -> Result<(), FmuError> {
+        self.has_prev = false;
+        self.samples = 0;
+        if self.me && !self.x.is_empty() {
+            let plant = self.plant.clone();
+            let inst = self.instance.as_mut().expect("a started simulator has an instance");
+            let me = plant.api.me.as_ref().expect("Model Exchange functions");
+            let s = unsafe { (me.get_states)(inst.component, self.x0.as_mut_ptr(), self.x0.len()) };
+            inst.check(&plant, "fmi2GetContinuousStates", s, 0.0)?;
+            self.x.copy_from_slice(&self.x0);
+        }
+        Ok(())
+    }
+
+    /// Back to the FMU's initial state for a new play: `fmi2Reset` and a new initialisation,
+    /// or a fresh instance when the last one failed. A failure is returned by the next
+    /// [`run_block`](Self::run_block).
+    pub fn reset(&mut self) {
+        self.pending = self.try_reset().err();
+    }
+
+    fn try_reset(&mut self) -> Result<(), FmuError> {
+        let plant = self.plant.clone();
+        let reusable = self.instance.as_ref().is_some_and(|i| !i.broken);
+        if reusable {
+            let inst = self.instance.as_mut().expect("checked");
+            let s = unsafe { (plant.api.reset)(inst.component) };
+            inst.check(&plant, "fmi2Reset", s, 0.0)?;
+            inst.initialise(&plant)?;
+        } else {
+            self.instance = None;
+            self.instance = Some(Instance::new(&plant)?);
+        }
+        self.start()
+    }
+
+    /// Plays one block: `drive` holds samples of `n_inputs` channels interleaved, `response`
+    /// receives as many samples of `n_outputs` channels. Blocks of a play are fed back to back;
+    /// a block split never changes a result.
+    pub fn run_block(&mut self, drive: &[f64], response: &mut [f64]) -> Result<(), FmuError> {
+        if let Some(e) = self.pending.take() {
+            return Err(e);
+        }
+        let Some(mut inst) = self.instance.take() else {
+            return Err(FmuError::Instantiate {
+                model: self.plant.model.clone(),
+                message: ": no live instance".into(),
+            });
+        };
+        let plant = self.plant.clone();
+        let (n_in, n_out) = (plant.inputs.len(), plant.outputs.len());
+        let mut result = Ok(());
+        for (u, y) in drive.chunks_exact(n_in.max(1)).zip(response.chunks_exact_mut(n_out)) {
+            let u = if n_in == 0 { &[][..] } else { u };
+            result =
+                if self.me { self.sample_me(&plant, &mut inst, u, y) } else { self.sample_cs(&plant, &mut inst, u, y) };
+            if result.is_err() {
+                break;
+            }
+            if y.iter().any(|v| !v.is_finite() || v.abs() >= BLOW_UP)
+                || self.x.iter().any(|v| !v.is_finite() || v.abs() >= BLOW_UP)
+            {
+                result = Err(FmuError::Diverged { sample: self.samples });
+                break;
+            }
+        }
+        self.instance = Some(inst);
+        result
+    }
+
+    /// Model Exchange: the derivatives at `(t, x, u)` into `dx`.
+    #[inline]
+    fn derivatives(
+        plant: &FmuPlant,
+        inst: &mut Instance,
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        dx: &mut [f64],
+    ) -> Result<(), FmuError> {
+        let me = plant.api.me.as_ref().expect("Model Exchange functions");
+        let c = inst.component;
+        let s = unsafe { (me.set_time)(c, t) };
+        inst.check(plant, "fmi2SetTime", s, t)?;
+        let s = unsafe { (me.set_states)(c, x.as_ptr(), x.len()) };
+        inst.check(plant, "fmi2SetContinuousStates", s, t)?;
+        if !u.is_empty() {
+            let s = unsafe { (plant.api.set_real)(c, plant.inputs.as_ptr(), u.len(), u.as_ptr()) };
+            inst.check(plant, "fmi2SetReal", s, t)?;
+        }
+        let s = unsafe { (me.get_derivatives)(c, dx.as_mut_ptr(), dx.len()) };
+        inst.check(plant, "fmi2GetDerivatives", s, t)
+    }
+
+    fn sample_me(&mut self, plant: &FmuPlant, inst: &mut Instance, u: &[f64], y: &mut [f64]) -> Result<(), FmuError> {
+        let me = plant.api.me.as_ref().expect("Model Exchange functions");
+        let h = self.dt;
+        let t = self.samples as f64 * h;
+        if self.has_prev {
+            // The built-in kernels' RK4 (plant/src/rk4.rs), expression for expression.
+            let t0 = (self.samples - 1) as f64 * h;
+            for (m, (a, b)) in self.u_mid.iter_mut().zip(self.u_prev.iter().zip(u)) {
+                *m = 0.5 * (a + b);
+            }
+            let n = self.x.len();
+            let [k1, k2, k3, k4] = &mut self.k;
+            Self::derivatives(plant, inst, t0, &self.x, &self.u_prev, k1)?;
+            for i in 0..n {
+                self.xs[i] = self.x[i] + 0.5 * h * k1[i];
+            }
+            Self::derivatives(plant, inst, t0 + 0.5 * h, &self.xs, &self.u_mid, k2)?;
+            for i in 0..n {
+                self.xs[i] = self.x[i] + 0.5 * h * k2[i];
+            }
+            Self::derivatives(plant, inst, t0 + 0.5 * h, &self.xs, &self.u_mid, k3)?;
+            for i in 0..n {
+                self.xs[i] = self.x[i] + h * k3[i];
+            }
+            Self::derivatives(plant, inst, t, &self.xs, u, k4)?;
+            let h6 = h / 6.0;
+            for i in 0..n {
+                self.x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        let c = inst.component;
+        let s = unsafe { (me.set_time)(c, t) };
+        inst.check(plant, "fmi2SetTime", s, t)?;
+        if !self.x.is_empty() {
+            let s = unsafe { (me.set_states)(c, self.x.as_ptr(), self.x.len()) };
+            inst.check(plant, "fmi2SetContinuousStates", s, t)?;
+        }
+        if !u.is_empty() {
+            let s = unsafe { (plant.api.set_real)(c, plant.inputs.as_ptr(), u.len(), u.as_ptr()) };
+            inst.check(plant, "fmi2SetReal", s, t)?;
+        }
+        if self.has_prev {
+            let (mut enter_event, mut terminate) = (0, 0);
+            let s = unsafe { (me.completed_integrator_step)(c, 1, &mut enter_event, &mut terminate) };
+            inst.check(plant, "fmi2CompletedIntegratorStep", s, t)?;
+            if terminate != 0 {
+                inst.broken = true;
+                return Err(FmuError::Terminated { model: plant.model.clone(), time: t });
+            }
+            if enter_event != 0 {
+                let s = unsafe { (me.enter_event_mode)(c) };
+                inst.check(plant, "fmi2EnterEventMode", s, t)?;
+                let changed = inst.event_iteration(plant, me, t)?;
+                let s = unsafe { (me.enter_continuous_time_mode)(c) };
+                inst.check(plant, "fmi2EnterContinuousTimeMode", s, t)?;
+                if changed && !self.x.is_empty() {
+                    let s = unsafe { (me.get_states)(c, self.x.as_mut_ptr(), self.x.len()) };
+                    inst.check(plant, "fmi2GetContinuousStates", s, t)?;
+                }
+            }
+        }
+        let s = unsafe { (plant.api.get_real)(c, plant.outputs.as_ptr(), y.len(), y.as_mut_ptr()) };
+        inst.check(plant, "fmi2GetReal", s, t)?;
+        self.u_prev.copy_from_slice(u);
+        self.has_prev = true;
+        self.samples += 1;
+        Ok(())
+    }
+
+    fn sample_cs(&mut self, plant: &FmuPlant, inst: &mut Instance, u: &[f64], y: &mut [f64]) -> Result<(), FmuError> {
+        let cs = plant.api.cs.as_ref().expect("Co-Simulation functions");
+        let c = inst.component;
+        let h = self.dt;
+        let t = self.samples as f64 * h;
+        if self.has_prev {
+            let t0 = (self.samples - 1) as f64 * h;
+            if let (true, Some(set_derivatives)) = (plant.interpolate, cs.set_input_derivatives) {
+                if !u.is_empty() {
+                    for (d, (a, b)) in self.du.iter_mut().zip(self.u_prev.iter().zip(u)) {
+                        *d = (b - a) / h;
+                    }
+                    let s = unsafe {
+                        set_derivatives(c, plant.inputs.as_ptr(), u.len(), self.orders.as_ptr(), self.du.as_ptr())
+                    };
+                    inst.check(plant, "fmi2SetRealInputDerivatives", s, t0)?;
+                }
+            }
+            let s = unsafe { (cs.do_step)(c, t0, h, 1) };
+            inst.check(plant, "fmi2DoStep", s, t0)?;
+        }
+        if !u.is_empty() {
+            let s = unsafe { (plant.api.set_real)(c, plant.inputs.as_ptr(), u.len(), u.as_ptr()) };
+            inst.check(plant, "fmi2SetReal", s, t)?;
+        }
+        let s = unsafe { (plant.api.get_real)(c, plant.outputs.as_ptr(), y.len(), y.as_mut_ptr()) };
+        inst.check(plant, "fmi2GetReal", s, t)?;
+        self.u_prev.copy_from_slice(u);
+        self.has_prev = true;
+        self.samples += 1;
+        Ok(())
+    }
+}
