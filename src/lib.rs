@@ -9,6 +9,7 @@ pub mod channels;
 pub mod clean;
 pub mod compare;
 pub mod error;
+pub mod fmu;
 pub mod from;
 pub mod load;
 pub mod offline;

@@ -147,6 +147,11 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         auth: Option<PathBuf>,
     },
+    /// FMUs as the plant (docs/fmu.md): inspect one, or write an example.
+    Fmu {
+        #[command(subcommand)]
+        which: rigloop::fmu::FmuCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -264,6 +269,7 @@ fn main() -> ExitCode {
         (Command::Thesis { json, .. }, _) => *json,
         (Command::Soak(args), _) => args.json,
         (Command::Assess(args), _) => args.json,
+        (Command::Fmu { which }, _) => which.json(),
         (Command::Bench { which: BenchCommand::Latency { json, .. } }, _) => *json,
         (Command::Bench { which: BenchCommand::Pipeline { json, .. } }, _) => *json,
         _ => false,
@@ -444,6 +450,7 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             rigloop::bench::pipeline(&opts, json, markdown)?;
             Ok(0)
         }
+        Command::Fmu { which } => rigloop::fmu::fmu(&which),
         Command::RigHost { listen, auth } => rigloop::remote::rig_host(&listen, auth.as_deref()),
         Command::BenchPong { args } => {
             rigloop::bench::pong(&args)?;
