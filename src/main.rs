@@ -146,6 +146,11 @@ enum Command {
         /// certificate paths; docs/remote.md).
         #[arg(long, value_name = "FILE")]
         auth: Option<PathBuf>,
+        /// Allow FMU plants, loaded only from this directory and by file name (an FMU is native
+        /// code: the host refuses any path and never takes a file from a workstation;
+        /// docs/fmu.md). Without it the host runs no FMU plant.
+        #[arg(long, value_name = "DIR")]
+        fmu_dir: Option<PathBuf>,
     },
     /// FMUs as the plant (docs/fmu.md): inspect one, or write an example.
     Fmu {
@@ -451,7 +456,9 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             Ok(0)
         }
         Command::Fmu { which } => rigloop::fmu::fmu(&which),
-        Command::RigHost { listen, auth } => rigloop::remote::rig_host(&listen, auth.as_deref()),
+        Command::RigHost { listen, auth, fmu_dir } => {
+            rigloop::remote::rig_host(&listen, auth.as_deref(), fmu_dir.as_deref())
+        }
         Command::BenchPong { args } => {
             rigloop::bench::pong(&args)?;
             Ok(0)

@@ -97,14 +97,23 @@ impl PlantSide {
 }
 
 /// `rigloop rig-host`: replaces this process with `rigloop-bridge host` (which links Zenoh).
-pub fn rig_host(listen: &str, auth: Option<&Path>) -> Result<u8, CliError> {
+/// `fmu_dir`: the one directory FMU plants may be loaded from, by file name (none without it).
+pub fn rig_host(listen: &str, auth: Option<&Path>, fmu_dir: Option<&Path>) -> Result<u8, CliError> {
     use std::os::unix::process::CommandExt as _;
+    if let Some(d) = fmu_dir {
+        if !d.is_dir() {
+            return Err(CliError::input(format!("--fmu-dir {}: is not a directory", d.display())));
+        }
+    }
     let bin = crate::binaries::binary(BRIDGE)?;
     let mut c = std::process::Command::new(&bin);
     c.args(["host", "--listen", listen]);
     if let Some(a) = auth {
         warn_if_readable_by_others(a);
         c.arg("--auth").arg(a);
+    }
+    if let Some(d) = fmu_dir {
+        c.arg("--fmu-dir").arg(d);
     }
     let e = c.exec();
     Err(CliError::runtime(format!("cannot start {}: {e}", bin.display())))

@@ -195,18 +195,32 @@ fn ask(
 
 /// Sends the campaign request and waits for the rig host's answer.
 fn start_campaign(session: &zenoh::Session, rig: &str, dir: &RunDir, args: &ProcessArgs) -> Result<(), RemoteError> {
+    let read =
+        |p: std::path::PathBuf| std::fs::read(&p).map_err(|source| RemoteError::Io { op: "reading", path: p, source });
+    let mut scenario_toml = read(dir.scenario_toml())?;
+    // An FMU plant goes by file name and digest, never as a file: the rig host loads its own
+    // operator's copy (crate::host::fmu).
+    let mut fmu_sha256 = None;
+    if let Ok(mut scenario) = dir.read_scenario() {
+        if let Some(path) = scenario.model.fmu.clone() {
+            let io = |source| RemoteError::Io { op: "reading", path: path.clone(), source };
+            fmu_sha256 = Some(crate::host::fmu::sha256_hex(&path).map_err(io)?);
+            scenario.model.fmu = path.file_name().map(std::path::PathBuf::from);
+            scenario_toml =
+                toml::to_string(&scenario).map_err(|e| RemoteError::Usage(format!("scenario.toml: {e}")))?.into_bytes();
+        }
+    }
     let settings = CampaignSettings {
         run_id: args.run_id,
         mode: args.mode,
         pace: args.pace,
         wait: args.wait,
         rt_priority: args.rt_priority,
+        fmu_sha256,
     };
-    let read =
-        |p: std::path::PathBuf| std::fs::read(&p).map_err(|source| RemoteError::Io { op: "reading", path: p, source });
     let mut files = vec![
         ("settings.json".to_string(), serde_json::to_vec(&settings).unwrap_or_default()),
-        ("scenario.toml".to_string(), read(dir.scenario_toml())?),
+        ("scenario.toml".to_string(), scenario_toml),
     ];
     for f in HANDOVER_FILES {
         let p = dir.pipeline_dir().join(f);

@@ -10,7 +10,7 @@ use rigloop_rundir::{ProcessError, RunDir};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: rigloop-bridge host --listen LOCATOR [--auth FILE] | relay --rig LOCATOR [--auth FILE] PROCESS-ARGS.. | bench-latency --sizes N,.. --iterations N --warmup N --touch full|none";
+const USAGE: &str = "usage: rigloop-bridge host --listen LOCATOR [--auth FILE] [--fmu-dir DIR] | relay --rig LOCATOR [--auth FILE] PROCESS-ARGS.. | bench-latency --sizes N,.. --iterations N --warmup N --touch full|none";
 
 /// Takes `--name VALUE` out of `args`.
 fn take(args: &mut Vec<String>, name: &str) -> Result<Option<String>, RemoteError> {
@@ -39,10 +39,11 @@ fn bin_dir() -> PathBuf {
 fn host(mut args: Vec<String>) -> Result<(), RemoteError> {
     let listen = take(&mut args, "--listen")?.ok_or_else(|| RemoteError::Usage("--listen is missing".into()))?;
     let auth = auth(&mut args)?;
+    let fmu_dir = take(&mut args, "--fmu-dir")?.map(std::path::PathBuf::from);
     if let Some(a) = args.first() {
         return Err(RemoteError::Usage(format!("unknown option {a}")));
     }
-    rigloop_bridge::host::serve(&listen, auth.as_ref(), &bin_dir())
+    rigloop_bridge::host::serve(&listen, auth.as_ref(), &bin_dir(), fmu_dir.as_deref())
 }
 
 fn bench(mut args: Vec<String>) -> Result<(), RemoteError> {

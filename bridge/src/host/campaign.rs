@@ -49,11 +49,13 @@ impl Drop for CampaignGuard {
 }
 
 /// Runs campaign `request` with the plant binary `plant`, answering `query` once it runs;
-/// `stop` is set when the host is stopped. A failure is the sentence the workstation got too.
+/// `stop` is set when the host is stopped. An FMU plant is loaded only from `fmu_dir`
+/// ([`super::fmu::resolve`]). A failure is the sentence the workstation got too.
 pub(super) fn campaign(
     session: &Session,
     request: CampaignRequest,
     plant: &Path,
+    fmu_dir: Option<&Path>,
     stop: &Arc<AtomicBool>,
     query: zenoh::query::Query,
 ) -> Result<(), RemoteError> {
@@ -71,7 +73,14 @@ pub(super) fn campaign(
         reply(CampaignReply { ok: false, code, message: message.clone() });
         RemoteError::Host { rig: "this host".into(), code, message }
     };
-    let scenario = rundir.read_scenario().map_err(|e| refuse(2, e.to_string()))?;
+    let mut scenario = rundir.read_scenario().map_err(|e| refuse(2, e.to_string()))?;
+    if scenario.model.fmu.is_some() {
+        super::fmu::resolve(&mut scenario, fmu_dir, request.settings.fmu_sha256.as_deref())
+            .map_err(|m| refuse(2, m))?;
+        let text = toml::to_string(&scenario).map_err(|e| refuse(3, format!("scenario.toml: {e}")))?;
+        let path = dir.join("scenario.toml");
+        std::fs::write(&path, text).map_err(|e| refuse(3, format!("writing {}: {e}", path.display())))?;
+    }
     let channels = rundir.read_channels().map_err(|e| refuse(2, e.to_string()))?;
     let args = plant_args(&request.settings, local_run, &dir);
     let links = Links::declare(session, run)?;

@@ -10,6 +10,7 @@
 //! [`keys::CLOCK`](crate::session::keys::CLOCK) are answered at any time.
 
 mod campaign;
+pub mod fmu;
 mod relay;
 mod request;
 
@@ -32,7 +33,17 @@ const POLL: Duration = Duration::from_millis(100);
 const HANDOVER_GRACE: Duration = Duration::from_secs(3);
 
 /// Serves campaigns on `listen` until SIGINT/SIGTERM; `bin_dir` holds `rigloop-plant`.
-pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<(), RemoteError> {
+/// `fmu_dir` is the only directory FMU plants are loaded from (by file name; none without it).
+pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path, fmu_dir: Option<&Path>) -> Result<(), RemoteError> {
+    let fmu_dir = match fmu_dir {
+        Some(d) => Some(
+            d.canonicalize()
+                .ok()
+                .filter(|c| c.is_dir())
+                .ok_or_else(|| RemoteError::Usage(format!("--fmu-dir {}: is not a directory", d.display())))?,
+        ),
+        None => None,
+    };
     let plant = bin_dir.join("rigloop-plant");
     if !plant.is_file() {
         return Err(RemoteError::Usage(format!(
@@ -113,10 +124,10 @@ pub fn serve(listen: &str, auth: Option<&AuthFile>, bin_dir: &Path) -> Result<()
         };
         let stop = Arc::new(AtomicBool::new(false));
         let run = request.settings.run_id;
-        let (s, st, p) = (session.clone(), stop.clone(), plant.clone());
+        let (s, st, p, f) = (session.clone(), stop.clone(), plant.clone(), fmu_dir.clone());
         let handle = std::thread::spawn(move || {
             eprintln!("rigloop rig-host: campaign {run:016x} started");
-            match campaign::campaign(&s, request, &p, &st, query) {
+            match campaign::campaign(&s, request, &p, f.as_deref(), &st, query) {
                 Ok(()) => eprintln!("rigloop rig-host: campaign {run:016x} finished"),
                 // this host's own failures carry the sentence the workstation gets; here it
                 // stands without the "the rig host at ..." that workstation reads

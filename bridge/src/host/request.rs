@@ -18,6 +18,10 @@ pub struct CampaignSettings {
     pub wait: WaitMode,
     /// SCHED_FIFO priority for the plant, if real-time hardening is asked for.
     pub rt_priority: Option<i32>,
+    /// An FMU plant: the SHA-256 (hex) of the workstation's copy, which the rig host's copy in
+    /// its `--fmu-dir` must match (the scenario names the FMU by file name only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fmu_sha256: Option<String>,
 }
 
 /// The answer to a campaign request.
@@ -77,8 +81,14 @@ mod tests {
 
     #[test]
     fn requests_are_checked() {
-        let settings =
-            CampaignSettings { run_id: 5, mode: Mode::Free, pace: 1.0, wait: WaitMode::Spin, rt_priority: None };
+        let settings = CampaignSettings {
+            run_id: 5,
+            mode: Mode::Free,
+            pace: 1.0,
+            wait: WaitMode::Spin,
+            rt_priority: None,
+            fmu_sha256: None,
+        };
         let s = serde_json::to_vec(&settings).unwrap();
         let ok = encode_bundle(&[
             ("settings.json".into(), s.clone()),
@@ -90,6 +100,16 @@ mod tests {
         assert_eq!(r.files.len(), 2);
         let evil = encode_bundle(&[("settings.json".into(), s.clone()), ("../../etc/passwd".into(), vec![])]);
         assert!(parse_request(&evil).unwrap_err().contains("unexpected file"));
+        // An FMU is never taken from a workstation, under any name.
+        for name in ["car.fmu", "pipeline/car.fmu", "binaries/linux64/car.so"] {
+            let sent = encode_bundle(&[
+                ("settings.json".into(), s.clone()),
+                ("scenario.toml".into(), b"x".to_vec()),
+                ("pipeline/channels.json".into(), b"{}".to_vec()),
+                (name.into(), b"PK\x03\x04".to_vec()),
+            ]);
+            assert!(parse_request(&sent).unwrap_err().contains("unexpected file"), "{name}");
+        }
         let missing = encode_bundle(&[("settings.json".into(), s)]);
         assert!(parse_request(&missing).unwrap_err().contains("scenario.toml is missing"));
         assert!(parse_request(b"garbage").is_err());
