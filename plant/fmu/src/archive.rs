@@ -107,7 +107,7 @@ impl Fmu {
             });
         };
         let entry = format!("binaries/{platform}/{}.{}", info.model_identifier, library_suffix());
-        if !self.entries.iter().any(|e| *e == entry) {
+        if !self.entries.contains(&entry) {
             return Err(FmuError::NoBinary { path: shown, expected: entry });
         }
         Ok(entry)

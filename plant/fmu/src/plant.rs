@@ -560,16 +560,16 @@ impl FmuSimulator {
             let n = self.x.len();
             let [k1, k2, k3, k4] = &mut self.k;
             Self::derivatives(plant, inst, t0, &self.x, &self.u_prev, k1)?;
-            for i in 0..n {
-                self.xs[i] = self.x[i] + 0.5 * h * k1[i];
+            for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(k1.iter()) {
+                *s = x + 0.5 * h * k;
             }
             Self::derivatives(plant, inst, t0 + 0.5 * h, &self.xs, &self.u_mid, k2)?;
-            for i in 0..n {
-                self.xs[i] = self.x[i] + 0.5 * h * k2[i];
+            for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(k2.iter()) {
+                *s = x + 0.5 * h * k;
             }
             Self::derivatives(plant, inst, t0 + 0.5 * h, &self.xs, &self.u_mid, k3)?;
-            for i in 0..n {
-                self.xs[i] = self.x[i] + h * k3[i];
+            for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(k3.iter()) {
+                *s = x + h * k;
             }
             Self::derivatives(plant, inst, t, &self.xs, u, k4)?;
             let h6 = h / 6.0;
