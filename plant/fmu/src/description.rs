@@ -236,3 +236,58 @@ impl ModelDescription {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"<?xml version="1.0"?>
+<fmiModelDescription fmiVersion="2.0" modelName="m" guid="{g}" numberOfEventIndicators="2">
+  <CoSimulation modelIdentifier="m_cs" canInterpolateInputs="true"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="3" causality="input"><Real unit="N" start="1.5"/></ScalarVariable>
+    <ScalarVariable name="x" valueReference="4"><Real/></ScalarVariable>
+    <ScalarVariable name="n" valueReference="5" causality="parameter" variability="fixed"><Integer start="2"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Derivatives><Unknown index="2"/></Derivatives></ModelStructure>
+</fmiModelDescription>"#;
+
+    #[test]
+    fn a_description_is_read_with_fmis_defaults() {
+        let d = ModelDescription::parse(MINIMAL).unwrap();
+        assert_eq!((d.model_name.as_str(), d.guid.as_str()), ("m", "{g}"));
+        assert_eq!(d.interfaces(), vec![Interface::CoSimulation]);
+        assert!(d.co_simulation.as_ref().unwrap().can_interpolate_inputs);
+        assert_eq!((d.n_states, d.n_event_indicators), (1, 2));
+        let u = d.variable("u").unwrap();
+        assert_eq!(
+            (u.value_reference, u.kind, u.unit.as_deref(), u.start.as_deref()),
+            (3, VarType::Real, Some("N"), Some("1.5"))
+        );
+        let x = d.variable("x").unwrap();
+        assert_eq!((x.causality.as_str(), x.variability.as_str()), ("local", "continuous"));
+        assert_eq!(d.variable("n").unwrap().kind, VarType::Integer);
+    }
+
+    #[test]
+    fn other_versions_and_broken_descriptions_are_refused() {
+        for v in ["3.0", "1.0", "3.0-beta"] {
+            let text = MINIMAL.replace("fmiVersion=\"2.0\"", &format!("fmiVersion=\"{v}\""));
+            assert_eq!(ModelDescription::parse(&text), Err(DescriptionError::Version(v.into())));
+        }
+        assert!(ModelDescription::parse(&MINIMAL.replace("2.0\"", "2.0.4\"")).is_ok());
+        for (broken, words) in [
+            (MINIMAL.replace(" guid=\"{g}\"", ""), "no guid"),
+            (MINIMAL.replace("modelIdentifier=\"m_cs\"", "modelIdentifier=\"../evil\""), "not a plain name"),
+            (MINIMAL.replace("<CoSimulation modelIdentifier=\"m_cs\" canInterpolateInputs=\"true\"/>", ""), "neither"),
+            (MINIMAL.replace("valueReference=\"3\"", "valueReference=\"three\""), "not a number"),
+            ("<fmu/>".to_string(), "not <fmiModelDescription>"),
+            ("not xml <".to_string(), "not XML"),
+        ] {
+            match ModelDescription::parse(&broken) {
+                Err(DescriptionError::Invalid(m)) => assert!(m.contains(words), "{m}"),
+                other => panic!("{words}: {other:?}"),
+            }
+        }
+    }
+}
