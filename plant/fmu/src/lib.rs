@@ -12,6 +12,8 @@
 //! so no libclang at build time); the variadic logger callback is the C function in
 //! `c/logger.c`. FMI 3.0 FMUs are refused by their version.
 
+#![warn(missing_docs)]
+
 pub mod archive;
 pub mod description;
 pub mod error;
