@@ -217,6 +217,9 @@ fn bad_fmus_are_refused_at_validation_with_one_sentence() {
     rewrite(&good, &dir.path().join("nobinary.fmu"), |n, b| (!n.starts_with("binaries/")).then(|| (n.into(), b)));
     rewrite(&good, &dir.path().join("fmi3.fmu"), replace_in_description("fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""));
     rewrite(&good, &dir.path().join("nodesc.fmu"), |n, b| (n != "modelDescription.xml").then(|| (n.into(), b)));
+    rewrite(&good, &dir.path().join("garbage.fmu"), |n, b| {
+        Some((n.into(), if n.starts_with("binaries/") { b"not a shared object".to_vec() } else { b }))
+    });
     rewrite(&good, &dir.path().join("mecs.fmu"), replace_in_description("<ModelExchange modelIdentifier=\"quarter_car\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\"/>", ""));
     let model = |file: &str, inputs: &str, outputs: &str, extra: &str| {
         format!("fmu = \"{file}\"\ninputs = {inputs}\noutputs = {outputs}\n{extra}")
@@ -232,6 +235,11 @@ fn bad_fmus_are_refused_at_validation_with_one_sentence() {
             vec!["model.fmu", "no binary for this platform", "binaries/linux64/quarter_car.so"],
         ),
         ("FMI 3.0", model("fmi3.fmu", r#"["f"]"#, io, ""), vec!["model.fmu", "FMI 3.0", "FMI 2.0"]),
+        (
+            "binary that does not load",
+            model("garbage.fmu", r#"["f"]"#, io, ""),
+            vec!["model.fmu", "garbage.fmu", "its binary cannot be loaded"],
+        ),
         (
             "interface not offered",
             model("mecs.fmu", r#"["f"]"#, io, "interface = \"model-exchange\""),
