@@ -177,6 +177,21 @@ fn a_campaign_on_the_quarter_car_fmu_converges_like_the_preset_in_one_and_three_
     }
 }
 
+#[test]
+fn a_killed_fmu_plant_process_is_restarted_and_the_campaign_ends_with_the_undisturbed_drive() {
+    let dir = tempfile::tempdir().unwrap();
+    example(dir.path(), "quarter-car", "car.fmu");
+    let config = write(dir.path(), "car.toml", &scenario(&fmu_model("car.fmu", ""), SIMULATED));
+    let solo = converged(&campaign("solo", &config, &dir.path().join("solo"), &[]), "solo");
+    let inject =
+        ["--wait", "event", "--inject", "kill-plant@cycle=0,block=3", "--inject", "kill-plant@cycle=3,block=2"];
+    let j = converged(&run_clean(&config, &dir.path().join("run"), &inject), "run with faults");
+    assert_eq!(j["drive_digest"], solo["drive_digest"], "the restarted FMU plant changed the drive");
+    let faults = j["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 2, "{faults:?}");
+    assert!(faults.iter().all(|f| f["process"] == "plant" && f["recovered"] == true), "{faults:?}");
+}
+
 /// Copies the FMU `src` to `dst` through `edit` (entry name, bytes) -> kept entry or none.
 fn rewrite(src: &Path, dst: &Path, mut edit: impl FnMut(&str, Vec<u8>) -> Option<(String, Vec<u8>)>) {
     let mut zin = zip::ZipArchive::new(std::fs::File::open(src).unwrap()).unwrap();
