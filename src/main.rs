@@ -146,6 +146,16 @@ enum Command {
         /// certificate paths; docs/remote.md).
         #[arg(long, value_name = "FILE")]
         auth: Option<PathBuf>,
+        /// Allow FMU plants, loaded only from this directory and by file name (an FMU is native
+        /// code: the host refuses any path and never takes a file from a workstation;
+        /// docs/fmu.md). Without it the host runs no FMU plant.
+        #[arg(long, value_name = "DIR")]
+        fmu_dir: Option<PathBuf>,
+    },
+    /// FMUs as the plant (docs/fmu.md): inspect one, or write an example.
+    Fmu {
+        #[command(subcommand)]
+        which: rigloop::fmu::FmuCommand,
     },
     /// Benchmarks.
     Bench {
@@ -264,6 +274,7 @@ fn main() -> ExitCode {
         (Command::Thesis { json, .. }, _) => *json,
         (Command::Soak(args), _) => args.json,
         (Command::Assess(args), _) => args.json,
+        (Command::Fmu { which }, _) => which.json(),
         (Command::Bench { which: BenchCommand::Latency { json, .. } }, _) => *json,
         (Command::Bench { which: BenchCommand::Pipeline { json, .. } }, _) => *json,
         _ => false,
@@ -444,7 +455,10 @@ fn dispatch(command: Command) -> Result<u8, CliError> {
             rigloop::bench::pipeline(&opts, json, markdown)?;
             Ok(0)
         }
-        Command::RigHost { listen, auth } => rigloop::remote::rig_host(&listen, auth.as_deref()),
+        Command::Fmu { which } => rigloop::fmu::fmu(&which),
+        Command::RigHost { listen, auth, fmu_dir } => {
+            rigloop::remote::rig_host(&listen, auth.as_deref(), fmu_dir.as_deref())
+        }
         Command::BenchPong { args } => {
             rigloop::bench::pong(&args)?;
             Ok(0)
