@@ -207,14 +207,7 @@ proptest! {
         // the checkpoint's own magic, so the parser behind it is what gets exercised
         let mut fixed = bytes[..8].to_vec();
         fixed.append(&mut body);
-        let sum = {
-            let mut h = 0xcbf2_9ce4_8422_2325u64;
-            for b in &fixed[8..] {
-                h ^= *b as u64;
-                h = h.wrapping_mul(0x0100_0000_01b3);
-            }
-            h
-        };
+        let sum = u64::from(crc32fast::hash(&fixed[8..]));
         fixed.extend_from_slice(&sum.to_le_bytes());
         let _ = Campaign::resume(&setup, planner, &fixed);
     }
@@ -228,11 +221,7 @@ fn a_checkpoint_rebuilt_with_its_checksum_resumes() {
     let (setup, _) = prepare(&s).unwrap();
     let bytes = checkpoint_of("thesis-1dof-lin-random");
     let mut fixed = bytes[..bytes.len() - 8].to_vec();
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in &fixed[8..] {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
+    let h = u64::from(crc32fast::hash(&fixed[8..]));
     fixed.extend_from_slice(&h.to_le_bytes());
     assert_eq!(fixed, bytes);
     assert!(Campaign::resume(&setup, LawPlanner::from_spec(&s.iteration), &fixed).is_ok());

@@ -4,8 +4,8 @@
 //! the law's own state ([`crate::CorrectionLaw::save_state`]). Taken after identification and
 //! after every evaluated cycle, so a resumed campaign plays the same drives bit for bit.
 //!
-//! Format (all little-endian): the magic `RLCKPT02`, the body, and an FNV-1a 64 checksum of the
-//! body. Every length in the body is checked against the campaign's own shape before anything is
+//! Format (all little-endian): the magic `RLCKPT04`, the body, and the CRC-32 (IEEE) of the body
+//! as a 64-bit word. Every length in the body is checked against the campaign's own shape before anything is
 //! allocated, so a corrupt or foreign file is an error, never a panic or a huge allocation.
 
 use super::{Campaign, IterationRecord, Stage, Status};
@@ -13,9 +13,11 @@ use crate::frf::FrfMatrix;
 use crate::law::LawPlanner;
 use crate::setup::CampaignSetup;
 use num_complex::Complex64;
-use rigloop_scenario::rng::Fnv1a;
 
-const MAGIC: &[u8; 8] = b"RLCKPT03";
+const MAGIC: &[u8; 8] = b"RLCKPT04";
+
+/// f64s encoded per write: large enough that a long cycle's arrays go out in few calls.
+const F64_CHUNK: usize = 1024;
 
 /// A checkpoint that cannot be restored: one sentence saying why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -26,7 +28,7 @@ pub struct CheckpointError(pub String);
 /// cycle is hundreds of MB) is never held in memory a second time.
 struct Writer<W: std::io::Write> {
     sink: W,
-    hash: Fnv1a,
+    hash: crc32fast::Hasher,
     error: Option<std::io::Error>,
 }
 
@@ -39,7 +41,7 @@ impl<W: std::io::Write> Writer<W> {
         }
     }
     fn put(&mut self, b: &[u8]) {
-        self.hash.write(b);
+        self.hash.update(b);
         self.raw(b);
     }
     fn u64(&mut self, x: u64) {
@@ -50,8 +52,12 @@ impl<W: std::io::Write> Writer<W> {
     }
     fn f64s(&mut self, xs: &[f64]) {
         self.u64(xs.len() as u64);
-        for x in xs {
-            self.f64(*x);
+        let mut buf = [0u8; 8 * F64_CHUNK];
+        for chunk in xs.chunks(F64_CHUNK) {
+            for (o, x) in buf.chunks_exact_mut(8).zip(chunk) {
+                o.copy_from_slice(&x.to_le_bytes());
+            }
+            self.put(&buf[..8 * chunk.len()]);
         }
     }
     fn bytes(&mut self, b: &[u8]) {
@@ -159,7 +165,7 @@ impl<'s> Campaign<'s> {
             return Ok(false);
         };
         let (n, n_in, n_out) = (self.setup.n, self.setup.n_in, self.setup.n_out);
-        let mut w = Writer { sink, hash: Fnv1a::default(), error: None };
+        let mut w = Writer { sink, hash: crc32fast::Hasher::new(), error: None };
         w.raw(MAGIC);
         w.u64(n as u64);
         w.u64(n_in as u64);
@@ -226,7 +232,7 @@ impl<'s> Campaign<'s> {
             }
         }
         w.bytes(&self.law.as_ref().map(|l| l.save_state()).unwrap_or_default());
-        let hash = w.hash.finish();
+        let hash = u64::from(w.hash.clone().finalize());
         w.raw(&hash.to_le_bytes());
         match w.error {
             Some(e) => Err(e),
@@ -247,7 +253,7 @@ impl<'s> Campaign<'s> {
         }
         let body = &bytes[8..bytes.len() - 8];
         let sum = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().expect("8 bytes"));
-        if Fnv1a::of(body) != sum {
+        if u64::from(crc32fast::hash(body)) != sum {
             return Err(CheckpointError("checksum mismatch: the file is corrupt".into()));
         }
         let mut r = Reader { bytes: body, at: 0 };
