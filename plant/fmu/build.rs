@@ -1,6 +1,7 @@
 //! Compiles the C parts: the FMI 2.0 logger callback (`c/logger.c`, linked into the crate:
 //! FMI's logger is variadic, which stable Rust cannot define) and the example FMUs' shared
-//! objects (`c/quarter_car.c`, built twice, plain and with `RIGLOOP_NONSMOOTH`), which
+//! objects (`c/quarter_car.c`, built three times: plain, with `RIGLOOP_NONSMOOTH`, and with
+//! `RIGLOOP_FMI3` for the FMI 3.0 entry points), which
 //! `src/example.rs` embeds and zips into FMUs at run time. No binary is committed.
 
 use std::path::PathBuf;
@@ -12,7 +13,11 @@ fn main() {
 
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = cc::Build::new().opt_level(2).pic(true).get_compiler();
-    for (name, defines) in [("quarter_car", &[][..]), ("quarter_car_ns", &["-DRIGLOOP_NONSMOOTH"][..])] {
+    for (name, defines) in [
+        ("quarter_car", &[][..]),
+        ("quarter_car_ns", &["-DRIGLOOP_NONSMOOTH"][..]),
+        ("quarter_car_fmi3", &["-DRIGLOOP_FMI3"][..]),
+    ] {
         let so = out.join(format!("{name}.so"));
         let status = compiler
             .to_command()

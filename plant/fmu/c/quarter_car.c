@@ -14,8 +14,15 @@
  * time returns fmi2Error with a message) and crash_time (>= 0: the process aborts at that
  * time). Both default to -1 (off).
  *
+ * Built with -DRIGLOOP_FMI3 the same model exports the FMI 3.0 API instead (fmi3...: Model
+ * Exchange and Co-Simulation; FMI 3.0 has no input derivatives, so fmi3DoStep holds the input
+ * over the step).
+ *
  * The FMI 2.0 types are declared here (the standard's fmi2TypesPlatform.h and
- * fmi2FunctionTypes.h), so the build needs no headers. */
+ * fmi2FunctionTypes.h), and the few FMI 3.0 ones the 3.0 build needs, so the build needs no
+ * headers. */
+#include <stdarg.h>
+#include <stdbool.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -61,6 +68,10 @@ typedef struct {
     fmi2Real nextEventTime;
 } fmi2EventInfo;
 
+/* FMI 3.0 (fmi3PlatformTypes.h, fmi3FunctionTypes.h): the instance is this file's Model. */
+typedef void (*fmi3LogMessageCallback)(void *env, int status, const char *category, const char *message);
+#define FMI3_ERROR 3
+
 #define EXPORT __attribute__((visibility("default")))
 
 /* Value references: the order of modelDescription.xml (rigloop-fmu's example.rs writes it). */
@@ -95,7 +106,8 @@ typedef struct {
     fmi2Real time;
     fmi2Type type;
     int initialised;
-    fmi2CallbackLogger logger;
+    fmi2CallbackLogger logger;     /* FMI 2.0 */
+    fmi3LogMessageCallback log3;   /* FMI 3.0 */
     fmi2ComponentEnvironment env;
     char name[64];
 } Model;
@@ -134,16 +146,24 @@ static void defaults(Model *m) {
     m->initialised = 0;
 }
 
+/* An error message to whichever logger the instance has. */
+static void report(Model *m, const char *format, ...) {
+    char text[512];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    if (m->logger) m->logger(m->env, m->name, fmi2Error, "logStatusError", "%s", text);
+    if (m->log3) m->log3(m->env, FMI3_ERROR, "logStatusError", text);
+}
+
 /* The test hooks: an error status from fail_time on, an abort at crash_time. */
 static fmi2Status hooks(Model *m, fmi2Real t) {
     if (m->p[VR_CRASH_TIME] >= 0.0 && t >= m->p[VR_CRASH_TIME]) {
         abort();
     }
     if (m->p[VR_FAIL_TIME] >= 0.0 && t >= m->p[VR_FAIL_TIME]) {
-        if (m->logger) {
-            m->logger(m->env, m->name, fmi2Error, "logStatusError",
-                      "injected failure at t = %g s (parameter fail_time = %g)", t, m->p[VR_FAIL_TIME]);
-        }
+        report(m, "injected failure at t = %g s (parameter fail_time = %g)", t, m->p[VR_FAIL_TIME]);
         return fmi2Error;
     }
     return fmi2OK;
@@ -208,6 +228,68 @@ static void derivatives(const Model *m, const double *x, double u, double *dx) {
     dx[3] = a[1];
 }
 
+/* One classic RK4 step of h with the input ramped from u to u + du h (rigloop's own scheme). */
+static void rk4(Model *m, double h) {
+    double u0 = m->u, u1 = m->u + m->du * h, um = 0.5 * (u0 + u1);
+    double k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], y[N_STATES];
+    double *x = m->x;
+    derivatives(m, x, u0, k1);
+    for (int i = 0; i < N_STATES; i++) y[i] = x[i] + 0.5 * h * k1[i];
+    derivatives(m, y, um, k2);
+    for (int i = 0; i < N_STATES; i++) y[i] = x[i] + 0.5 * h * k2[i];
+    derivatives(m, y, um, k3);
+    for (int i = 0; i < N_STATES; i++) y[i] = x[i] + h * k3[i];
+    derivatives(m, y, u1, k4);
+    double h6 = h / 6.0;
+    for (int i = 0; i < N_STATES; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    m->u = u1;
+}
+
+/* The value reference of the independent variable `time` (FMI 3.0 requires one). */
+#define VR_TIME 1000
+
+static fmi2Status get(Model *m, fmi2ValueReference vr, fmi2Real *value) {
+    double dx[N_STATES];
+    switch (vr) {
+    case VR_TIME: *value = m->time; return fmi2OK;
+    case VR_F: *value = m->u; return fmi2OK;
+    case VR_Z: case VR_ZU: case VR_VZ: case VR_VZU: *value = m->x[vr - VR_Z]; return fmi2OK;
+    case VR_DER_Z: case VR_DER_ZU: case VR_DER_VZ: case VR_DER_VZU:
+        derivatives(m, m->x, m->u, dx);
+        *value = dx[vr - VR_DER_Z];
+        return fmi2OK;
+    default:
+        if (vr >= FIRST_PARAM && vr < VR_COUNT) { *value = m->p[vr]; return fmi2OK; }
+        return fmi2Error;
+    }
+}
+
+static fmi2Status set(Model *m, fmi2ValueReference vr, fmi2Real value) {
+    if (vr == VR_F) {
+        m->u = value;
+    } else if (vr >= FIRST_PARAM && vr < VR_COUNT) {
+        if (m->initialised) {
+            report(m, "parameters are fixed after initialisation");
+            return fmi2Error;
+        }
+        m->p[vr] = value;
+    } else {
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+static fmi2Status exit_initialization(Model *m) {
+    if (m->p[VR_M] <= 0.0 || m->p[VR_MU] <= 0.0) {
+        report(m, "the masses M and mu must be positive");
+        return fmi2Error;
+    }
+    m->initialised = 1;
+    return fmi2OK;
+}
+
+#ifndef RIGLOOP_FMI3
+
 /* ---- common functions ---- */
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
@@ -242,34 +324,11 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, f
 }
 
 EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    Model *m = (Model *)c;
-    if (m->p[VR_M] <= 0.0 || m->p[VR_MU] <= 0.0) {
-        if (m->logger) m->logger(m->env, m->name, fmi2Error, "logStatusError", "the masses M and mu must be positive");
-        return fmi2Error;
-    }
-    m->initialised = 1;
-    return fmi2OK;
-}
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return exit_initialization((Model *)c); }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     defaults((Model *)c);
     return fmi2OK;
-}
-
-static fmi2Status get(Model *m, fmi2ValueReference vr, fmi2Real *value) {
-    double dx[N_STATES];
-    switch (vr) {
-    case VR_F: *value = m->u; return fmi2OK;
-    case VR_Z: case VR_ZU: case VR_VZ: case VR_VZU: *value = m->x[vr - VR_Z]; return fmi2OK;
-    case VR_DER_Z: case VR_DER_ZU: case VR_DER_VZ: case VR_DER_VZU:
-        derivatives(m, m->x, m->u, dx);
-        *value = dx[vr - VR_DER_Z];
-        return fmi2OK;
-    default:
-        if (vr >= FIRST_PARAM && vr < VR_COUNT) { *value = m->p[vr]; return fmi2OK; }
-        return fmi2Error;
-    }
 }
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
@@ -283,17 +342,7 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
     Model *m = (Model *)c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] == VR_F) {
-            m->u = value[i];
-        } else if (vr[i] >= FIRST_PARAM && vr[i] < VR_COUNT) {
-            if (m->initialised) {
-                if (m->logger) m->logger(m->env, m->name, fmi2Error, "logStatusError", "parameters are fixed after initialisation");
-                return fmi2Error;
-            }
-            m->p[vr[i]] = value[i];
-        } else {
-            return fmi2Error;
-        }
+        if (set(m, vr[i], value[i]) != fmi2OK) return fmi2Error;
     }
     return fmi2OK;
 }
@@ -410,19 +459,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     Model *m = (Model *)c;
     fmi2Status s = hooks(m, t);
     if (s != fmi2OK) return s;
-    double u0 = m->u, u1 = m->u + m->du * h, um = 0.5 * (u0 + u1);
-    double k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], y[N_STATES];
-    double *x = m->x;
-    derivatives(m, x, u0, k1);
-    for (int i = 0; i < N_STATES; i++) y[i] = x[i] + 0.5 * h * k1[i];
-    derivatives(m, y, um, k2);
-    for (int i = 0; i < N_STATES; i++) y[i] = x[i] + 0.5 * h * k2[i];
-    derivatives(m, y, um, k3);
-    for (int i = 0; i < N_STATES; i++) y[i] = x[i] + h * k3[i];
-    derivatives(m, y, u1, k4);
-    double h6 = h / 6.0;
-    for (int i = 0; i < N_STATES; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    m->u = u1;
+    rk4(m, h);
     m->time = t + h;
     return fmi2OK;
 }
@@ -442,3 +479,148 @@ EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, 
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     (void)c; (void)k; (void)v; return fmi2Discard;
 }
+
+#else /* RIGLOOP_FMI3 */
+
+/* ---- FMI 3.0: common functions ---- */
+
+static Model *instantiate3(const char *name, void *env, fmi3LogMessageCallback log, fmi2Type type) {
+    Model *m = (Model *)calloc(1, sizeof(Model));
+    if (m == NULL) return NULL;
+    defaults(m);
+    m->type = type;
+    m->log3 = log;
+    m->env = env;
+    snprintf(m->name, sizeof m->name, "%s", name ? name : "instance");
+    return m;
+}
+
+EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
+EXPORT int fmi3SetDebugLogging(void *c, bool on, size_t n, const char *const cat[]) {
+    (void)c; (void)on; (void)n; (void)cat;
+    return fmi2OK;
+}
+EXPORT void *fmi3InstantiateModelExchange(const char *name, const char *token, const char *resources, bool visible,
+                                          bool logging, void *env, fmi3LogMessageCallback log) {
+    (void)token; (void)resources; (void)visible; (void)logging;
+    return instantiate3(name, env, log, fmi2ModelExchange);
+}
+EXPORT void *fmi3InstantiateCoSimulation(const char *name, const char *token, const char *resources, bool visible,
+                                         bool logging, bool eventModeUsed, bool earlyReturnAllowed,
+                                         const unsigned int required[], size_t nRequired, void *env,
+                                         fmi3LogMessageCallback log, void *intermediateUpdate) {
+    (void)token; (void)resources; (void)visible; (void)logging; (void)earlyReturnAllowed; (void)required;
+    (void)nRequired; (void)intermediateUpdate;
+    if (eventModeUsed) {
+        if (log) log(env, FMI3_ERROR, "logStatusError", "event mode is not supported (hasEventMode = false)");
+        return NULL;
+    }
+    return instantiate3(name, env, log, fmi2CoSimulation);
+}
+EXPORT void *fmi3InstantiateScheduledExecution(void) { return NULL; }
+EXPORT void fmi3FreeInstance(void *c) { free(c); }
+EXPORT int fmi3EnterInitializationMode(void *c, bool tolDefined, double tol, double start, bool stopDefined,
+                                       double stop) {
+    (void)tolDefined; (void)tol; (void)stopDefined; (void)stop;
+    ((Model *)c)->time = start;
+    return fmi2OK;
+}
+EXPORT int fmi3ExitInitializationMode(void *c) { return exit_initialization((Model *)c); }
+EXPORT int fmi3EnterEventMode(void *c) { (void)c; return fmi2OK; }
+EXPORT int fmi3Terminate(void *c) { (void)c; return fmi2OK; }
+EXPORT int fmi3Reset(void *c) {
+    defaults((Model *)c);
+    return fmi2OK;
+}
+EXPORT int fmi3GetFloat64(void *c, const unsigned int vr[], size_t nvr, double values[], size_t nValues) {
+    Model *m = (Model *)c;
+    if (nValues != nvr) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (get(m, vr[i], &values[i]) != fmi2OK) return fmi2Error;
+    }
+    return fmi2OK;
+}
+EXPORT int fmi3SetFloat64(void *c, const unsigned int vr[], size_t nvr, const double values[], size_t nValues) {
+    Model *m = (Model *)c;
+    if (nValues != nvr) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (set(m, vr[i], values[i]) != fmi2OK) return fmi2Error;
+    }
+    return fmi2OK;
+}
+EXPORT int fmi3UpdateDiscreteStates(void *c, bool *needUpdate, bool *terminate, bool *nominalsChanged,
+                                    bool *valuesChanged, bool *nextDefined, double *next) {
+    (void)c;
+    *needUpdate = false;
+    *terminate = false;
+    *nominalsChanged = false;
+    *valuesChanged = false;
+    *nextDefined = false;
+    *next = 0.0;
+    return fmi2OK;
+}
+
+/* ---- FMI 3.0: Model Exchange ---- */
+
+EXPORT int fmi3EnterContinuousTimeMode(void *c) { (void)c; return fmi2OK; }
+EXPORT int fmi3CompletedIntegratorStep(void *c, bool noSetPrior, bool *enterEvent, bool *terminate) {
+    (void)noSetPrior;
+    *enterEvent = false;
+    *terminate = false;
+    return hooks((Model *)c, ((Model *)c)->time);
+}
+EXPORT int fmi3SetTime(void *c, double t) {
+    ((Model *)c)->time = t;
+    return fmi2OK;
+}
+EXPORT int fmi3SetContinuousStates(void *c, const double x[], size_t n) {
+    if (n != N_STATES) return fmi2Error;
+    memcpy(((Model *)c)->x, x, sizeof(double) * N_STATES);
+    return fmi2OK;
+}
+EXPORT int fmi3GetContinuousStateDerivatives(void *c, double dx[], size_t n) {
+    Model *m = (Model *)c;
+    if (n != N_STATES) return fmi2Error;
+    fmi2Status s = hooks(m, m->time);
+    if (s != fmi2OK) return s;
+    derivatives(m, m->x, m->u, dx);
+    return fmi2OK;
+}
+EXPORT int fmi3GetEventIndicators(void *c, double e[], size_t n) {
+    (void)c; (void)e; return n == 0 ? fmi2OK : fmi2Error;
+}
+EXPORT int fmi3GetContinuousStates(void *c, double x[], size_t n) {
+    if (n != N_STATES) return fmi2Error;
+    memcpy(x, ((Model *)c)->x, sizeof(double) * N_STATES);
+    return fmi2OK;
+}
+EXPORT int fmi3GetNominalsOfContinuousStates(void *c, double x[], size_t n) {
+    (void)c;
+    for (size_t i = 0; i < n; i++) x[i] = 1.0;
+    return fmi2OK;
+}
+EXPORT int fmi3GetNumberOfEventIndicators(void *c, size_t *n) { (void)c; *n = 0; return fmi2OK; }
+EXPORT int fmi3GetNumberOfContinuousStates(void *c, size_t *n) { (void)c; *n = N_STATES; return fmi2OK; }
+
+/* ---- FMI 3.0: Co-Simulation ---- */
+
+EXPORT int fmi3EnterStepMode(void *c) { (void)c; return fmi2OK; }
+/* One classic RK4 step of h with the input held (FMI 3.0 has no input derivatives). */
+EXPORT int fmi3DoStep(void *c, double t, double h, bool noSetPrior, bool *eventHandlingNeeded, bool *terminate,
+                      bool *earlyReturn, double *lastSuccessfulTime) {
+    (void)noSetPrior;
+    Model *m = (Model *)c;
+    *eventHandlingNeeded = false;
+    *terminate = false;
+    *earlyReturn = false;
+    *lastSuccessfulTime = t;
+    fmi2Status s = hooks(m, t);
+    if (s != fmi2OK) return s;
+    m->du = 0.0;
+    rk4(m, h);
+    m->time = t + h;
+    *lastSuccessfulTime = m->time;
+    return fmi2OK;
+}
+
+#endif /* RIGLOOP_FMI3 */

@@ -1,5 +1,6 @@
 //! The FMU file: a zip archive with `modelDescription.xml` at its root and one shared library
-//! per platform under `binaries/<platform>/`. [`Fmu::open`] reads and checks the description
+//! per platform under `binaries/<platform>/` (FMI 2.0 names platforms `linux64`, ...; FMI 3.0
+//! by platform tuples, `x86_64-linux`, ...). [`Fmu::open`] reads and checks the description
 //! without unpacking anything or loading any code; [`Fmu::unpack`] extracts the archive into a
 //! private temporary directory (removed when dropped) for the loader.
 
@@ -18,6 +19,32 @@ pub fn platform() -> Option<&'static str> {
         Some("darwin64")
     } else {
         None
+    }
+}
+
+/// The FMI 3.0 platform tuple of the machine rigloop runs on, if FMI 3.0 names one.
+pub fn platform3() -> Option<&'static str> {
+    if cfg!(all(target_os = "linux", target_arch = "x86_64")) {
+        Some("x86_64-linux")
+    } else if cfg!(all(target_os = "linux", target_arch = "aarch64")) {
+        Some("aarch64-linux")
+    } else if cfg!(all(target_os = "linux", target_arch = "x86")) {
+        Some("x86-linux")
+    } else if cfg!(all(target_os = "macos", target_arch = "x86_64")) {
+        Some("x86_64-darwin")
+    } else if cfg!(all(target_os = "macos", target_arch = "aarch64")) {
+        Some("aarch64-darwin")
+    } else {
+        None
+    }
+}
+
+/// The binaries directory of this machine for the FMI version of `description`.
+pub fn platform_for(description: &ModelDescription) -> Option<&'static str> {
+    if description.is_fmi3() {
+        platform3()
+    } else {
+        platform()
     }
 }
 
@@ -52,7 +79,8 @@ impl Unpacked {
 }
 
 impl Fmu {
-    /// Opens `path`: a zip archive whose `modelDescription.xml` is an FMI 2.0 description.
+    /// Opens `path`: a zip archive whose `modelDescription.xml` is an FMI 2.0 or 3.0
+    /// description.
     pub fn open(path: &Path) -> Result<Fmu, FmuError> {
         let shown = path.display().to_string();
         if !path.exists() {
@@ -92,7 +120,8 @@ impl Fmu {
     }
 
     /// The archive entry of the shared library of `interface` for this platform
-    /// (`binaries/linux64/<modelIdentifier>.so`).
+    /// (`binaries/linux64/<modelIdentifier>.so` for FMI 2.0,
+    /// `binaries/x86_64-linux/<modelIdentifier>.so` for FMI 3.0).
     pub fn binary_entry(&self, interface: Interface) -> Result<String, FmuError> {
         let shown = self.path.display().to_string();
         let info = self.description.interface(interface).ok_or_else(|| FmuError::InterfaceNotOffered {
@@ -100,10 +129,11 @@ impl Fmu {
             asked: interface.as_str(),
             offered: offered(&self.description),
         })?;
-        let Some(platform) = platform() else {
+        let Some(platform) = platform_for(&self.description) else {
+            let version = if self.description.is_fmi3() { "3.0" } else { "2.0" };
             return Err(FmuError::NoBinary {
                 path: shown,
-                expected: "a binary for a platform FMI 2.0 names (this one has none)".into(),
+                expected: format!("a binary for a platform FMI {version} names (this one has none)"),
             });
         };
         let entry = format!("binaries/{platform}/{}.{}", info.model_identifier, library_suffix());

@@ -18,14 +18,15 @@ impl Role {
     /// What a variable in this role must be, in words.
     pub fn wanted(self) -> &'static str {
         match self {
-            Role::Input => "a Real variable of causality \"input\"",
-            Role::Output => "a Real variable of causality \"output\"",
-            Role::Parameter => "a Real variable of causality \"parameter\"",
+            Role::Input => "a Real (FMI 3.0: Float64) scalar of causality \"input\"",
+            Role::Output => "a Real (FMI 3.0: Float64) scalar of causality \"output\"",
+            Role::Parameter => "a Real (FMI 3.0: Float64) scalar of causality \"parameter\"",
         }
     }
 }
 
-/// An FMI 2.0 status other than `fmi2OK`, as the FMU returned it.
+/// An FMI status other than OK, as the FMU returned it (FMI 2.0 and 3.0 number them alike;
+/// 3.0 has no Pending).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
     /// `fmi2Warning` (1): accepted, never an error.
@@ -54,6 +55,23 @@ impl Status {
             5 => Status::Pending,
             x => Status::Other(x),
         })
+    }
+}
+
+impl Status {
+    /// The status named in the FMI version of `function` (`fmi3Error` for an `fmi3...` call,
+    /// `fmi2Error` otherwise).
+    pub fn named(self, function: &str) -> String {
+        let text = self.to_string();
+        if function.starts_with("fmi3") {
+            match self {
+                Status::Pending => "status 5 (not an FMI 3.0 status)".into(),
+                Status::Other(x) => format!("status {x} (not an FMI 3.0 status)"),
+                _ => text.replacen("fmi2", "fmi3", 1),
+            }
+        } else {
+            text
+        }
     }
 }
 
@@ -101,7 +119,7 @@ pub enum FmuError {
         /// The FMU's path.
         path: String,
     },
-    /// `modelDescription.xml` is not what FMI 2.0 describes.
+    /// `modelDescription.xml` is not what FMI 2.0 or 3.0 describes.
     #[error("{path}: modelDescription.xml is not valid ({detail})")]
     BadDescription {
         /// The FMU's path.
@@ -110,7 +128,7 @@ pub enum FmuError {
         detail: String,
     },
     /// The FMU is of an FMI version rigloop does not load.
-    #[error("{path}: is an FMI {version} FMU; rigloop loads FMI 2.0 FMUs only")]
+    #[error("{path}: is an FMI {version} FMU; rigloop loads FMI 2.0 and FMI 3.0 FMUs only")]
     UnsupportedVersion {
         /// The FMU's path.
         path: String,
@@ -146,7 +164,7 @@ pub enum FmuError {
         name: String,
     },
     /// The variable exists but cannot play the role the scenario gives it.
-    #[error("variable '{name}' of the FMU {path} is a {kind} of causality \"{causality}\", not {}", role.wanted())]
+    #[error("variable '{name}' of the FMU {path} is {} of causality \"{causality}\", not {}", wrong_kind(kind), role.wanted())]
     WrongVariable {
         /// The FMU's path.
         path: String,
@@ -154,7 +172,8 @@ pub enum FmuError {
         role: Role,
         /// The variable's name.
         name: String,
-        /// Its type (`Real`, `Integer`, ...).
+        /// Its type (`Real`, `Integer`, `Float64`, `Int32`, ...; `Float64[]` for an FMI 3.0
+        /// array).
         kind: String,
         /// Its causality.
         causality: String,
@@ -176,15 +195,17 @@ pub enum FmuError {
         detail: String,
     },
     /// `fmi2Instantiate` returned no instance.
-    #[error("the FMU '{model}' could not be instantiated (fmi2Instantiate returned NULL{message})")]
+    #[error("the FMU '{model}' could not be instantiated ({function} returned NULL{message})")]
     Instantiate {
+        /// The instantiate function (`fmi2Instantiate`, `fmi3InstantiateModelExchange`, ...).
+        function: &'static str,
         /// The FMU's model name.
         model: String,
         /// What the FMU logged, as `": ..."`, or empty.
         message: String,
     },
     /// A call into the FMU returned an error status.
-    #[error("the FMU '{model}' failed: {function} returned {status} at t = {time} s{message}")]
+    #[error("the FMU '{model}' failed: {function} returned {} at t = {time} s{message}", status.named(function))]
     Call {
         /// The FMU's model name.
         model: String,
@@ -212,4 +233,10 @@ pub enum FmuError {
         /// Sample index since the start of the play.
         sample: u64,
     },
+}
+
+/// "a Real", "an Int32", "an array Float64[]": the article and the type.
+fn wrong_kind(kind: &str) -> String {
+    let article = if kind.starts_with(['A', 'E', 'I', 'U']) { "an" } else { "a" };
+    format!("{article} {kind}")
 }

@@ -11,16 +11,21 @@
 //!   the midpoint), so the result is as deterministic as the built-in models'.
 //! - Co-Simulation: one `fmi2DoStep` of `dt` per sample, from the previous sample's input, with
 //!   the ramp to the next one given as input derivatives when the FMU can interpolate inputs
-//!   (`canInterpolateInputs`), held otherwise.
+//!   (`canInterpolateInputs`), held otherwise. FMI 3.0 (`fmi3DoStep`) has no input
+//!   derivatives: the input is held over the step.
+//!
+//! FMI 2.0 and FMI 3.0 FMUs share all of this: the version only picks the C functions
+//! (`binding`).
 //!
 //! The per-sample path allocates nothing (errors excepted).
 
 use crate::archive::{Fmu, Unpacked};
-use crate::description::{Interface, ModelDescription, VarType};
+use crate::binding::Binding;
+use crate::description::{Interface, ModelDescription};
 use crate::error::{FmuError, Role, Status};
-use crate::ffi::{self, Api, CallbackFunctions, Component, EventInfo, Sink, ValueReference};
+use crate::ffi::{CallbackFunctions, Component, Sink, ValueReference};
 use std::collections::BTreeMap;
-use std::ffi::{c_int, c_void, CString};
+use std::ffi::{c_int, CString};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -49,7 +54,7 @@ pub struct FmuPlant {
     description: ModelDescription,
     interface: Interface,
     interpolate: bool,
-    api: Api,
+    api: Binding,
     version: String,
     inputs: Vec<ValueReference>,
     outputs: Vec<ValueReference>,
@@ -107,12 +112,12 @@ pub fn validate(fmu: &Fmu, config: &PlantConfig) -> Result<(Interface, String), 
                 Role::Output => v.causality == "output",
                 Role::Parameter => v.causality == "parameter" && v.variability != "constant",
             };
-            if v.kind != VarType::Real || !causality_ok {
+            if !v.kind.is_real() || v.array || !causality_ok {
                 return Err(FmuError::WrongVariable {
                     path: path.clone(),
                     role,
                     name: name.clone(),
-                    kind: v.kind.as_str().to_string(),
+                    kind: format!("{}{}", v.kind.as_str(), if v.array { "[]" } else { "" }),
                     causality: v.causality.clone(),
                 });
             }
@@ -145,14 +150,21 @@ impl FmuPlant {
         let unpacked = fmu.unpack()?;
         // SAFETY: the FMU passed validation and comes from the path the scenario (and, on a
         // rig host, its operator's --fmu-dir) names: its code is trusted as the plant's.
-        let (api, version) = unsafe { Api::load(&unpacked.path().join(&entry), interface, interpolate) }
+        let fmi3 = d.is_fmi3();
+        let (api, version) = unsafe { Binding::load(&unpacked.path().join(&entry), fmi3, interface, interpolate) }
             .map_err(|detail| FmuError::Load { path: path.clone(), detail })?;
-        if !version.starts_with("2.0") {
-            return Err(FmuError::UnsupportedVersion { path, version: format!("{version} (fmi2GetVersion)") });
+        let (wanted, get_version) = if fmi3 { ("3.", "fmi3GetVersion") } else { ("2.0", "fmi2GetVersion") };
+        if !version.starts_with(wanted) {
+            return Err(FmuError::UnsupportedVersion { path, version: format!("{version} ({get_version})") });
         }
         let vr = |name: &String| d.variable(name).expect("validated").value_reference;
         let unit = |name: &String| d.variable(name).and_then(|v| v.unit.clone()).unwrap_or_default();
-        let location = format!("file://{}/resources", unpacked.path().display());
+        // FMI 2.0 takes the resources' URI, FMI 3.0 their path with a trailing separator.
+        let location = if fmi3 {
+            format!("{}/resources/", unpacked.path().display())
+        } else {
+            format!("file://{}/resources", unpacked.path().display())
+        };
         let plant = FmuPlant {
             inputs: config.inputs.iter().map(vr).collect(),
             outputs: config.outputs.iter().map(vr).collect(),
@@ -161,7 +173,7 @@ impl FmuPlant {
             parameters: config.parameters.iter().map(|(k, v)| (vr(k), *v)).collect(),
             guid: CString::new(d.guid.clone()).map_err(|_| FmuError::BadDescription {
                 path: path.clone(),
-                detail: "its guid holds a NUL character".into(),
+                detail: format!("its {} holds a NUL character", if fmi3 { "instantiationToken" } else { "guid" }),
             })?,
             location: CString::new(location).map_err(|_| FmuError::Io {
                 path: path.clone(),
@@ -197,7 +209,7 @@ impl FmuPlant {
         self.interface
     }
 
-    /// What the library's `fmi2GetVersion` says.
+    /// What the library's `fmi2GetVersion` (`fmi3GetVersion`) says.
     pub fn version(&self) -> &str {
         &self.version
     }
@@ -249,54 +261,42 @@ impl FmuPlant {
     }
 }
 
-/// One FMI 2.0 instance with the callbacks and the log sink it was given (both boxed: the FMU
-/// keeps pointers to them).
+/// One FMI instance with the callbacks (FMI 2.0) and the log sink it was given (both boxed: the
+/// FMU keeps pointers to them).
 struct Instance {
     component: Component,
     free: unsafe extern "C" fn(Component),
     sink: Box<Sink>,
-    _callbacks: Box<CallbackFunctions>,
+    _callbacks: Option<Box<CallbackFunctions>>,
     /// It returned fmi2Error or fmi2Fatal: only fmi2FreeInstance may be called.
     broken: bool,
 }
 
-// SAFETY: an FMI 2.0 instance may be used from any thread as long as calls are not concurrent;
+// SAFETY: an FMI 2.0 or 3.0 instance may be used from any thread as long as calls are not concurrent;
 // `Instance` is only used through `&mut`.
 unsafe impl Send for Instance {}
 
 impl Instance {
     fn new(plant: &FmuPlant) -> Result<Instance, FmuError> {
         let mut sink = Box::new(Sink { message: [0; 1024] });
-        let callbacks = Box::new(CallbackFunctions {
-            logger: ffi::rigloop_fmi2_logger,
-            allocate_memory: libc::calloc,
-            free_memory: libc::free,
-            step_finished: None,
-            component_environment: (&mut *sink as *mut Sink).cast::<c_void>(),
-        });
-        let kind: c_int = match plant.interface {
-            Interface::ModelExchange => 0,
-            Interface::CoSimulation => 1,
-        };
-        let name = c"rigloop";
-        // SAFETY: the strings and the callback struct outlive the instance (owned by it or by
-        // the plant, which the simulator keeps alive).
-        let component = unsafe {
-            (plant.api.instantiate)(
-                name.as_ptr(),
-                kind,
-                plant.guid.as_ptr(),
-                plant.location.as_ptr(),
-                &*callbacks,
-                0,
-                0,
-            )
-        };
+        // SAFETY: the strings, the sink and the callback struct outlive the instance (owned by
+        // it or by the plant, which the simulator keeps alive).
+        let (component, callbacks) =
+            unsafe { plant.api.instantiate(plant.interface, plant.guid.as_ptr(), plant.location.as_ptr(), &mut *sink) };
         if component.is_null() {
-            return Err(FmuError::Instantiate { model: plant.model.clone(), message: take_message(&mut sink) });
+            let names = plant.api.names();
+            let function = match plant.interface {
+                Interface::ModelExchange => names.instantiate_me,
+                Interface::CoSimulation => names.instantiate_cs,
+            };
+            return Err(FmuError::Instantiate {
+                model: plant.model.clone(),
+                function,
+                message: take_message(&mut sink),
+            });
         }
         let mut instance =
-            Instance { component, free: plant.api.free_instance, sink, _callbacks: callbacks, broken: false };
+            Instance { component, free: plant.api.free_instance(), sink, _callbacks: callbacks, broken: false };
         instance.initialise(plant)?;
         Ok(instance)
     }
@@ -319,53 +319,55 @@ impl Instance {
         }
     }
 
-    /// From the instantiated state to the first sample: experiment set up at t = 0, parameter
-    /// start values set, initialisation run; Model Exchange then settles the initial event
-    /// iteration and enters continuous-time mode.
+    /// From the instantiated state to the first sample: experiment set up at t = 0 (FMI 2.0),
+    /// parameter start values set, initialisation run; Model Exchange then settles the initial
+    /// event iteration (an FMI 3.0 Model Exchange FMU leaves initialisation in event mode too)
+    /// and enters continuous-time mode.
     fn initialise(&mut self, plant: &FmuPlant) -> Result<(), FmuError> {
         let c = self.component;
         let api = &plant.api;
+        let names = api.names();
         // SAFETY (every call below): `c` is a live instance of `api`'s library and the
         // pointers passed point to buffers of the lengths passed.
-        let s = unsafe { (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0) };
+        let s = unsafe { api.setup_experiment(c) };
         self.check(plant, "fmi2SetupExperiment", s, 0.0)?;
-        for &(vr, value) in &plant.parameters {
-            let s = unsafe { (api.set_real)(c, &vr, 1, &value) };
-            self.check(plant, "fmi2SetReal (parameter)", s, 0.0)?;
+        for (vr, value) in &plant.parameters {
+            let s = unsafe { api.set_real(c, std::slice::from_ref(vr), std::slice::from_ref(value)) };
+            self.check(plant, names.set_parameter, s, 0.0)?;
         }
-        let s = unsafe { (api.enter_initialization_mode)(c) };
-        self.check(plant, "fmi2EnterInitializationMode", s, 0.0)?;
-        let s = unsafe { (api.exit_initialization_mode)(c) };
-        self.check(plant, "fmi2ExitInitializationMode", s, 0.0)?;
-        if let Some(me) = &api.me {
-            self.event_iteration(plant, me, 0.0)?;
-            let s = unsafe { (me.enter_continuous_time_mode)(c) };
-            self.check(plant, "fmi2EnterContinuousTimeMode", s, 0.0)?;
+        let s = unsafe { api.enter_initialization_mode(c) };
+        self.check(plant, names.enter_initialization_mode, s, 0.0)?;
+        let s = unsafe { api.exit_initialization_mode(c) };
+        self.check(plant, names.exit_initialization_mode, s, 0.0)?;
+        if plant.interface == Interface::ModelExchange {
+            self.event_iteration(plant, 0.0)?;
+            let s = unsafe { api.enter_continuous_time_mode(c) };
+            self.check(plant, names.enter_continuous_time_mode, s, 0.0)?;
         }
         Ok(())
     }
 
-    /// Model Exchange event mode: `fmi2NewDiscreteStates` until no new discrete states are
-    /// needed. Returns whether the continuous states changed.
-    fn event_iteration(&mut self, plant: &FmuPlant, me: &ffi::MeApi, time: f64) -> Result<bool, FmuError> {
+    /// Model Exchange event mode: `fmi2NewDiscreteStates` (`fmi3UpdateDiscreteStates`) until
+    /// no new discrete states are needed. Returns whether the continuous states changed.
+    fn event_iteration(&mut self, plant: &FmuPlant, time: f64) -> Result<bool, FmuError> {
         let mut changed = false;
+        let function = plant.api.names().new_discrete_states;
         for _ in 0..1000 {
-            let mut info = EventInfo::default();
-            let s = unsafe { (me.new_discrete_states)(self.component, &mut info) };
-            self.check(plant, "fmi2NewDiscreteStates", s, time)?;
-            if info.terminate_simulation != 0 {
+            let (s, info) = unsafe { plant.api.new_discrete_states(self.component) };
+            self.check(plant, function, s, time)?;
+            if info.terminate {
                 self.broken = true;
                 return Err(FmuError::Terminated { model: plant.model.clone(), time });
             }
-            changed |= info.values_changed != 0;
-            if info.new_discrete_states_needed == 0 {
+            changed |= info.values_changed;
+            if !info.needed {
                 return Ok(changed);
             }
         }
         self.broken = true;
         Err(FmuError::Call {
             model: plant.model.clone(),
-            function: "fmi2NewDiscreteStates",
+            function,
             status: Status::Discard,
             time,
             message: ": the event iteration did not settle in 1000 rounds".into(),
@@ -375,7 +377,8 @@ impl Instance {
 
 impl Drop for Instance {
     fn drop(&mut self) {
-        // SAFETY: the component was returned by this library's fmi2Instantiate and is freed once.
+        // SAFETY: the component was returned by this library's instantiate function and is
+        // freed once.
         unsafe { (self.free)(self.component) }
     }
 }
@@ -456,18 +459,38 @@ impl FmuSimulator {
     fn start(&mut self) -> Result<(), FmuError> {
         self.has_prev = false;
         self.samples = 0;
-        if self.me && !self.x.is_empty() {
+        if self.me {
             let plant = self.plant.clone();
             let inst = self.instance.as_mut().expect("a started simulator has an instance");
-            let me = plant.api.me.as_ref().expect("Model Exchange functions");
-            let s = unsafe { (me.get_states)(inst.component, self.x0.as_mut_ptr(), self.x0.len()) };
-            inst.check(&plant, "fmi2GetContinuousStates", s, 0.0)?;
-            self.x.copy_from_slice(&self.x0);
+            // FMI 3.0 says how many states the instance has: it must be what the description
+            // declares, or the state buffers would not fit.
+            if let Some((s, n)) = unsafe { plant.api.number_of_states(inst.component) } {
+                inst.check(&plant, "fmi3GetNumberOfContinuousStates", s, 0.0)?;
+                if n != self.x.len() {
+                    inst.broken = true;
+                    return Err(FmuError::Call {
+                        model: plant.model.clone(),
+                        function: "fmi3GetNumberOfContinuousStates",
+                        status: Status::Discard,
+                        time: 0.0,
+                        message: format!(
+                            ": it reports {n} continuous states, its modelDescription.xml declares {}",
+                            self.x.len()
+                        ),
+                    });
+                }
+            }
+            if !self.x.is_empty() {
+                let s = unsafe { plant.api.get_states(inst.component, &mut self.x0) };
+                inst.check(&plant, plant.api.names().get_states, s, 0.0)?;
+                self.x.copy_from_slice(&self.x0);
+            }
         }
         Ok(())
     }
 
-    /// Back to the FMU's initial state for a new play: `fmi2Reset` and a new initialisation,
+    /// Back to the FMU's initial state for a new play: `fmi2Reset` (`fmi3Reset`) and a new
+    /// initialisation,
     /// or a fresh instance when the last one failed. A failure is returned by the next
     /// [`run_block`](Self::run_block).
     pub fn reset(&mut self) {
@@ -479,8 +502,8 @@ impl FmuSimulator {
         let reusable = self.instance.as_ref().is_some_and(|i| !i.broken);
         if reusable {
             let inst = self.instance.as_mut().expect("checked");
-            let s = unsafe { (plant.api.reset)(inst.component) };
-            inst.check(&plant, "fmi2Reset", s, 0.0)?;
+            let s = unsafe { plant.api.reset(inst.component) };
+            inst.check(&plant, plant.api.names().reset, s, 0.0)?;
             inst.initialise(&plant)?;
         } else {
             self.instance = None;
@@ -497,8 +520,10 @@ impl FmuSimulator {
             return Err(e);
         }
         let Some(mut inst) = self.instance.take() else {
+            let names = self.plant.api.names();
             return Err(FmuError::Instantiate {
                 model: self.plant.model.clone(),
+                function: if self.me { names.instantiate_me } else { names.instantiate_cs },
                 message: ": no live instance".into(),
             });
         };
@@ -533,22 +558,24 @@ impl FmuSimulator {
         u: &[f64],
         dx: &mut [f64],
     ) -> Result<(), FmuError> {
-        let me = plant.api.me.as_ref().expect("Model Exchange functions");
+        let api = &plant.api;
+        let names = api.names();
         let c = inst.component;
-        let s = unsafe { (me.set_time)(c, t) };
-        inst.check(plant, "fmi2SetTime", s, t)?;
-        let s = unsafe { (me.set_states)(c, x.as_ptr(), x.len()) };
-        inst.check(plant, "fmi2SetContinuousStates", s, t)?;
+        let s = unsafe { api.set_time(c, t) };
+        inst.check(plant, names.set_time, s, t)?;
+        let s = unsafe { api.set_states(c, x) };
+        inst.check(plant, names.set_states, s, t)?;
         if !u.is_empty() {
-            let s = unsafe { (plant.api.set_real)(c, plant.inputs.as_ptr(), u.len(), u.as_ptr()) };
-            inst.check(plant, "fmi2SetReal", s, t)?;
+            let s = unsafe { api.set_real(c, &plant.inputs, u) };
+            inst.check(plant, names.set_real, s, t)?;
         }
-        let s = unsafe { (me.get_derivatives)(c, dx.as_mut_ptr(), dx.len()) };
-        inst.check(plant, "fmi2GetDerivatives", s, t)
+        let s = unsafe { api.get_derivatives(c, dx) };
+        inst.check(plant, names.get_derivatives, s, t)
     }
 
     fn sample_me(&mut self, plant: &FmuPlant, inst: &mut Instance, u: &[f64], y: &mut [f64]) -> Result<(), FmuError> {
-        let me = plant.api.me.as_ref().expect("Model Exchange functions");
+        let api = &plant.api;
+        let names = api.names();
         let h = self.dt;
         let t = self.samples as f64 * h;
         if self.has_prev {
@@ -578,38 +605,37 @@ impl FmuSimulator {
             }
         }
         let c = inst.component;
-        let s = unsafe { (me.set_time)(c, t) };
-        inst.check(plant, "fmi2SetTime", s, t)?;
+        let s = unsafe { api.set_time(c, t) };
+        inst.check(plant, names.set_time, s, t)?;
         if !self.x.is_empty() {
-            let s = unsafe { (me.set_states)(c, self.x.as_ptr(), self.x.len()) };
-            inst.check(plant, "fmi2SetContinuousStates", s, t)?;
+            let s = unsafe { api.set_states(c, &self.x) };
+            inst.check(plant, names.set_states, s, t)?;
         }
         if !u.is_empty() {
-            let s = unsafe { (plant.api.set_real)(c, plant.inputs.as_ptr(), u.len(), u.as_ptr()) };
-            inst.check(plant, "fmi2SetReal", s, t)?;
+            let s = unsafe { api.set_real(c, &plant.inputs, u) };
+            inst.check(plant, names.set_real, s, t)?;
         }
         if self.has_prev {
-            let (mut enter_event, mut terminate) = (0, 0);
-            let s = unsafe { (me.completed_integrator_step)(c, 1, &mut enter_event, &mut terminate) };
-            inst.check(plant, "fmi2CompletedIntegratorStep", s, t)?;
-            if terminate != 0 {
+            let (s, flags) = unsafe { api.completed_integrator_step(c) };
+            inst.check(plant, names.completed_integrator_step, s, t)?;
+            if flags.terminate {
                 inst.broken = true;
                 return Err(FmuError::Terminated { model: plant.model.clone(), time: t });
             }
-            if enter_event != 0 {
-                let s = unsafe { (me.enter_event_mode)(c) };
-                inst.check(plant, "fmi2EnterEventMode", s, t)?;
-                let changed = inst.event_iteration(plant, me, t)?;
-                let s = unsafe { (me.enter_continuous_time_mode)(c) };
-                inst.check(plant, "fmi2EnterContinuousTimeMode", s, t)?;
+            if flags.enter_event {
+                let s = unsafe { api.enter_event_mode(c) };
+                inst.check(plant, names.enter_event_mode, s, t)?;
+                let changed = inst.event_iteration(plant, t)?;
+                let s = unsafe { api.enter_continuous_time_mode(c) };
+                inst.check(plant, names.enter_continuous_time_mode, s, t)?;
                 if changed && !self.x.is_empty() {
-                    let s = unsafe { (me.get_states)(c, self.x.as_mut_ptr(), self.x.len()) };
-                    inst.check(plant, "fmi2GetContinuousStates", s, t)?;
+                    let s = unsafe { api.get_states(c, &mut self.x) };
+                    inst.check(plant, names.get_states, s, t)?;
                 }
             }
         }
-        let s = unsafe { (plant.api.get_real)(c, plant.outputs.as_ptr(), y.len(), y.as_mut_ptr()) };
-        inst.check(plant, "fmi2GetReal", s, t)?;
+        let s = unsafe { api.get_real(c, &plant.outputs, y) };
+        inst.check(plant, names.get_real, s, t)?;
         self.u_prev.copy_from_slice(u);
         self.has_prev = true;
         self.samples += 1;
@@ -617,32 +643,43 @@ impl FmuSimulator {
     }
 
     fn sample_cs(&mut self, plant: &FmuPlant, inst: &mut Instance, u: &[f64], y: &mut [f64]) -> Result<(), FmuError> {
-        let cs = plant.api.cs.as_ref().expect("Co-Simulation functions");
+        let api = &plant.api;
+        let names = api.names();
         let c = inst.component;
         let h = self.dt;
         let t = self.samples as f64 * h;
         if self.has_prev {
             let t0 = (self.samples - 1) as f64 * h;
-            if let (true, Some(set_derivatives)) = (plant.interpolate, cs.set_input_derivatives) {
-                if !u.is_empty() {
-                    for (d, (a, b)) in self.du.iter_mut().zip(self.u_prev.iter().zip(u)) {
-                        *d = (b - a) / h;
-                    }
-                    let s = unsafe {
-                        set_derivatives(c, plant.inputs.as_ptr(), u.len(), self.orders.as_ptr(), self.du.as_ptr())
-                    };
-                    inst.check(plant, "fmi2SetRealInputDerivatives", s, t0)?;
+            if plant.interpolate && !u.is_empty() {
+                for (d, (a, b)) in self.du.iter_mut().zip(self.u_prev.iter().zip(u)) {
+                    *d = (b - a) / h;
                 }
+                let s = unsafe { api.set_input_derivatives(c, &plant.inputs, &self.orders, &self.du) };
+                inst.check(plant, "fmi2SetRealInputDerivatives", s, t0)?;
             }
-            let s = unsafe { (cs.do_step)(c, t0, h, 1) };
-            inst.check(plant, "fmi2DoStep", s, t0)?;
+            let (s, flags) = unsafe { api.do_step(c, t0, h) };
+            inst.check(plant, names.do_step, s, t0)?;
+            if flags.terminate {
+                inst.broken = true;
+                return Err(FmuError::Terminated { model: plant.model.clone(), time: t0 });
+            }
+            if flags.early {
+                inst.broken = true;
+                return Err(FmuError::Call {
+                    model: plant.model.clone(),
+                    function: names.do_step,
+                    status: Status::Discard,
+                    time: t0,
+                    message: ": it returned early, which rigloop did not allow (earlyReturnAllowed = false)".into(),
+                });
+            }
         }
         if !u.is_empty() {
-            let s = unsafe { (plant.api.set_real)(c, plant.inputs.as_ptr(), u.len(), u.as_ptr()) };
-            inst.check(plant, "fmi2SetReal", s, t)?;
+            let s = unsafe { api.set_real(c, &plant.inputs, u) };
+            inst.check(plant, names.set_real, s, t)?;
         }
-        let s = unsafe { (plant.api.get_real)(c, plant.outputs.as_ptr(), y.len(), y.as_mut_ptr()) };
-        inst.check(plant, "fmi2GetReal", s, t)?;
+        let s = unsafe { api.get_real(c, &plant.outputs, y) };
+        inst.check(plant, names.get_real, s, t)?;
         self.u_prev.copy_from_slice(u);
         self.has_prev = true;
         self.samples += 1;

@@ -106,3 +106,84 @@ fn an_injected_error_is_reported_with_the_time_and_message() {
         }
     }
 }
+
+/// The FMI 3.0 twin of `quarter-car`: its Model Exchange gives the FMI 2.0 FMU's bits; its
+/// Co-Simulation holds the input over a step (FMI 3.0 has no input derivatives), so it differs
+/// from the ramped input of Model Exchange by a little; every play of either is the same bits.
+#[test]
+fn the_fmi3_quarter_car_plays_like_its_fmi2_twin() {
+    let dir = tempfile::tempdir().unwrap();
+    let (p2, p3) = (dir.path().join("qc2.fmu"), dir.path().join("qc3.fmu"));
+    rigloop_fmu::example::write("quarter-car", &p2).unwrap();
+    rigloop_fmu::example::write("quarter-car-fmi3", &p3).unwrap();
+    let drive: Vec<f64> = (0..3000).map(|i| 2000.0 * (i as f64 * 0.01).sin()).collect();
+    let me2 = Arc::new(FmuPlant::load(config(&p2, None)).unwrap());
+    let me3 = Arc::new(FmuPlant::load(config(&p3, None)).unwrap());
+    assert_eq!(me3.interface(), Interface::ModelExchange);
+    assert_eq!(me3.version(), "3.0");
+    assert!(me3.description().is_fmi3());
+    assert_eq!(me3.output_units(), ["m", "m"]);
+    let (a2, a3) = (play(&me2, &drive), play(&me3, &drive));
+    assert!(a2.iter().any(|y| y.abs() > 1e-3), "the drive moves the car");
+    assert!(a2.iter().zip(&a3).all(|(x, y)| x.to_bits() == y.to_bits()), "FMI 3.0 Model Exchange differs");
+    // A reset replays the same bits, in blocks.
+    let mut sim = me3.simulator(0.001).unwrap();
+    let mut first = vec![0.0; 6000];
+    sim.run_block(&drive, &mut first).unwrap();
+    sim.reset();
+    let mut again = vec![0.0; 6000];
+    sim.run_block(&drive[..1234], &mut again[..2468]).unwrap();
+    sim.run_block(&drive[1234..], &mut again[2468..]).unwrap();
+    assert!(first.iter().zip(&again).all(|(x, y)| x.to_bits() == y.to_bits()));
+
+    let cs3 = Arc::new(FmuPlant::load(config(&p3, Some(Interface::CoSimulation))).unwrap());
+    assert_eq!(cs3.interface(), Interface::CoSimulation);
+    let b3 = play(&cs3, &drive);
+    // The input held over each step instead of ramped: a small difference (a half-step delay
+    // of the drive), never none.
+    let scale = a2.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+    let diff = a3.iter().zip(&b3).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale;
+    eprintln!("FMI 3.0 Co-Simulation (input held) vs Model Exchange (input ramped): {diff:e} of the largest response");
+    assert!(diff > 0.0 && diff < 0.05, "{diff:e}");
+    let mut sim = cs3.simulator(0.001).unwrap();
+    let mut again = vec![0.0; 6000];
+    sim.run_block(&drive[..999], &mut again[..1998]).unwrap();
+    sim.run_block(&drive[999..], &mut again[1998..]).unwrap();
+    assert!(b3.iter().zip(&again).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
+
+#[test]
+fn an_fmi3_injected_error_is_reported_with_the_fmi3_function_and_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("qc3.fmu");
+    rigloop_fmu::example::write("quarter-car-fmi3", &path).unwrap();
+    for (interface, wanted) in
+        [(Interface::ModelExchange, "fmi3GetContinuousStateDerivatives"), (Interface::CoSimulation, "fmi3DoStep")]
+    {
+        let mut c = config(&path, Some(interface));
+        c.parameters.insert("fail_time".into(), 0.25);
+        let plant = Arc::new(FmuPlant::load(c).unwrap());
+        let mut sim = plant.simulator(0.001).unwrap();
+        let mut out = vec![0.0; 2000];
+        let e = sim.run_block(&[1.0; 1000], &mut out).unwrap_err();
+        let text = e.to_string();
+        match e {
+            FmuError::Call { function, time, message, .. } => {
+                assert_eq!(function, wanted);
+                assert!(message.contains("injected failure at t = 0.25"), "{message}");
+                assert!((time - 0.25).abs() < 1e-9, "{function} at {time}");
+                assert!(text.contains("returned fmi3Error"), "{text}");
+            }
+            other => panic!("{interface:?}: {other:?}"),
+        }
+        // The broken instance is replaced at the next reset: the play works again.
+        sim.reset();
+        let e = sim.run_block(&[1.0; 100], &mut out[..200]);
+        assert!(e.is_ok(), "{e:?}");
+    }
+    // A parameter the FMU refuses at initialisation fails at load, with its message.
+    let mut zero = config(&path, None);
+    zero.parameters.insert("M".into(), 0.0);
+    let e = FmuPlant::load(zero).unwrap_err().to_string();
+    assert!(e.contains("fmi3ExitInitializationMode") && e.contains("masses M and mu must be positive"), "{e}");
+}
