@@ -117,12 +117,17 @@ fn run_clean(config: &Path, out: &Path, args: &[&str]) -> Output {
 #[test]
 fn inspect_lists_the_example_fmus_variables_and_interfaces() {
     let dir = tempfile::tempdir().unwrap();
-    for name in ["quarter-car", "quarter-car-ns"] {
+    for name in ["quarter-car", "quarter-car-ns", "quarter-car-fmi3"] {
         let fmu = example(dir.path(), name, &format!("{name}.fmu"));
         let o = Command::new(rigloop()).args(["fmu", "inspect", "--json"]).arg(&fmu).output().unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let j = json(&o);
-        assert_eq!(j["fmi_version"], "2.0");
+        let fmi3 = name == "quarter-car-fmi3";
+        assert_eq!(j["fmi_version"], if fmi3 { "3.0" } else { "2.0" });
+        assert_eq!(j["platform"], if fmi3 { "x86_64-linux" } else { "linux64" });
+        assert_eq!(j["instantiation_token"].is_string(), fmi3);
+        let binary = format!("binaries/{}/", j["platform"].as_str().unwrap());
+        assert!(j["interfaces"].as_array().unwrap().iter().all(|i| i["binary"].as_str().unwrap().starts_with(&binary)));
         assert_eq!(j["continuous_states"], 4);
         let interfaces: Vec<&str> =
             j["interfaces"].as_array().unwrap().iter().map(|i| i["interface"].as_str().unwrap()).collect();
@@ -130,6 +135,7 @@ fn inspect_lists_the_example_fmus_variables_and_interfaces() {
         assert!(j["interfaces"].as_array().unwrap().iter().all(|i| i["binary"].is_string()));
         let var = |n: &str| j["variables"].as_array().unwrap().iter().find(|v| v["name"] == n).cloned().unwrap();
         assert_eq!(var("f")["causality"], "input");
+        assert_eq!(var("f")["type"], if fmi3 { "Float64" } else { "Real" });
         assert_eq!(var("f")["unit"], "N");
         assert_eq!(var("zu")["causality"], "output");
         assert_eq!(var("M")["causality"], "parameter");
@@ -138,6 +144,8 @@ fn inspect_lists_the_example_fmus_variables_and_interfaces() {
         let o = Command::new(rigloop()).args(["fmu", "inspect"]).arg(&fmu).output().unwrap();
         let text = String::from_utf8_lossy(&o.stdout);
         assert!(text.contains("interface co-simulation") && text.contains("zu"), "{text}");
+        let version = if fmi3 { "FMI 3.0 model" } else { "FMI 2.0 model" };
+        assert!(text.contains(version), "{text}");
     }
     let o = Command::new(rigloop())
         .args(["fmu", "example", "nope", "--out"])
@@ -173,6 +181,39 @@ fn a_campaign_on_the_quarter_car_fmu_converges_like_the_preset_in_one_and_three_
         if interface == "model-exchange" {
             // rigloop's RK4 on the FMU's derivatives gives the preset's bits.
             assert_eq!(solo["drive_digest"], p["drive_digest"], "Model Exchange differs from the preset");
+        }
+    }
+}
+
+/// The FMI 3.0 quarter car (`quarter-car-fmi3`) runs the same campaign as its FMI 2.0 twin:
+/// Model Exchange with the FMI 2.0 FMU's (and so the preset's) drive digest, in one process
+/// and in three; Co-Simulation converges too, one process and three giving the same drive, a
+/// drive of its own (FMI 3.0 holds the input over a step where the FMI 2.0 FMU ramps it).
+#[test]
+fn a_campaign_on_the_fmi3_quarter_car_converges_like_its_fmi2_twin_in_one_and_three_processes() {
+    let dir = tempfile::tempdir().unwrap();
+    example(dir.path(), "quarter-car", "car2.fmu");
+    example(dir.path(), "quarter-car-fmi3", "car3.fmu");
+    for interface in ["model-exchange", "co-simulation"] {
+        let twin = write(
+            dir.path(),
+            &format!("fmi2-{interface}.toml"),
+            &scenario(&fmu_model("car2.fmu", &format!("interface = \"{interface}\"")), SIMULATED),
+        );
+        let two = converged(&campaign("solo", &twin, &dir.path().join(format!("two-{interface}")), &[]), interface);
+        let config = write(
+            dir.path(),
+            &format!("fmi3-{interface}.toml"),
+            &scenario(&fmu_model("car3.fmu", &format!("interface = \"{interface}\"")), SIMULATED),
+        );
+        let solo = converged(&campaign("solo", &config, &dir.path().join(format!("s3-{interface}")), &[]), interface);
+        let run = converged(&run_clean(&config, &dir.path().join(format!("r3-{interface}")), &[]), interface);
+        assert_eq!(solo["drive_digest"], run["drive_digest"], "FMI 3.0 {interface}: run and solo differ");
+        if interface == "model-exchange" {
+            assert_eq!(solo["drive_digest"], two["drive_digest"], "FMI 3.0 Model Exchange differs from FMI 2.0");
+            assert_eq!(solo["iterations"], two["iterations"]);
+        } else {
+            assert_ne!(solo["drive_digest"], two["drive_digest"], "the held input should show in the drive");
         }
     }
 }
@@ -230,7 +271,22 @@ fn bad_fmus_are_refused_at_validation_with_one_sentence() {
     let good = example(dir.path(), "quarter-car", "car.fmu");
     std::fs::write(dir.path().join("text.fmu"), "not a zip archive").unwrap();
     rewrite(&good, &dir.path().join("nobinary.fmu"), |n, b| (!n.starts_with("binaries/")).then(|| (n.into(), b)));
-    rewrite(&good, &dir.path().join("fmi3.fmu"), replace_in_description("fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""));
+    rewrite(&good, &dir.path().join("fmi4.fmu"), replace_in_description("fmiVersion=\"2.0\"", "fmiVersion=\"4.0\""));
+    rewrite(&good, &dir.path().join("fmi1.fmu"), replace_in_description("fmiVersion=\"2.0\"", "fmiVersion=\"1.0\""));
+    // FMI 3.0: a non-Float64 input, no binary at all, the binary under the FMI 2.0 platform
+    // directory instead of the 3.0 platform tuple, a 2.0 guid where 3.0 wants its token.
+    let good3 = example(dir.path(), "quarter-car-fmi3", "car3.fmu");
+    rewrite(
+        &good3,
+        &dir.path().join("int3.fmu"),
+        replace_in_description(
+            "<Float64 name=\"f\" valueReference=\"0\" causality=\"input\" variability=\"continuous\" unit=\"N\"",
+            "<Int32 name=\"f\" valueReference=\"0\" causality=\"input\" variability=\"discrete\"",
+        ),
+    );
+    rewrite(&good3, &dir.path().join("nobinary3.fmu"), |n, b| (!n.starts_with("binaries/")).then(|| (n.into(), b)));
+    rewrite(&good3, &dir.path().join("linux64.fmu"), |n, b| Some((n.replace("x86_64-linux", "linux64"), b)));
+    rewrite(&good3, &dir.path().join("guid3.fmu"), replace_in_description("instantiationToken=", "guid="));
     rewrite(&good, &dir.path().join("nodesc.fmu"), |n, b| (n != "modelDescription.xml").then(|| (n.into(), b)));
     rewrite(&good, &dir.path().join("garbage.fmu"), |n, b| {
         Some((n.into(), if n.starts_with("binaries/") { b"not a shared object".to_vec() } else { b }))
@@ -249,7 +305,37 @@ fn bad_fmus_are_refused_at_validation_with_one_sentence() {
             model("nobinary.fmu", r#"["f"]"#, io, ""),
             vec!["model.fmu", "no binary for this platform", "binaries/linux64/quarter_car.so"],
         ),
-        ("FMI 3.0", model("fmi3.fmu", r#"["f"]"#, io, ""), vec!["model.fmu", "FMI 3.0", "FMI 2.0"]),
+        (
+            "FMI 4.0",
+            model("fmi4.fmu", r#"["f"]"#, io, ""),
+            vec!["model.fmu", "fmi4.fmu", "FMI 4.0", "FMI 2.0 and FMI 3.0"],
+        ),
+        ("FMI 1.0", model("fmi1.fmu", r#"["f"]"#, io, ""), vec!["model.fmu", "FMI 1.0", "FMI 2.0 and FMI 3.0"]),
+        (
+            "FMI 3.0 input that is not Float64",
+            model("int3.fmu", r#"["f"]"#, io, ""),
+            vec!["model.inputs", "'f'", "int3.fmu", "Int32", "Float64"],
+        ),
+        (
+            "FMI 3.0 without a binary",
+            model("nobinary3.fmu", r#"["f"]"#, io, ""),
+            vec!["model.fmu", "no binary for this platform", "binaries/x86_64-linux/quarter_car.so"],
+        ),
+        (
+            "FMI 3.0 with its binary under binaries/linux64",
+            model("linux64.fmu", r#"["f"]"#, io, "interface = \"co-simulation\""),
+            vec!["model.fmu", "linux64.fmu", "binaries/x86_64-linux/quarter_car.so"],
+        ),
+        (
+            "FMI 3.0 without instantiationToken",
+            model("guid3.fmu", r#"["f"]"#, io, ""),
+            vec!["model.fmu", "guid3.fmu", "no instantiationToken"],
+        ),
+        (
+            "FMI 3.0 output that is local",
+            model("car3.fmu", r#"["f"]"#, r#"["z", "vz"]"#, ""),
+            vec!["model.outputs", "'vz'", "\"local\""],
+        ),
         (
             "binary that does not load",
             model("garbage.fmu", r#"["f"]"#, io, ""),

@@ -127,3 +127,60 @@ fn an_error_status_mid_play_is_an_fmu_failure_with_its_message_and_the_next_play
         sim.run_block(&d[..400], &mut first).unwrap();
     }
 }
+
+/// The FMI 3.0 quarter car (`quarter-car-fmi3`) against the built-in preset: Model Exchange
+/// gives the preset's bits (rigloop's RK4 on the FMU's derivatives, as for the FMI 2.0 FMU);
+/// Co-Simulation holds the input over each step (FMI 3.0 has no input derivatives) where the
+/// preset ramps it, a difference bounded here and printed.
+#[test]
+fn the_fmi3_quarter_car_matches_the_preset_under_both_interfaces() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("quarter-car-fmi3.fmu");
+    rigloop_fmu::example::write("quarter-car-fmi3", &path).unwrap();
+    let dt = 0.001;
+    let d = drive(4000);
+    for params in [&[][..], THESIS_NL] {
+        let overrides: BTreeMap<String, f64> = params.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        let preset = rigloop_plant::presets::build("quarter-car", &overrides).unwrap();
+        let reference = run(&mut Simulator::new(&preset, dt), &d, 4000);
+        assert!(reference.iter().any(|y| y.abs() > 1e-4), "the drive moves the car");
+        let model = Model::from_spec(&fmu_spec(&path, None, params)).unwrap();
+        assert_eq!(model.fmu.as_ref().unwrap().interface(), rigloop_fmu::Interface::ModelExchange);
+        assert_eq!(model.fmu.as_ref().unwrap().version(), "3.0");
+        let mut sim = Simulator::try_new(&model, dt).unwrap();
+        let me = run(&mut sim, &d, 4000);
+        assert!(me.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()), "Model Exchange {params:?}");
+        let blocks = run(&mut sim, &d, 37);
+        assert!(me.iter().zip(&blocks).all(|(a, b)| a.to_bits() == b.to_bits()), "Model Exchange in blocks");
+
+        let model = Model::from_spec(&fmu_spec(&path, Some(FmuInterface::CoSimulation), params)).unwrap();
+        let mut sim = Simulator::try_new(&model, dt).unwrap();
+        let cs = run(&mut sim, &d, 4000);
+        let diff = rel_diff(&cs, &reference);
+        eprintln!("FMI 3.0 CoSimulation {params:?}: largest difference {diff:e} of the largest response");
+        assert!(diff > 0.0 && diff <= 2e-2, "Co-Simulation {params:?}: {diff:e}");
+        let blocks = run(&mut sim, &d, 37);
+        assert!(cs.iter().zip(&blocks).all(|(a, b)| a.to_bits() == b.to_bits()), "Co-Simulation in blocks");
+    }
+}
+
+#[test]
+fn an_fmi3_error_status_mid_play_names_the_fmi3_function() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("qc3.fmu");
+    rigloop_fmu::example::write("quarter-car-fmi3", &path).unwrap();
+    for interface in [FmuInterface::ModelExchange, FmuInterface::CoSimulation] {
+        let model = Model::from_spec(&fmu_spec(&path, Some(interface), &[("fail_time", 0.5)])).unwrap();
+        let mut sim = Simulator::new(&model, 0.001);
+        let d = drive(1000);
+        let mut out = vec![0.0; 2000];
+        sim.reset();
+        let e = sim.run_block(&d, &mut out).unwrap_err();
+        let SimError::Fmu(e) = e else { panic!("{interface:?}: {e}") };
+        let text = e.to_string();
+        assert!(text.contains("fmi3Error") && text.contains("injected failure at t = 0.5"), "{text}");
+        sim.reset();
+        let mut first = vec![0.0; 800];
+        sim.run_block(&d[..400], &mut first).unwrap();
+    }
+}

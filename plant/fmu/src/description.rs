@@ -263,6 +263,11 @@ impl ModelDescription {
                 .map(|d| d.children().filter(|n| n.has_tag_name("Unknown")).count())
         }
         .unwrap_or(0);
+        // FMI 3.0 lists its event indicators in ModelStructure.
+        let n_event_indicators = match structure {
+            Some(s) if fmi3 => s.children().filter(|n| n.has_tag_name("EventIndicator")).count(),
+            _ => n_event_indicators,
+        };
         Ok(ModelDescription {
             fmi_version: version.to_string(),
             model_name,
@@ -354,6 +359,7 @@ mod tests {
   <ModelStructure>
     <ContinuousStateDerivative valueReference="5"/>
     <InitialUnknown valueReference="5"/>
+    <EventIndicator valueReference="4"/>
   </ModelStructure>
 </fmiModelDescription>"#;
 
@@ -365,7 +371,7 @@ mod tests {
         assert_eq!(d.interfaces(), vec![Interface::ModelExchange, Interface::CoSimulation]);
         assert_eq!(d.model_exchange.as_ref().unwrap().model_identifier, "m_me");
         assert!(!d.co_simulation.as_ref().unwrap().can_interpolate_inputs);
-        assert_eq!(d.n_states, 1);
+        assert_eq!((d.n_states, d.n_event_indicators), (1, 1));
         let u = d.variable("u").unwrap();
         assert_eq!(
             (u.value_reference, u.kind, u.unit.as_deref(), u.start.as_deref(), u.description.as_deref()),
