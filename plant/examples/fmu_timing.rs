@@ -2,9 +2,10 @@
 //! 8192 samples of the quarter car, thesis cubic parameters, on the built-in pattern kernel, on
 //! the example FMU under Model Exchange (rigloop's RK4 calling the FMU's derivatives: four
 //! derivative evaluations of four FMI calls each, plus the sample's own) and under
-//! Co-Simulation (one `fmi2DoStep` per sample), run round-robin `ROUNDS` times (default 200);
-//! the minimum of each is the least-disturbed run. Also checks the FMU's responses against the
-//! kernel's (Model Exchange: the same bits).
+//! Co-Simulation (one `fmi2DoStep` per sample), and the same for its FMI 3.0 twin
+//! (`quarter-car-fmi3`: `fmi3...` calls, Co-Simulation with the input held), run round-robin
+//! `ROUNDS` times (default 200); the minimum of each is the least-disturbed run. Also checks the
+//! FMUs' responses against the kernel's (Model Exchange: the same bits).
 //!
 //! `cargo run --release -p rigloop-plant --example fmu_timing [ROUNDS]`
 
@@ -28,8 +29,10 @@ fn main() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("quarter-car.fmu");
     rigloop_fmu::example::write("quarter-car", &path).unwrap();
-    let fmu = |interface| ModelSpec {
-        fmu: Some(path.clone()),
+    let path3 = dir.join("quarter-car-fmi3.fmu");
+    rigloop_fmu::example::write("quarter-car-fmi3", &path3).unwrap();
+    let fmu = |path: &std::path::Path, interface| ModelSpec {
+        fmu: Some(path.to_path_buf()),
         inputs: vec!["f".into()],
         outputs: vec!["z".into(), "zu".into()],
         parameters: params.clone(),
@@ -38,8 +41,10 @@ fn main() {
     };
     let models = [
         ("built-in kernel", presets::build("quarter-car", &params).unwrap()),
-        ("FMU model-exchange", Model::from_spec(&fmu(FmuInterface::ModelExchange)).unwrap()),
-        ("FMU co-simulation", Model::from_spec(&fmu(FmuInterface::CoSimulation)).unwrap()),
+        ("FMI 2.0 model-exchange", Model::from_spec(&fmu(&path, FmuInterface::ModelExchange)).unwrap()),
+        ("FMI 2.0 co-simulation", Model::from_spec(&fmu(&path, FmuInterface::CoSimulation)).unwrap()),
+        ("FMI 3.0 model-exchange", Model::from_spec(&fmu(&path3, FmuInterface::ModelExchange)).unwrap()),
+        ("FMI 3.0 co-simulation", Model::from_spec(&fmu(&path3, FmuInterface::CoSimulation)).unwrap()),
     ];
     let drive = bench_forces(STEPS, 1, 1000.0);
     let mut cases: Vec<(&str, Simulator, Vec<f64>, Duration)> = models
@@ -61,7 +66,7 @@ fn main() {
     for (label, _, out, best) in &cases {
         let diff = out.iter().zip(&reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale;
         println!(
-            "{label:20} {:8.1} ns/sample   {:6.1}x the kernel   largest difference {diff:.1e} of the largest response",
+            "{label:22} {:8.1} ns/sample   {:6.1}x the kernel   largest difference {diff:.1e} of the largest response",
             best.as_nanos() as f64 / STEPS as f64,
             best.as_secs_f64() / cases[0].3.as_secs_f64()
         );
