@@ -205,10 +205,9 @@ impl LinearConvolution {
         self.inverse_inputs(out);
     }
 
-    /// `L x`: the response of the drive cycle `x` (inputs interleaved) played from rest, as the
-    /// identified FRF predicts it, into `out` (outputs interleaved, one cycle).
-    pub fn response(&mut self, x: &[f64], out: &mut [f64]) {
-        let (n, n_in, n_out) = (self.n, self.n_in, self.n_out);
+    /// `H X` on the padded lines of the drive cycle `x` (inputs interleaved) into `spec_out`.
+    fn forward_response(&mut self, x: &[f64]) {
+        let (n_in, n_out) = (self.n_in, self.n_out);
         self.forward_inputs(x);
         for k in 0..self.c.len() {
             let hk = &self.h[k * n_out * n_in..(k + 1) * n_out * n_in];
@@ -220,6 +219,13 @@ impl LinearConvolution {
                 self.spec_out[i][k] = s;
             }
         }
+    }
+
+    /// `L x`: the response of the drive cycle `x` (inputs interleaved) played from rest, as the
+    /// identified FRF predicts it, into `out` (outputs interleaved, one cycle).
+    pub fn response(&mut self, x: &[f64], out: &mut [f64]) {
+        let (n, n_out) = (self.n, self.n_out);
+        self.forward_response(x);
         for i in 0..n_out {
             self.fft.inverse_channel(&self.spec_out[i], &mut self.big, 1, 0, false);
             for t in 0..n {
@@ -232,17 +238,7 @@ impl LinearConvolution {
     fn normal(&mut self, x: &[f64], out: &mut [f64]) {
         let (n, n_in, n_out) = (self.n, self.n_in, self.n_out);
         let big_n = 2 * n;
-        self.forward_inputs(x);
-        for k in 0..self.c.len() {
-            let hk = &self.h[k * n_out * n_in..(k + 1) * n_out * n_in];
-            for i in 0..n_out {
-                let mut s = ZERO;
-                for j in 0..n_in {
-                    s += hk[i * n_in + j] * self.spec_in[j][k];
-                }
-                self.spec_out[i][k] = s;
-            }
-        }
+        self.forward_response(x);
         // Truncate the response to the cycle: the rig is only measured there.
         for i in 0..n_out {
             self.fft.inverse_channel(&self.spec_out[i], &mut self.out_time[i * big_n..(i + 1) * big_n], 1, 0, false);
